@@ -41,6 +41,17 @@ ensure_apt() {
     fi
 }
 
+# Debian packages the Rust build and the FMU tests need:
+# * libclang-dev: bindgen (build dependency of the `fmi` crate's fmi-sys, the
+#   dev-dependency of tests/fmi_crate_import.rs) loads libclang and clang's
+#   builtin headers (stddef.h, from libclang-common-*-dev, a dependency);
+# * libc6-dev, gcc: the C headers bindgen parses and the linker cargo calls;
+# * binutils: `nm -D` and `readelf -S` in tests/fmu/test_fmu.py and
+#   tests/fmu/test_checklist.py.
+ensure_build_deps() {
+    ensure_apt libclang-dev libc6-dev gcc binutils
+}
+
 # Python venv in .venv with the packages of scripts/requirements.txt.
 ensure_venv() {
     local venv="$ROOT/.venv"

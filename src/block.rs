@@ -40,6 +40,8 @@ pub struct BlockSpec {
     pub visco: Option<(f64, Vec<f64>)>,
     /// Time at which the pressure reaches its final value (s).
     pub ramp_time: f64,
+    /// Nonlinear solver settings (default: full Newton).
+    pub solver: SolverSettings,
 }
 
 impl Default for BlockSpec {
@@ -56,6 +58,7 @@ impl Default for BlockSpec {
             formulation: Formulation::MeanDilatation,
             visco: None,
             ramp_time: 1.0,
+            solver: SolverSettings::default(),
         }
     }
 }
@@ -155,7 +158,7 @@ impl Block {
         let xi = 2.0 * (fx - ix as f64) - 1.0;
         let eta = 2.0 * (fy - iy as f64) - 1.0;
         let e = ix + nx * (iy + ny * (nz - 1));
-        let solver = Solver::new(problem, SolverSettings::default())?;
+        let solver = Solver::new(problem, spec.solver)?;
         Ok(Self {
             solver,
             spec,

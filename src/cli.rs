@@ -73,9 +73,15 @@ pub enum Command {
     Simulate(SimulateArgs),
     /// Prints the embedded default patient file (JSON, SI units) to start a new one from.
     Patient,
-    /// Times one Newton iteration (assembly, numeric factorisation, solve) on
-    /// 280, 2240 and 17 920 elements and writes the table into BENCHMARKS.md.
+    /// The benchmarks of issue 5, written into BENCHMARKS.md: whole
+    /// laryngoscopy runs, doStep latency through the FMU, the 800-run study,
+    /// scaling with the refinement, the tongue block against FElupe (from
+    /// .venv), floating-point work against the measured GEMM peak.
     Bench(BenchArgs),
+    /// The paper's parameter study (5 materials x 8 peak forces x 2 cases x
+    /// 10 stiffnesses = 800 runs of 17 s) on all cores; prints a summary and
+    /// writes one CSV row per run (the view at 11 s).
+    Study(StudyArgs),
     /// Builds the FMI 2.0 Co-Simulation FMU (modelDescription.xml, the
     /// cdylib liblaryngoscopy.so found next to this executable, renamed to
     /// binaries/linux64/Laryngoscopy.so, documentation, resources) and,
@@ -232,15 +238,134 @@ pub struct SimulateArgs {
 /// Arguments of `larynx bench`.
 #[derive(Debug, clap::Args)]
 pub struct BenchArgs {
-    /// Largest refinement factor (1 → 280, 2 → 2240, 4 → 17 920 elements).
+    /// Largest refinement factor (1 → 280, 2 → 2240, 3 → 7560, 4 → 17 920 elements).
     #[arg(long, default_value_t = 4)]
     pub max_refine: usize,
-    /// Repetitions per size (the median is reported).
-    #[arg(long, default_value_t = 7)]
+    /// Repetitions of each measurement (the median is reported).
+    #[arg(long, default_value_t = 5)]
     pub repeats: usize,
-    /// Markdown file to update (the section between the bench markers is replaced).
+    /// Repetitions of the Newton iteration at refinement ≥ 3.
+    #[arg(long, default_value_t = 2)]
+    pub large_repeats: usize,
+    /// One-second load steps of the laryngoscopy run at refinement ≥ 3 (17 = whole run).
+    #[arg(long, default_value_t = 2)]
+    pub large_run_steps: usize,
+    /// Timed 1-ms doSteps through the FMU.
+    #[arg(long, default_value_t = 2000)]
+    pub haptic_steps: usize,
+    /// Runs of the 800-run study actually run, spread over the grid (800 = all; fewer: the wall time is extrapolated).
+    #[arg(long, default_value_t = 800)]
+    pub study_runs: usize,
+    /// Threads of the study (0 = all available cores).
+    #[arg(long, default_value_t = 0)]
+    pub threads: usize,
+    /// Leave out the Python reference (table 5; it needs FElupe in .venv, installed on first use).
+    #[arg(long)]
+    pub skip_reference: bool,
+    /// Leave out the 800-run study (table 3).
+    #[arg(long)]
+    pub skip_study: bool,
+    /// Measure only these tables (comma separated); the other sections of the file are kept.
+    #[arg(long, value_enum, value_delimiter = ',')]
+    pub only: Vec<crate::bench::Table>,
+    /// A quick check: --max-refine 2 --repeats 3 --haptic-steps 300 --study-runs 20.
+    #[arg(long)]
+    pub quick: bool,
+    /// Markdown file to update (the sections between the bench markers are replaced).
     #[arg(long, default_value = "BENCHMARKS.md")]
     pub out: PathBuf,
+}
+
+impl BenchArgs {
+    /// The benchmark options, and the command line that reproduces them.
+    pub fn options(&self) -> crate::bench::BenchOptions {
+        use crate::bench::{BenchOptions, Table};
+        let d = BenchOptions::default();
+        let mut o = BenchOptions {
+            out: self.out.clone(),
+            max_refine: self.max_refine,
+            repeats: self.repeats,
+            large_repeats: self.large_repeats,
+            large_run_steps: self.large_run_steps,
+            haptic_steps: self.haptic_steps,
+            study_runs: self.study_runs,
+            threads: self.threads,
+            ..d.clone()
+        };
+        if self.quick {
+            o.max_refine = o.max_refine.min(2);
+            o.repeats = o.repeats.min(3);
+            o.haptic_steps = o.haptic_steps.min(300);
+            o.study_runs = o.study_runs.min(20);
+        }
+        let mut tables: Vec<Table> = if self.only.is_empty() {
+            Table::ALL.to_vec()
+        } else {
+            self.only.clone()
+        };
+        if self.skip_reference {
+            tables.retain(|t| *t != Table::Reference);
+        }
+        if self.skip_study {
+            tables.retain(|t| *t != Table::Study);
+        }
+        tables.sort_unstable();
+        tables.dedup();
+        o.tables = tables;
+        let mut cmd = String::from("cargo run --release -- bench");
+        let mut flag = |name: &str, v: usize, dv: usize| {
+            if v != dv {
+                cmd.push_str(&format!(" --{name} {v}"));
+            }
+        };
+        flag("max-refine", o.max_refine, d.max_refine);
+        flag("repeats", o.repeats, d.repeats);
+        flag("large-repeats", o.large_repeats, d.large_repeats);
+        flag("large-run-steps", o.large_run_steps, d.large_run_steps);
+        flag("haptic-steps", o.haptic_steps, d.haptic_steps);
+        flag("study-runs", o.study_runs, d.study_runs);
+        flag("threads", o.threads, d.threads);
+        if o.tables.len() < Table::ALL.len() {
+            let names: Vec<&str> = o
+                .tables
+                .iter()
+                .map(|t| match t {
+                    Table::Runs => "runs",
+                    Table::Fmu => "fmu",
+                    Table::Study => "study",
+                    Table::Scaling => "scaling",
+                    Table::Reference => "reference",
+                    Table::Flops => "flops",
+                })
+                .collect();
+            cmd.push_str(&format!(" --only {}", names.join(",")));
+        }
+        o.command = cmd;
+        o
+    }
+}
+
+/// Arguments of `larynx study`.
+#[derive(Debug, clap::Args)]
+pub struct StudyArgs {
+    /// Run only this many runs, spread over the whole grid (every material, force, case and stiffness).
+    #[arg(long)]
+    pub runs: Option<usize>,
+    /// Shard: run every n-th case of the 800 (1 = all), from --offset.
+    #[arg(long, default_value_t = 1)]
+    pub stride: usize,
+    /// First case of the subset (0 ≤ offset < stride).
+    #[arg(long, default_value_t = 0)]
+    pub offset: usize,
+    /// Worker threads (0 = all available cores).
+    #[arg(long, default_value_t = 0)]
+    pub threads: usize,
+    /// Patient file (JSON; default: the embedded paper subject).
+    #[arg(long)]
+    pub patient: Option<PathBuf>,
+    /// Write the CSV here (one row per run: the view at 11 s, iterations, wall time, error).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
 }
 
 /// Validated block specification and the output times.
@@ -376,7 +501,8 @@ pub fn run(cli: Cli) -> Result<()> {
             }
             Ok(())
         }
-        Command::Bench(b) => crate::bench::run(&b.out, b.max_refine, b.repeats),
+        Command::Bench(b) => crate::bench::run_with(&b.options()),
+        Command::Study(a) => study(&a),
         Command::Simulate(a) => simulate(&a),
         Command::Package(p) => {
             crate::package::package(&p.out)?;
@@ -726,4 +852,60 @@ fn figures(out: &std::path::Path, frames: &[crate::model::Frame]) {
         out.display(),
         out.display()
     );
+}
+
+/// `larynx study`: the paper's grid (or every n-th run of it) on all cores.
+pub fn study(a: &StudyArgs) -> Result<()> {
+    use crate::study::{every_nth, run_study, StudyGrid, StudySettings};
+    if a.stride == 0 || a.stride > 800 {
+        return Err(Error::invalid(
+            "--stride",
+            a.stride,
+            "an integer in [1, 800]",
+        ));
+    }
+    if a.offset >= a.stride {
+        return Err(Error::invalid(
+            "--offset",
+            a.offset,
+            format!("an integer in [0, {}]", a.stride - 1),
+        ));
+    }
+    let mut settings = StudySettings::default();
+    if a.threads > 0 {
+        settings.threads = a.threads;
+    }
+    if let Some(p) = &a.patient {
+        settings.patient = crate::anatomy::Patient::from_file(p)?;
+    }
+    let mut runs = every_nth(&StudyGrid::paper().runs(), a.stride, a.offset);
+    if let Some(n) = a.runs {
+        if n == 0 {
+            return Err(Error::invalid("--runs", n, "an integer ≥ 1"));
+        }
+        runs = crate::study::spread_subset(&runs, n);
+    }
+    eprintln!(
+        "larynx study: {} runs on {} threads",
+        runs.len(),
+        settings.threads
+    );
+    let report = run_study(&runs, &settings)?;
+    println!(
+        "{} runs, {} failed, wall time {:.2} s on {} threads, median run {:.1} ms, {} Newton iterations",
+        report.results.len(),
+        report.failures(),
+        report.wall_s,
+        report.threads,
+        report.median_run_s() * 1e3,
+        report.newton_iterations()
+    );
+    match &a.out {
+        Some(p) => {
+            write_file(p, &report.csv())?;
+            println!("wrote {}", p.display());
+        }
+        None => print!("{}", report.csv()),
+    }
+    Ok(())
 }

@@ -216,33 +216,15 @@ fn b_matrix(f: &Matrix3<f64>, g: &[f64; 3]) -> [[f64; 3]; 6] {
     b
 }
 
-/// Evaluates one hexahedron: energy, internal force and (optionally) tangent.
-///
-/// `u` are the nodal displacements, `history_old`/`history_new` the material
-/// history of the eight Gauss points (`8 × material.history_len()` each).
-#[allow(clippy::too_many_arguments)]
-pub fn hex8_kernel(
+/// Pass 1 of the kernels: the deformation gradient **F** and J − 1 at each
+/// Gauss point and the element's θ − 1 (mean dilatation); an inverted
+/// Gauss point (finite strain) is an error.
+#[allow(clippy::type_complexity)]
+fn deformation(
     geom: &ElementGeometry,
     u: &[[f64; 3]; 8],
-    material: &dyn Material,
-    formulation: Formulation,
-    step: TimeStep,
-    history_old: &[f64],
-    history_new: &mut [f64],
-    want: Want,
-    out: &mut ElementOutput,
-) -> Result<(), KernelError> {
-    let hl = material.history_len();
-    let small = material.kinematics() == Kinematics::Small;
-    let vol = material.volumetric();
-    let mixed = formulation == Formulation::MeanDilatation;
-    out.energy = 0.0;
-    out.force = [0.0; 24];
-    if want == Want::Tangent {
-        out.stiffness = [0.0; 576];
-    }
-
-    // Pass 1: deformation gradients and the element volume ratio θ.
+    small: bool,
+) -> Result<([Matrix3<f64>; N_GAUSS], [f64; N_GAUSS], f64), KernelError> {
     let mut fs = [Matrix3::identity(); N_GAUSS];
     let mut jm1 = [0.0; N_GAUSS];
     let mut theta_m1 = 0.0;
@@ -259,7 +241,49 @@ pub fn hex8_kernel(
         jm1[g] = d;
         fs[g] = h + Matrix3::identity();
     }
-    theta_m1 /= geom.volume;
+    Ok((fs, jm1, theta_m1 / geom.volume))
+}
+
+/// Evaluates one hexahedron: energy, internal force and (optionally) tangent.
+///
+/// `u` are the nodal displacements, `history_old`/`history_new` the material
+/// history of the eight Gauss points (`8 × material.history_len()` each).
+#[allow(clippy::too_many_arguments)]
+pub fn hex8_kernel(
+    geom: &ElementGeometry,
+    u: &[[f64; 3]; 8],
+    material: &dyn Material,
+    formulation: Formulation,
+    step: TimeStep,
+    history_old: &[f64],
+    history_new: &mut [f64],
+    want: Want,
+    out: &mut ElementOutput,
+) -> Result<(), KernelError> {
+    if want == Want::Residual {
+        return hex8_residual(
+            geom,
+            u,
+            material,
+            formulation,
+            step,
+            history_old,
+            history_new,
+            out,
+        );
+    }
+    let hl = material.history_len();
+    let small = material.kinematics() == Kinematics::Small;
+    let vol = material.volumetric();
+    let mixed = formulation == Formulation::MeanDilatation;
+    out.energy = 0.0;
+    out.force = [0.0; 24];
+    if want == Want::Tangent {
+        out.stiffness = [0.0; 576];
+    }
+
+    // Pass 1: deformation gradients and the element volume ratio θ.
+    let (fs, jm1, theta_m1) = deformation(geom, u, small)?;
     out.theta = 1.0 + theta_m1;
     let (u_bar, p_bar, k_bar) = vol.eval_jm1(theta_m1);
     if mixed {
@@ -312,57 +336,45 @@ pub fn hex8_kernel(
             return Err(KernelError::NonFinite);
         }
         let fb = if small { Matrix3::identity() } else { *f };
-        let mut bs = [[[0.0; 3]; 6]; 8];
+        // Bₐ (6 × 3) of each node: δE = Σₐ Bₐ δuₐ.
+        let mut bs = [nalgebra::Matrix6x3::<f64>::zeros(); 8];
         for a in 0..8 {
-            bs[a] = b_matrix(&fb, &geom.grad[g][a]);
-            for k in 0..3 {
-                let mut fa = 0.0;
-                let mut ga = 0.0;
-                for r in 0..6 {
-                    fa += bs[a][r][k] * stress[r];
-                    ga += bs[a][r][k] * jci[r];
+            let ba = b_matrix(&fb, &geom.grad[g][a]);
+            for r in 0..6 {
+                for k in 0..3 {
+                    bs[a][(r, k)] = ba[r][k];
                 }
-                out.force[3 * a + k] += fa * dv;
-                gvec[3 * a + k] += ga * dv;
+            }
+            let fa = bs[a].tr_mul(&stress) * dv;
+            let ga = bs[a].tr_mul(&jci) * dv;
+            for k in 0..3 {
+                out.force[3 * a + k] += fa[k];
+                gvec[3 * a + k] += ga[k];
             }
         }
         if want == Want::Tangent {
+            let d = tangent * dv;
             let s_mat = tensor::from_voigt_stress(&stress);
+            let mut sg = [nalgebra::Vector3::<f64>::zeros(); 8];
             for b in 0..8 {
-                // DB_b = D · B_b (6×3)
-                let mut db = [[0.0; 3]; 6];
-                for r in 0..6 {
-                    for k in 0..3 {
-                        let mut s = 0.0;
-                        for q in 0..6 {
-                            s += tangent[(r, q)] * bs[b][q][k];
-                        }
-                        db[r][k] = s * dv;
-                    }
-                }
-                let gb = geom.grad[g][b];
-                let sgb = if small {
-                    [0.0; 3]
-                } else {
-                    (s_mat * nalgebra::Vector3::from(gb)).into()
-                };
+                sg[b] = s_mat * nalgebra::Vector3::from(geom.grad[g][b]) * dv;
+            }
+            for b in 0..8 {
+                let db = d * bs[b];
                 for a in 0..=b {
-                    let geo = if small {
-                        0.0
-                    } else {
-                        let ga = geom.grad[g][a];
-                        (ga[0] * sgb[0] + ga[1] * sgb[1] + ga[2] * sgb[2]) * dv
-                    };
+                    let mut kab = bs[a].tr_mul(&db);
+                    if !small {
+                        let ga = nalgebra::Vector3::from(geom.grad[g][a]);
+                        let geo = ga.dot(&sg[b]);
+                        for i in 0..3 {
+                            kab[(i, i)] += geo;
+                        }
+                    }
                     for i in 0..3 {
                         let row = (3 * a + i) * 24 + 3 * b;
                         for k in 0..3 {
-                            let mut s = 0.0;
-                            for r in 0..6 {
-                                s += bs[a][r][i] * db[r][k];
-                            }
-                            out.stiffness[row + k] += s;
+                            out.stiffness[row + k] += kab[(i, k)];
                         }
-                        out.stiffness[row + i] += geo;
                     }
                 }
             }
@@ -390,6 +402,86 @@ pub fn hex8_kernel(
     Ok(())
 }
 
+/// The residual path of [`hex8_kernel`]: energy and internal force only
+/// (`out.stiffness` untouched), with the stress of
+/// [`Material::isochoric_stress`] and the first Piola-Kirchhoff form
+/// **f**ₐ = Σ_g (**F** **S**_iso + p cof **F**) ∇Nₐ dV_g (finite strain;
+/// p J **C**⁻¹ pulled forward is p cof **F**, so no inverse is needed), or
+/// **f**ₐ = Σ_g **σ** ∇Nₐ dV_g (small strain). The same numbers as the
+/// tangent path to rounding (`tests/element_tangents.rs` checks it).
+#[allow(clippy::too_many_arguments)]
+fn hex8_residual(
+    geom: &ElementGeometry,
+    u: &[[f64; 3]; 8],
+    material: &dyn Material,
+    formulation: Formulation,
+    step: TimeStep,
+    history_old: &[f64],
+    history_new: &mut [f64],
+    out: &mut ElementOutput,
+) -> Result<(), KernelError> {
+    let hl = material.history_len();
+    let small = material.kinematics() == Kinematics::Small;
+    let vol = material.volumetric();
+    let mixed = formulation == Formulation::MeanDilatation;
+    out.energy = 0.0;
+    out.force = [0.0; 24];
+    let (fs, jm1, theta_m1) = deformation(geom, u, small)?;
+    out.theta = 1.0 + theta_m1;
+    let (u_bar, p_bar, _) = vol.eval_jm1(theta_m1);
+    if mixed {
+        out.energy += geom.volume * u_bar;
+    }
+    for g in 0..N_GAUSS {
+        let f = &fs[g];
+        let dv = geom.dv[g];
+        let (e_iso, s_iso) = material.isochoric_stress(
+            f,
+            step,
+            &history_old[g * hl..(g + 1) * hl],
+            &mut history_new[g * hl..(g + 1) * hl],
+        );
+        out.energy += e_iso * dv;
+        let p = if mixed {
+            p_bar
+        } else {
+            let (ug, pg, _) = vol.eval_jm1(jm1[g]);
+            out.energy += ug * dv;
+            pg
+        };
+        let s = tensor::from_voigt_stress(&s_iso);
+        // first Piola-Kirchhoff stress (or Cauchy for small strain)
+        let pk = if small {
+            s + Matrix3::identity() * p
+        } else {
+            let cof = Matrix3::new(
+                f[(1, 1)] * f[(2, 2)] - f[(1, 2)] * f[(2, 1)],
+                f[(1, 2)] * f[(2, 0)] - f[(1, 0)] * f[(2, 2)],
+                f[(1, 0)] * f[(2, 1)] - f[(1, 1)] * f[(2, 0)],
+                f[(0, 2)] * f[(2, 1)] - f[(0, 1)] * f[(2, 2)],
+                f[(0, 0)] * f[(2, 2)] - f[(0, 2)] * f[(2, 0)],
+                f[(0, 1)] * f[(2, 0)] - f[(0, 0)] * f[(2, 1)],
+                f[(0, 1)] * f[(1, 2)] - f[(0, 2)] * f[(1, 1)],
+                f[(0, 2)] * f[(1, 0)] - f[(0, 0)] * f[(1, 2)],
+                f[(0, 0)] * f[(1, 1)] - f[(0, 1)] * f[(1, 0)],
+            );
+            f * s + cof * p
+        };
+        if !pk.iter().all(|v| v.is_finite()) {
+            return Err(KernelError::NonFinite);
+        }
+        let pk = pk * dv;
+        for a in 0..8 {
+            let ga = geom.grad[g][a];
+            for i in 0..3 {
+                out.force[3 * a + i] +=
+                    pk[(i, 0)] * ga[0] + pk[(i, 1)] * ga[1] + pk[(i, 2)] * ga[2];
+            }
+        }
+    }
+    Ok(())
+}
+
 /// Per-Gauss-point Cauchy stress and J for post-processing.
 pub fn gauss_point_cauchy(
     geom: &ElementGeometry,
@@ -403,17 +495,28 @@ pub fn gauss_point_cauchy(
     let small = material.kinematics() == Kinematics::Small;
     let vol = material.volumetric();
     let mut theta_m1 = 0.0;
+    let mut hs = [Matrix3::zeros(); N_GAUSS];
+    let mut jm1s = [0.0; N_GAUSS];
     for g in 0..N_GAUSS {
-        theta_m1 += volume_change(&geom.displacement_gradient(g, u), small) * geom.dv[g];
+        hs[g] = geom.displacement_gradient(g, u);
+        jm1s[g] = volume_change(&hs[g], small);
+        theta_m1 += jm1s[g] * geom.dv[g];
     }
     theta_m1 /= geom.volume;
-    let mut scratch = vec![0.0; hl];
+    let mut stack = [0.0; 64];
+    let mut heap = vec![];
+    let scratch: &mut [f64] = if hl <= stack.len() {
+        &mut stack[..hl]
+    } else {
+        heap.resize(hl, 0.0);
+        &mut heap
+    };
     let mut out = [(1.0, Matrix3::zeros()); N_GAUSS];
     for (g, o) in out.iter_mut().enumerate() {
-        let h = geom.displacement_gradient(g, u);
-        let f = h + Matrix3::identity();
-        let iso = material.isochoric(&f, step, &history_old[g * hl..(g + 1) * hl], &mut scratch);
-        let jm1 = volume_change(&h, small);
+        let f = hs[g] + Matrix3::identity();
+        let (_, iso_stress) =
+            material.isochoric_stress(&f, step, &history_old[g * hl..(g + 1) * hl], scratch);
+        let jm1 = jm1s[g];
         let j = 1.0 + jm1;
         let p = if formulation == Formulation::MeanDilatation {
             vol.eval_jm1(theta_m1).1
@@ -421,10 +524,10 @@ pub fn gauss_point_cauchy(
             vol.eval_jm1(jm1).1
         };
         if small {
-            let s: Vector6<f64> = iso.stress + tensor::identity_voigt() * p;
+            let s: Vector6<f64> = iso_stress + tensor::identity_voigt() * p;
             *o = (j, tensor::from_voigt_stress(&s));
         } else {
-            let sigma_iso = tensor::cauchy_from_pk2(&f, &iso.stress);
+            let sigma_iso = tensor::cauchy_from_pk2(&f, &iso_stress);
             *o = (j, sigma_iso + Matrix3::identity() * p);
         }
     }

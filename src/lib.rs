@@ -33,10 +33,12 @@ pub mod loading;
 pub mod material;
 pub mod mesh;
 pub mod model;
+pub mod model_exchange;
 pub mod package;
 pub mod problem;
 pub mod rigid;
 pub mod solver;
+pub mod study;
 pub mod view;
 pub mod vtu;
 

@@ -37,6 +37,17 @@ pub enum Factorization {
     Lu,
 }
 
+/// A copy of the numbers of a factorisation (for snapshots of the solver's
+/// algorithmic state: a quasi-Newton solver keeps a factorisation across
+/// increments, and a restored model must continue with the same one).
+#[derive(Debug, Clone)]
+pub enum FactorCopy {
+    /// The values of the Cholesky factor L in the symbolic layout.
+    Cholesky(Vec<f64>),
+    /// A numeric LU factorisation.
+    Lu(Box<NumericLu<usize, f64>>),
+}
+
 /// A reusable sparse direct solver over a fixed compressed-column pattern
 /// that stores both triangles.
 pub struct SparseSolver {
@@ -163,6 +174,64 @@ impl SparseSolver {
     /// The factorisation in use after the last [`SparseSolver::factorize`].
     pub fn current(&self) -> Option<Factorization> {
         self.current
+    }
+
+    /// A copy of the current factorisation's numbers (`None` before the first
+    /// successful factorisation).
+    pub fn factor_copy(&self) -> Option<FactorCopy> {
+        match self.current? {
+            Factorization::Cholesky => self
+                .llt
+                .as_ref()
+                .map(|(_, l)| FactorCopy::Cholesky(l.clone())),
+            Factorization::Lu => self
+                .lu
+                .as_ref()
+                .map(|(_, n)| FactorCopy::Lu(Box::new(n.clone()))),
+        }
+    }
+
+    /// [`SparseSolver::factor_copy`] into `dst`, reusing its storage when it
+    /// already holds a Cholesky factor of this pattern.
+    pub fn copy_factor_into(&self, dst: &mut Option<FactorCopy>) {
+        match (self.current, &mut *dst, &self.llt) {
+            (Some(Factorization::Cholesky), Some(FactorCopy::Cholesky(v)), Some((_, l)))
+                if v.len() == l.len() =>
+            {
+                v.copy_from_slice(l)
+            }
+            _ => *dst = self.factor_copy(),
+        }
+    }
+
+    /// Reinstates a factorisation copied by [`SparseSolver::factor_copy`] from
+    /// a solver of the same pattern (`None`: no factorisation).
+    pub fn set_factor(&mut self, f: Option<&FactorCopy>) -> Result<()> {
+        self.current = None;
+        match f {
+            None => {}
+            Some(FactorCopy::Cholesky(v)) => {
+                let (_, l) = self.llt.as_mut().ok_or_else(|| {
+                    Error::LinearSolver("a Cholesky factor for an unsymmetric solver".into())
+                })?;
+                if l.len() != v.len() {
+                    return Err(Error::LinearSolver(
+                        "a Cholesky factor of another pattern".into(),
+                    ));
+                }
+                l.copy_from_slice(v);
+                self.current = Some(Factorization::Cholesky);
+            }
+            Some(FactorCopy::Lu(n)) => {
+                if self.lu.is_none() {
+                    self.init_lu()?;
+                }
+                let (_, num) = self.lu.as_mut().expect("LU analysed");
+                num.clone_from(n.as_ref());
+                self.current = Some(Factorization::Lu);
+            }
+        }
+        Ok(())
     }
 
     /// Numeric factorisation of the matrix with the given values (in pattern order).

@@ -42,7 +42,7 @@ use crate::problem::{
     Anchor, BodyForce, Configuration, Curve, Dirichlet, Interaction, Problem, Spring, SpringKind,
 };
 use crate::rigid::RigidBody;
-use crate::solver::{Solver, SolverSettings};
+use crate::solver::{Solver, SolverMemory, SolverSettings};
 use crate::view::{line_of_sight, Cords, Obstacle, ObstacleKind};
 use nalgebra::{Vector2, Vector3};
 use serde::{Deserialize, Serialize};
@@ -244,12 +244,45 @@ impl Grid {
     }
 }
 
+/// Haptic-rate stepping: between full nonlinear solves, a step whose load
+/// is close to that of the last full solve is taken as the linearisation
+/// about that equilibrium, **u** = **u**ᵣ + (∂**u**/∂F)(F − Fᵣ), with
+/// ∂**u**/∂F from the finite-element tangent at the equilibrium
+/// ([`Solver::linear_response`]); every `max_steps`-th step, or when the
+/// load has moved further than `max_force_change_n` from Fᵣ, the step is
+/// solved in full (a correction from the linearised state, so errors do not
+/// accumulate). The outputs of a linearised step are the first-order
+/// expansion of the outputs at Fᵣ as well (their derivatives along
+/// ∂**u**/∂F, as in [`Model::output_derivatives`]), so such a step costs
+/// O(dofs), no element loop; Boolean outputs keep their values at Fᵣ. Elastic materials only: a viscoelastic model is always
+/// solved in full, its history depending on the path. Off by default
+/// (`max_steps` = 0); `larynx bench` measures the latency and the error.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+pub struct LinearisedStepping {
+    /// Most consecutive linearised steps between full solves (0 = off).
+    pub max_steps: usize,
+    /// Largest |F − Fᵣ| (N) a linearised step may take.
+    pub max_force_change_n: f64,
+}
+
+/// The equilibrium a linearised step expands about (part of the state).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub(crate) struct Linearisation {
+    force: f64,
+    u: Vec<f64>,
+    du_df: Vec<f64>,
+    /// The outputs of the equilibrium and their derivatives ∂/∂F.
+    outputs: Outputs,
+    d_outputs: Outputs,
+    steps: usize,
+}
+
 /// The laryngoscopy model.
 pub struct Model {
     patient: Patient,
     params: ModelParameters,
-    solver: Solver,
-    state: State,
+    pub(crate) solver: Solver,
+    pub(crate) state: State,
     grid: Grid,
     incisor: [f64; 2],
     load_ids: [usize; 2],
@@ -258,6 +291,7 @@ pub struct Model {
     contacts: Vec<ArcContact>,
     blade_tip: Point,
     outputs: Outputs,
+    linearised: LinearisedStepping,
 }
 
 /// The mutable part of a model: everything a snapshot must hold
@@ -266,18 +300,29 @@ pub struct Model {
 pub struct Snapshot {
     state: State,
     outputs: Outputs,
+    /// The solver's algorithmic memory (predictor, kept factorisation), so
+    /// that a restored model continues bit for bit as the original.
+    #[serde(default)]
+    memory: SolverMemory,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-struct State {
-    time: f64,
+pub(crate) struct State {
+    pub(crate) time: f64,
     /// Convergence scales of the solver (for an exact restore).
-    scales: (f64, f64),
+    pub(crate) scales: (f64, f64),
     /// Start of the last step (its Δt enters the viscoelastic tangent).
-    step_start: f64,
-    force: f64,
-    u: Vec<f64>,
-    history: Vec<f64>,
+    pub(crate) step_start: f64,
+    pub(crate) force: f64,
+    pub(crate) u: Vec<f64>,
+    pub(crate) history: Vec<f64>,
+    /// The solver's secant predictor at this state (the kept factorisation
+    /// is copied only by [`Model::snapshot`]).
+    #[serde(default)]
+    pub(crate) predictor: Option<(Vec<f64>, f64)>,
+    /// The equilibrium of the last full solve, when linearised stepping is on.
+    #[serde(default)]
+    pub(crate) linearisation: Option<Linearisation>,
 }
 
 impl std::fmt::Debug for Model {
@@ -468,7 +513,7 @@ impl Model {
         let blade_tip = p3(patient.arc_point(bl.end_deg, bl.radius_m));
         let settings = SolverSettings {
             residual_tolerance: 1e-8,
-            ..SolverSettings::default()
+            ..SolverSettings::quasi_newton()
         };
         let mut solver = Solver::new(problem, settings)?;
         // zero load to start
@@ -487,6 +532,8 @@ impl Model {
             force: 0.0,
             u: solver.u.clone(),
             history: solver.history().to_vec(),
+            predictor: solver.memory_predictor(),
+            linearisation: None,
         };
         let mut m = Self {
             patient,
@@ -501,9 +548,119 @@ impl Model {
             contacts,
             blade_tip,
             outputs: Outputs::default(),
+            linearised: LinearisedStepping::default(),
         };
         m.outputs = m.compute_outputs(0, true)?;
         Ok(m)
+    }
+
+    /// Turns haptic-rate linearised stepping on or off (see
+    /// [`LinearisedStepping`]); takes effect from the next full solve.
+    pub fn set_linearised_stepping(&mut self, l: LinearisedStepping) -> Result<()> {
+        check_range(
+            "linearised_max_force_change",
+            l.max_force_change_n,
+            0.0,
+            1e4,
+            (true, true),
+        )?;
+        self.linearised = l;
+        if l.max_steps == 0 {
+            self.state.linearisation = None;
+        }
+        Ok(())
+    }
+
+    /// Replaces the nonlinear solver's settings (tolerances, full Newton or
+    /// quasi-Newton; the model's default is [`SolverSettings::quasi_newton`]
+    /// with a relative residual tolerance of 1e-8).
+    pub fn set_solver_settings(&mut self, settings: SolverSettings) {
+        self.solver.settings = settings;
+    }
+
+    /// The nonlinear solver's cumulative counters (tangent and residual
+    /// assemblies, iterations, cuts).
+    pub fn solver_stats(&self) -> crate::solver::SolverStats {
+        self.solver.stats
+    }
+
+    /// The nonlinear solver's settings.
+    pub fn solver_settings(&self) -> SolverSettings {
+        self.solver.settings
+    }
+
+    /// The linearised-stepping settings.
+    pub fn linearised_stepping(&self) -> LinearisedStepping {
+        self.linearised
+    }
+
+    /// ∂**f**_ext/∂F on all dofs: the two face loads act on the blade angle.
+    fn load_derivative(&self) -> Result<Vec<f64>> {
+        let off = 3 * self.grid_nodes();
+        let body = RigidBody::new("blade", p3(self.patient.blade.pivot_m), vec![Vector3::y()])?;
+        let theta = self.blade_angle();
+        let mut df = vec![0.0; self.state.u.len()];
+        for k in 0..2 {
+            let p = body.point(&[theta], &self.load_points[k]);
+            let dir = body.direction(&[theta], &(self.load_dirs[k] * 0.5));
+            df[off] += p.jac[0].dot(&dir.x);
+        }
+        Ok(df)
+    }
+
+    /// Whether linearised stepping applies to this model (on, elastic).
+    fn linearising(&self) -> bool {
+        self.linearised.max_steps > 0 && self.params.material != MaterialKind::Viscoelastic
+    }
+
+    /// A linearised step to (t_end, force_end) if it is allowed; `None` when
+    /// the step must be solved in full.
+    fn linearised_step(&mut self, t_end: f64, force_end: f64) -> Result<Option<()>> {
+        if !self.linearising() {
+            return Ok(None);
+        }
+        let Some(lin) = &self.state.linearisation else {
+            return Ok(None);
+        };
+        let df = force_end - lin.force;
+        if lin.steps >= self.linearised.max_steps || df.abs() > self.linearised.max_force_change_n {
+            return Ok(None);
+        }
+        let mut lin = self.state.linearisation.take().expect("checked above");
+        for ((u, a), b) in self.state.u.iter_mut().zip(&lin.u).zip(&lin.du_df) {
+            *u = a + b * df;
+        }
+        if let Err(e) = self
+            .solver
+            .set_state(t_end, &self.state.u, &self.state.history)
+        {
+            self.state.linearisation = Some(lin);
+            return Err(e);
+        }
+        lin.steps += 1;
+        self.state.step_start = self.state.time;
+        self.state.time = t_end;
+        self.state.force = force_end;
+        // the outputs to first order as well (no element loop)
+        let (o, d) = (lin.outputs, lin.d_outputs);
+        let x = |a: f64, b: f64| a + b * df;
+        self.outputs = Outputs {
+            time_s: t_end,
+            blade_force_n: force_end,
+            view_m: x(o.view_m, d.view_m),
+            view_beyond_cords: o.view_beyond_cords,
+            blade_angle_rad: x(o.blade_angle_rad, d.blade_angle_rad),
+            blade_tip_displacement_m: x(o.blade_tip_displacement_m, d.blade_tip_displacement_m),
+            tongue_max_displacement_m: x(o.tongue_max_displacement_m, d.tongue_max_displacement_m),
+            contact_force_n: x(o.contact_force_n, d.contact_force_n),
+            max_von_mises_pa: x(o.max_von_mises_pa, d.max_von_mises_pa),
+            volume_ratio: x(o.volume_ratio, d.volume_ratio),
+            max_penetration_m: x(o.max_penetration_m, d.max_penetration_m).max(0.0),
+            newton_iterations: 0,
+            converged: true,
+        };
+        self.state.linearisation = Some(lin);
+        Ok(Some(()))
     }
 
     fn set_load(
@@ -572,6 +729,7 @@ impl Model {
         Snapshot {
             state: self.state.clone(),
             outputs: self.outputs,
+            memory: self.solver.memory(),
         }
     }
 
@@ -583,23 +741,19 @@ impl Model {
     /// **u**, are differentiated along it by central differences (step
     /// 1e-3 N). Integer and Boolean outputs get zero.
     pub fn output_derivatives(&mut self) -> Result<Outputs> {
-        let nn = self.grid_nodes();
-        let off = 3 * nn;
-        // ∂R/∂F: the two face loads act on the blade angle only
-        let body = RigidBody::new("blade", p3(self.patient.blade.pivot_m), vec![Vector3::y()])?;
-        let theta = self.blade_angle();
-        let mut df = vec![0.0; self.state.u.len()];
-        for k in 0..2 {
-            let p = body.point(&[theta], &self.load_points[k]);
-            let dir = body.direction(&[theta], &(self.load_dirs[k] * 0.5));
-            df[off] += p.jac[0].dot(&dir.x);
-        }
+        let df = self.load_derivative()?;
         let dt = (self.state.time - self.state.step_start).max(0.0);
         let du = self.solver.linear_response(dt, &df)?;
+        self.outputs_along(&du)
+    }
+
+    /// Derivatives of the continuous outputs along a displacement
+    /// sensitivity ∂**u**/∂F (central differences, step 1e-3 N).
+    fn outputs_along(&mut self, du: &[f64]) -> Result<Outputs> {
         let h = 1e-3;
         let base = self.state.clone();
         let eval = |m: &mut Self, s: f64| -> Result<Outputs> {
-            let u: Vec<f64> = base.u.iter().zip(&du).map(|(a, b)| a + s * h * b).collect();
+            let u: Vec<f64> = base.u.iter().zip(du).map(|(a, b)| a + s * h * b).collect();
             m.solver.set_state(base.time, &u, &base.history)?;
             m.state.u = u;
             m.compute_outputs(0, true)
@@ -659,6 +813,8 @@ impl Model {
     pub fn restore(&mut self, snap: &Snapshot) -> Result<()> {
         self.solver
             .set_state(snap.state.time, &snap.state.u, &snap.state.history)?;
+        self.solver.set_convergence_scales(snap.state.scales);
+        self.solver.set_memory(&snap.memory)?;
         self.state = snap.state.clone();
         self.outputs = snap.outputs;
         Ok(())
@@ -676,15 +832,24 @@ impl Model {
                 format!("a finite time ≥ {}", self.state.time),
             ));
         }
+        if self.linearised_step(t_end, force_end)?.is_some() {
+            return Ok(&self.outputs);
+        }
         let (t0, f0) = (self.state.time, self.state.force);
         let (ids, dirs, pts) = (self.load_ids, self.load_dirs, self.load_points);
         let s = &mut self.solver;
         Self::set_load(s, ids, dirs, pts, (t0, f0), (t_end, force_end));
+        // a transaction: on failure the solver's memory (kept
+        // factorisation, predictor) is put back with the state, so that the
+        // model continues exactly as if the step had not been tried
+        s.checkpoint();
         let (iters, u, h) = match s.advance(t_end) {
             Ok(rep) => (rep.iterations(), s.u.clone(), s.history().to_vec()),
             Err(e) => {
                 s.set_state(t0, &self.state.u, &self.state.history)?;
                 s.set_convergence_scales(self.state.scales);
+                s.rollback()?;
+                s.set_predictor(self.state.predictor.clone())?;
                 return Err(e);
             }
         };
@@ -697,16 +862,39 @@ impl Model {
                 force: force_end,
                 u,
                 history: h,
+                predictor: s.memory_predictor(),
+                linearisation: None,
             },
         );
         match self.compute_outputs(iters, true) {
             Ok(o) => {
                 self.outputs = o;
+                self.solver.commit();
+                if self.linearising() {
+                    // the expansion point of the next linearised steps; a
+                    // failure here only means the next step is solved in full
+                    let dt = (t_end - t0).max(0.0);
+                    self.state.linearisation = None;
+                    let lin = self
+                        .load_derivative()
+                        .and_then(|df| self.solver.linear_response_reform(dt, &df))
+                        .and_then(|du_df| Ok((self.outputs_along(&du_df)?, du_df)));
+                    self.state.linearisation = lin.ok().map(|(d_outputs, du_df)| Linearisation {
+                        force: force_end,
+                        u: self.state.u.clone(),
+                        du_df,
+                        outputs: self.outputs,
+                        d_outputs,
+                        steps: 0,
+                    });
+                }
                 Ok(&self.outputs)
             }
             Err(e) => {
                 self.solver.set_state(old.time, &old.u, &old.history)?;
                 self.solver.set_convergence_scales(old.scales);
+                self.solver.rollback()?;
+                self.solver.set_predictor(old.predictor.clone())?;
                 self.state = old;
                 Err(e)
             }

@@ -10,11 +10,20 @@
 //! * `resources/patient.json`: the embedded default patient.
 //!
 //! Next to the archive it writes the FMI cross-check files
-//! `<name>_in.csv` (time, blade_force: the 35 N paper curve sampled at 1 s),
-//! `<name>_ref.csv` (the outputs of an in-process library run with that
-//! input, with the FMU's input semantics: the value set at communication
-//! point t is the load reached at the end of the step from t) and
-//! `<name>_ref.opt`.
+//! `<name>_in.csv`, `<name>_ref.csv` and `<name>_ref.opt` (StartTime,
+//! StopTime, StepSize of the default experiment, RelTol). The cross-check
+//! convention simulates the FMU with its start values and the input file,
+//! and with the start values the FMU runs the built-in load curve
+//! (`use_builtin_load_curve = true`, `peak_force = 35`) and ignores the
+//! input. So that the files agree whichever way the master reads them, the
+//! input is the same load seen through the FMU's input semantics (the value
+//! set at communication point t_k is the load reached at the end of the step
+//! from t_k): `<name>_in.csv` holds at t_k the built-in curve's load at
+//! t_{k+1}, 35 N × f(t_k + 1 s) ([`cross_check_input`]), and `<name>_ref.csv`
+//! the outputs of an in-process library run ([`reference_run`]), which are
+//! the paper's easy case at 35 N. With the start values (input ignored) and
+//! with `use_builtin_load_curve = false` (input used) the FMU reproduces
+//! `<name>_ref.csv` (`tests/fmu/test_fmu.py`).
 
 use crate::anatomy::Patient;
 use crate::error::{Error, Result};
@@ -131,21 +140,57 @@ pub fn documentation_html() -> String {
 <style>body{{font-family:sans-serif;max-width:70em;margin:auto}} table{{border-collapse:collapse}} td,th{{border:1px solid #999;padding:2px 6px;font-size:90%}}</style>
 </head>
 <body>
-<h1>{id} — FMI 2.0 Co-Simulation</h1>
+<h1>{id} — FMI 2.0 Co-Simulation and Model Exchange</h1>
 <p>{desc}.</p>
-<p>GUID <code>{guid}</code>, version {version}. Co-Simulation only (Model Exchange is
-not provided). Default experiment: {t0} to {t1} s, communication step {h} s.</p>
+<p>GUID <code>{guid}</code>, version {version}. Both interfaces, with the same
+model identifier. Default experiment: {t0} to {t1} s, communication step {h} s.</p>
 <h2>What the model is</h2>
 <p>A quasi-static, finite-strain finite-element model (trilinear hexahedra, Q1/P0
 mean dilatation) of a nearly incompressible tongue, compressed by a rigid
 laryngoscope blade hinged near the hyoid, after Rodrigues, Gillies and Charters.
-At each communication point the model solves the equilibrium for the blade load
-(input <code>blade_force</code>, or the paper's load curve scaled to
-<code>peak_force</code> when <code>use_builtin_load_curve</code> is true). Within a
+At each communication point the model solves the equilibrium for the blade load:
+the paper's load curve scaled to <code>peak_force</code> while
+<code>use_builtin_load_curve</code> is true, or the input <code>blade_force</code>
+when it is false.</p>
+<p><b>Start values: the paper's easy case.</b> <code>use_builtin_load_curve</code>
+starts true and <code>peak_force</code> at 35 N, so a run with no input connected
+(for instance <code>fmpy simulate Laryngoscopy.fmu</code>, the default experiment
+0 to 17 s) reproduces the paper's 17-s manoeuvre, peak at 11 s. The input
+<code>blade_force</code> is then ignored: <b>a master that drives
+<code>blade_force</code> must set <code>use_builtin_load_curve</code> = false</b>
+(before the end of initialisation).</p>
+<p>Within a
 communication step the load varies linearly from its previous value to the
-value set at the start of the step; the solver sub-steps internally. A step that
-cannot converge returns fmi2Discard and keeps the state of the last
-communication point, so that a master can retry with a smaller step.</p>
+value set at the start of the step; the solver sub-steps internally, halving
+the load increment at most <code>max_increment_halvings</code> times in
+succession (default 12). A step that cannot converge returns fmi2Discard
+(always logged, with the reason) and keeps the state of the last
+communication point, so that a master can roll back and retry with smaller
+steps.</p>
+<h2>Model Exchange</h2>
+<p>The continuous states are the viscoelastic internal variables: with the
+Simo (1987) model's per-Gauss-point history <b>H</b> and the instantaneous
+isochoric stress <b>S</b><sub>0</sub>, <b>Q</b> = <b>S</b><sub>0</sub> &minus;
+<b>H</b> obeys d<b>Q</b>/dt = (<b>S</b><sub>0</sub>(u) &minus; <b>Q</b>)/&tau;
+and the isochoric stress is <b>S</b><sub>0</sub> &minus; g <b>Q</b>
+(g = 1 &minus; g&infin;); u is the quasi-static equilibrium of the current load
+and states, solved inside the FMU at every evaluation. FMI 2.0 fixes the number
+of states, and CVode's dense Jacobian needs one evaluation per state, so the FMU
+uses a documented reduced set of fixed size: one <b>Q</b> (6 Voigt components,
+Pa, <code>q[z].xx</code> &hellip; <code>q[z].xz</code>) per zone z of a 7 &times;
+8 &times; 10 division of the tongue's parametric block (at refinement 1: the upper
+and lower half in depth of each brick; 3360 states, whatever
+<code>material</code> and <code>mesh_refinement</code>), driven by the zone's
+mean <b>S</b><sub>0</sub>. Nominal value 1000 Pa. The elastic materials (1, 2)
+have no active states: the states exist, stay 0 and their derivatives are 0.
+There are no event indicators and no time events. Against Co-Simulation (easy
+case, built-in 35 N curve, &tau; = 11 s) the view deviates by at most 0.12 mm,
+0.7 % of its largest magnitude; one state per brick (1680) would give 1.3 %.
+The discrete outputs (<code>newton_iterations</code>, <code>converged</code>,
+<code>view_beyond_cords</code>) report the current equilibrium in Model
+Exchange. <code>providesDirectionalDerivative</code> is false for Model Exchange
+(no derivatives of the state derivatives); <code>fmi2GetDirectionalDerivative</code>
+of the outputs with respect to <code>blade_force</code> works in both.</p>
 <h2>Units</h2>
 <p>All values crossing the FMI API are in SI units (m, rad, N, Pa, s). Display
 units are hints only: cm for lengths, deg for angles, kPa for stresses and
@@ -179,33 +224,35 @@ a relative <code>patient_file</code> is resolved against the resources folder.</
     )
 }
 
-/// The cross-check input: (time, blade_force) of the 35 N paper curve at 1 s.
+/// The cross-check input: (t_k, blade_force) at the communication points
+/// t_k = k h of the default experiment, the value being the load the FMU's
+/// built-in curve reaches at the end of the step from t_k,
+/// 35 N × f(t_k + h) (0 from the end of the manoeuvre on): with
+/// `use_builtin_load_curve = false` this input gives the run of the start
+/// values, the paper's easy case.
 pub fn cross_check_input() -> Result<Vec<(f64, f64)>> {
-    let curve = crate::loading::paper_curve(CROSS_CHECK_PEAK_N, 1)?;
-    let n = DEFAULT_EXPERIMENT.stop_time as usize;
+    let h = DEFAULT_EXPERIMENT.step_size;
+    let t0 = DEFAULT_EXPERIMENT.start_time;
+    let n = ((DEFAULT_EXPERIMENT.stop_time - t0) / h).round() as usize;
     Ok((0..=n)
         .map(|k| {
-            let t = k as f64;
-            (t, curve.eval(t))
+            let t = t0 + k as f64 * h;
+            let t_end = t0 + (k + 1) as f64 * h;
+            (t, CROSS_CHECK_PEAK_N * crate::loading::paper_shape(t_end))
         })
         .collect())
 }
 
 /// The outputs of the reference run: default patient and parameters; the
-/// value of the input at communication point t_k is reached at t_{k+1}.
-/// Like the FMU, the model's clock starts at the first communication point
-/// with a non-zero load (before it, the model is unloaded and unchanged).
+/// value of the input at communication point t_k is reached at t_{k+1}
+/// (the model's time is the communication time minus the first one; steps
+/// at zero load are solved like any other).
 pub fn reference_run(input: &[(f64, f64)]) -> Result<Vec<Outputs>> {
     let mut model = Model::new(Patient::default(), ModelParameters::default())?;
     let mut out = vec![*model.outputs()];
-    let mut offset = input.first().map_or(0.0, |p| p.0);
+    let offset = input.first().map_or(0.0, |p| p.0);
     for w in input.windows(2) {
-        if crate::fmi2::instance::is_idle(&model, w[0].1) {
-            offset = w[1].0;
-            out.push(*model.outputs());
-        } else {
-            out.push(*model.step(w[1].0 - offset, w[0].1)?);
-        }
+        out.push(*model.step(w[1].0 - offset, w[0].1)?);
     }
     Ok(out)
 }

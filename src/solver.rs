@@ -24,11 +24,12 @@
 
 use crate::element::{hex8_kernel, ElementGeometry, ElementOutput, KernelError, Want};
 use crate::error::{Error, Result};
-use crate::linsolve::{Factorization, SparseSolver, Symmetry};
+use crate::linsolve::{FactorCopy, Factorization, SparseSolver, Symmetry};
 use crate::material::TimeStep;
 use crate::mesh::HEX_NODE_COORDS;
 use crate::problem::{Configuration, LocalContribution, Problem, SurfaceLoadKind};
 use nalgebra::{Matrix3, Vector3};
+use serde::{Deserialize, Serialize};
 
 const NONE: u32 = u32::MAX;
 
@@ -57,6 +58,27 @@ pub struct SolverSettings {
     /// (default 0.05): a trust region that keeps a hinged body from swinging
     /// through a contact it has not yet felt.
     pub max_rotation_increment: f64,
+    /// Quasi-Newton: how many BFGS rank-two updates (Matthies and Strang
+    /// 1979) of the last factorised tangent an increment may use before the
+    /// tangent is re-formed. 0 (the default) is the full Newton method, a new
+    /// tangent and factorisation every iteration. With updates, the
+    /// factorisation is also kept from one increment to the next.
+    pub max_updates: usize,
+    /// Quasi-Newton: re-form the tangent after an iteration that reduced the
+    /// residual norm by less than this factor (default 0.5).
+    pub reform_ratio: f64,
+    /// Quasi-Newton: keep the factorisation from one increment to the next
+    /// (default true); false re-forms the tangent at the start of every
+    /// increment and uses BFGS updates within it.
+    pub reuse_across_increments: bool,
+    /// Threads for the element loop of the assembly (default 1). Contiguous
+    /// element ranges, summed in a fixed order, so results are reproducible
+    /// for a given count (not bit-identical across counts).
+    pub threads: usize,
+    /// Start each increment from the secant extrapolation of the last
+    /// converged one, **u**ₙ + (Δtₙ₊₁/Δtₙ)(**u**ₙ − **u**ₙ₋₁) (default false:
+    /// from **u**ₙ).
+    pub extrapolate: bool,
 }
 
 impl Default for SolverSettings {
@@ -71,7 +93,86 @@ impl Default for SolverSettings {
             max_cuts: 12,
             absolute_tolerance: 1e-10,
             max_rotation_increment: 0.05,
+            max_updates: 0,
+            reform_ratio: 0.5,
+            reuse_across_increments: true,
+            threads: 1,
+            extrapolate: false,
         }
+    }
+}
+
+impl SolverSettings {
+    /// The fast preset used by the laryngoscopy model: BFGS updates of a
+    /// factorisation kept across increments (re-formed when convergence
+    /// slows), secant predictor. Same tolerances as the default, so the
+    /// converged states agree with full Newton to within them.
+    pub fn quasi_newton() -> Self {
+        Self {
+            max_updates: 12,
+            reform_ratio: 0.5,
+            // measured on the 17-s laryngoscopy: 81 → 113 iterations with
+            // the secant predictor (contact makes the path bend), so off
+            extrapolate: false,
+            ..Self::default()
+        }
+    }
+}
+
+/// The solver's algorithmic memory between increments: the secant predictor
+/// (displacements at the start of the last increment and its Δt) and the
+/// factorisation a quasi-Newton solver keeps. Part of a model's snapshot, so
+/// that a restored model continues exactly as the original did.
+#[derive(Debug, Clone, Default)]
+pub struct SolverMemory {
+    /// **u** at the start of the last converged increment and its Δt.
+    pub predictor: Option<(Vec<f64>, f64)>,
+    /// The kept factorisation (quasi-Newton only).
+    pub factor: Option<FactorCopy>,
+}
+
+#[derive(Serialize, Deserialize)]
+struct SolverMemoryRepr {
+    predictor: Option<(Vec<f64>, f64)>,
+    /// Cholesky factor values; an LU factorisation is not serialised (the
+    /// deserialised solver re-forms its tangent, converging to the same
+    /// state within the tolerances).
+    cholesky: Option<Vec<f64>>,
+}
+
+impl Serialize for SolverMemory {
+    fn serialize<S: serde::Serializer>(&self, ser: S) -> std::result::Result<S::Ok, S::Error> {
+        SolverMemoryRepr {
+            predictor: self.predictor.clone(),
+            cholesky: match &self.factor {
+                Some(FactorCopy::Cholesky(v)) => Some(v.clone()),
+                _ => None,
+            },
+        }
+        .serialize(ser)
+    }
+}
+
+impl<'de> Deserialize<'de> for SolverMemory {
+    fn deserialize<D: serde::Deserializer<'de>>(de: D) -> std::result::Result<Self, D::Error> {
+        let r = SolverMemoryRepr::deserialize(de)?;
+        Ok(Self {
+            predictor: r.predictor,
+            factor: r.cholesky.map(FactorCopy::Cholesky),
+        })
+    }
+}
+
+impl PartialEq for SolverMemory {
+    fn eq(&self, other: &Self) -> bool {
+        let f = |m: &SolverMemory| match &m.factor {
+            Some(FactorCopy::Cholesky(v)) => Some(v.clone()),
+            Some(FactorCopy::Lu(_)) => Some(vec![f64::NAN]),
+            None => None,
+        };
+        self.predictor == other.predictor
+            && f(self).map(|v| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>())
+                == f(other).map(|v| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>())
     }
 }
 
@@ -161,6 +262,20 @@ pub struct Solver {
     force_scale: f64,
     /// Cumulative counters.
     pub stats: SolverStats,
+    /// Secant predictor: **u** at the start of the last increment, its Δt.
+    predictor: Option<(Vec<f64>, f64)>,
+    /// The linear solver's factorisation is a usable quasi-Newton base.
+    factor_valid: bool,
+    /// BFGS pairs (s, y, 1/yᵀs) of the current increment.
+    bfgs: Vec<(Vec<f64>, Vec<f64>, f64)>,
+    n_updates: usize,
+    rhs_old: Vec<f64>,
+    alpha: Vec<f64>,
+    /// An open transaction: whether the factorisation was a usable base at
+    /// its start, and a copy of it once the transaction re-forms it.
+    checkpoint: Option<(bool, bool)>,
+    backup: Option<FactorCopy>,
+    par_bufs: Vec<ParBuf>,
 }
 
 impl std::fmt::Debug for Solver {
@@ -170,6 +285,78 @@ impl std::fmt::Debug for Solver {
             .field("time", &self.time)
             .field("linear", &self.linear)
             .finish()
+    }
+}
+
+/// One thread's assembly buffers.
+struct ParBuf {
+    fint: Vec<f64>,
+    values: Vec<f64>,
+    eout: ElementOutput,
+}
+
+/// What the element loop reads (shared between assembly threads).
+#[derive(Clone)]
+struct ElementPass<'a> {
+    problem: &'a Problem,
+    geometry: &'a [ElementGeometry],
+    slots: &'a [u32],
+    hist_offsets: &'a [usize],
+    hist_old: &'a [f64],
+    u: &'a [f64],
+    step: TimeStep,
+    want: Want,
+}
+
+impl ElementPass<'_> {
+    /// Elements `range`; `hist_new` and `theta` hold the elements from
+    /// `first` on (the whole arrays for `first` = 0).
+    #[allow(clippy::too_many_arguments)]
+    fn elements(
+        &mut self,
+        range: std::ops::Range<usize>,
+        first: usize,
+        hist_new: &mut [f64],
+        theta: &mut [f64],
+        fint: &mut [f64],
+        values: &mut [f64],
+        eout: &mut ElementOutput,
+    ) -> std::result::Result<(), KernelError> {
+        let p = self.problem;
+        let u = self.u;
+        let base = self.hist_offsets[first];
+        for e in range {
+            let conn = &p.mesh.elements[e];
+            let mat = &*p.materials[p.element_material[e]];
+            let ue = conn.map(|n| [u[3 * n], u[3 * n + 1], u[3 * n + 2]]);
+            let (h0, h1) = (self.hist_offsets[e], self.hist_offsets[e + 1]);
+            hex8_kernel(
+                &self.geometry[e],
+                &ue,
+                mat,
+                p.formulation,
+                self.step,
+                &self.hist_old[h0..h1],
+                &mut hist_new[h0 - base..h1 - base],
+                self.want,
+                eout,
+            )?;
+            theta[e - first] = eout.theta;
+            for a in 0..8 {
+                for i in 0..3 {
+                    fint[3 * conn[a] + i] += eout.force[3 * a + i];
+                }
+            }
+            if self.want == Want::Tangent {
+                let slots = &self.slots[e * 576..(e + 1) * 576];
+                for (k, &s) in slots.iter().enumerate() {
+                    if s != NONE {
+                        values[s as usize] += eout.stiffness[k];
+                    }
+                }
+            }
+        }
+        Ok(())
     }
 }
 
@@ -424,6 +611,15 @@ impl Solver {
             theta: vec![1.0; n_el],
             eout: ElementOutput::default(),
             stats: SolverStats::default(),
+            predictor: None,
+            factor_valid: false,
+            bfgs: vec![],
+            n_updates: 0,
+            rhs_old: vec![0.0; neq],
+            alpha: vec![],
+            checkpoint: None,
+            backup: None,
+            par_bufs: vec![],
             energy_scale: f64::MIN_POSITIVE,
             force_scale: 0.0,
             problem,
@@ -503,6 +699,139 @@ impl Solver {
         Ok(())
     }
 
+    /// The algorithmic memory (predictor, kept factorisation) for a snapshot.
+    pub fn memory(&self) -> SolverMemory {
+        SolverMemory {
+            predictor: self.predictor.clone(),
+            factor: if self.factor_valid {
+                self.linear.factor_copy()
+            } else {
+                None
+            },
+        }
+    }
+
+    /// The secant predictor's memory alone (cheap; see [`Solver::memory`]).
+    pub fn memory_predictor(&self) -> Option<(Vec<f64>, f64)> {
+        self.predictor.clone()
+    }
+
+    /// Replaces the secant predictor's memory alone.
+    pub fn set_predictor(&mut self, p: Option<(Vec<f64>, f64)>) -> Result<()> {
+        if let Some((u, _)) = &p {
+            if u.len() != self.u.len() {
+                return Err(Error::Definition("predictor of the wrong size".into()));
+            }
+        }
+        self.predictor = p;
+        Ok(())
+    }
+
+    /// Reinstates the algorithmic memory of a snapshot (with
+    /// [`Solver::set_state`] this restores the solver exactly).
+    pub fn set_memory(&mut self, m: &SolverMemory) -> Result<()> {
+        if let Some((u, _)) = &m.predictor {
+            if u.len() != self.u.len() {
+                return Err(Error::Definition("predictor of the wrong size".into()));
+            }
+        }
+        self.predictor.clone_from(&m.predictor);
+        self.checkpoint = None;
+        self.linear.set_factor(m.factor.as_ref())?;
+        self.factor_valid = m.factor.is_some();
+        Ok(())
+    }
+
+    /// Opens a transaction over the algorithmic memory (a model step): a
+    /// later [`Solver::rollback`] puts the kept factorisation back as it was
+    /// here, copying it only if the transaction re-forms it.
+    pub fn checkpoint(&mut self) {
+        self.checkpoint = Some((self.factor_valid, false));
+    }
+
+    /// Closes the transaction, keeping what it did.
+    pub fn commit(&mut self) {
+        self.checkpoint = None;
+    }
+
+    /// Undoes the transaction's changes to the kept factorisation (the
+    /// caller restores the physical state with [`Solver::set_state`]).
+    pub fn rollback(&mut self) -> Result<()> {
+        if let Some((valid, saved)) = self.checkpoint.take() {
+            if saved {
+                self.linear.set_factor(self.backup.as_ref())?;
+            }
+            self.factor_valid = valid;
+        }
+        Ok(())
+    }
+
+    /// Numeric factorisation of `values`, saving the kept one first when a
+    /// transaction needs it back on rollback.
+    fn refactorize(&mut self) -> Result<Factorization> {
+        if let Some((valid, saved)) = &mut self.checkpoint {
+            if *valid && !*saved {
+                self.linear.copy_factor_into(&mut self.backup);
+                *saved = true;
+            }
+        }
+        self.linear.factorize(&self.values)
+    }
+
+    /// BFGS direction −H **R** by the two-loop recursion over the stored
+    /// pairs, with the factorised tangent as H₀ (`du` ← `rhs`).
+    fn quasi_newton_direction(&mut self) -> Result<()> {
+        self.du.copy_from_slice(&self.rhs);
+        let m = self.n_updates;
+        if self.alpha.len() < m {
+            self.alpha.resize(m, 0.0);
+        }
+        for i in (0..m).rev() {
+            let (sv, yv, rho) = &self.bfgs[i];
+            let a = rho * dot(sv, &self.du);
+            self.alpha[i] = a;
+            self.du.iter_mut().zip(yv).for_each(|(q, y)| *q -= a * y);
+        }
+        self.linear.solve(&mut self.du)?;
+        for i in 0..m {
+            let (sv, yv, rho) = &self.bfgs[i];
+            let b = rho * dot(yv, &self.du);
+            let c = self.alpha[i] - b;
+            self.du.iter_mut().zip(sv).for_each(|(r, s)| *r += c * s);
+        }
+        self.du.iter_mut().for_each(|v| *v = -*v);
+        Ok(())
+    }
+
+    /// Stores the BFGS pair of the last iteration: s = η Δu, y = **R**ₖ₊₁ − **R**ₖ.
+    /// Returns false (no update stored) when yᵀs is not safely positive.
+    fn push_update(&mut self, eta: f64) -> bool {
+        let k = self.n_updates;
+        if k >= self.settings.max_updates {
+            return false;
+        }
+        let n = self.du.len();
+        if self.bfgs.len() <= k {
+            self.bfgs.push((vec![0.0; n], vec![0.0; n], 0.0));
+        }
+        let (sv, yv, rho) = &mut self.bfgs[k];
+        let mut ys = 0.0;
+        let (mut yy, mut ss) = (0.0, 0.0);
+        for i in 0..n {
+            sv[i] = eta * self.du[i];
+            yv[i] = self.rhs[i] - self.rhs_old[i];
+            ys += yv[i] * sv[i];
+            yy += yv[i] * yv[i];
+            ss += sv[i] * sv[i];
+        }
+        if !(ys > 1e-12 * (yy * ss).sqrt()) {
+            return false;
+        }
+        *rho = 1.0 / ys;
+        self.n_updates += 1;
+        true
+    }
+
     fn apply_dirichlet(&self, u: &mut [f64], t: f64) {
         for d in &self.problem.dirichlet {
             let s = d.curve.eval(t);
@@ -526,39 +855,121 @@ impl Solver {
         self.fint.iter_mut().for_each(|v| *v = 0.0);
         self.fext.iter_mut().for_each(|v| *v = 0.0);
         let step = TimeStep { dt };
-        let p = &self.problem;
-        let u = &self.u_trial;
-        // Elements
-        for (e, conn) in p.mesh.elements.iter().enumerate() {
-            let mat = &*p.materials[p.element_material[e]];
-            let ue = conn.map(|n| [u[3 * n], u[3 * n + 1], u[3 * n + 2]]);
-            let (h0, h1) = (self.hist_offsets[e], self.hist_offsets[e + 1]);
-            hex8_kernel(
-                &self.geometry[e],
-                &ue,
-                mat,
-                p.formulation,
+        let n_el = self.problem.mesh.n_elements();
+        // threads pay off only for enough work: a tangent of some hundred
+        // elements, a residual of some thousands (spawning costs tens of µs)
+        let work = n_el * if want == Want::Tangent { 8 } else { 1 };
+        let threads = if work >= 2000 {
+            self.settings.threads.clamp(1, n_el.max(1))
+        } else {
+            1
+        };
+        if threads == 1 {
+            let mut ctx = ElementPass {
+                problem: &self.problem,
+                geometry: &self.geometry,
+                slots: &self.elem_slots,
+                hist_offsets: &self.hist_offsets,
+                hist_old: &self.hist_old,
+                u: &self.u_trial,
                 step,
-                &self.hist_old[h0..h1],
-                &mut self.hist_new[h0..h1],
                 want,
+            };
+            ctx.elements(
+                0..n_el,
+                0,
+                &mut self.hist_new,
+                &mut self.theta,
+                &mut self.fint,
+                &mut self.values,
                 &mut self.eout,
             )?;
-            self.theta[e] = self.eout.theta;
-            for a in 0..8 {
-                for i in 0..3 {
-                    self.fint[3 * conn[a] + i] += self.eout.force[3 * a + i];
+        } else {
+            // Contiguous element ranges, one per thread, each into its own
+            // force and tangent buffers, summed in a fixed order: the same
+            // result for the same number of threads.
+            let ndof = self.fint.len();
+            let nnz = self.values.len();
+            self.par_bufs.resize_with(threads - 1, || ParBuf {
+                fint: vec![0.0; ndof],
+                values: vec![0.0; nnz],
+                eout: ElementOutput::default(),
+            });
+            let bounds: Vec<usize> = (0..=threads).map(|k| k * n_el / threads).collect();
+            let ctx = ElementPass {
+                problem: &self.problem,
+                geometry: &self.geometry,
+                slots: &self.elem_slots,
+                hist_offsets: &self.hist_offsets,
+                hist_old: &self.hist_old,
+                u: &self.u_trial,
+                step,
+                want,
+            };
+            let (h_first, mut h_rest) = self.hist_new.split_at_mut(self.hist_offsets[bounds[1]]);
+            let (t_first, mut t_rest) = self.theta.split_at_mut(bounds[1]);
+            let results: Vec<std::result::Result<(), KernelError>> = std::thread::scope(|sc| {
+                let mut handles = vec![];
+                for (k, buf) in self.par_bufs.iter_mut().enumerate() {
+                    let (e0, e1) = (bounds[k + 1], bounds[k + 2]);
+                    let (h, hr) = std::mem::take(&mut h_rest)
+                        .split_at_mut(self.hist_offsets[e1] - self.hist_offsets[e0]);
+                    h_rest = hr;
+                    let (th, tr) = std::mem::take(&mut t_rest).split_at_mut(e1 - e0);
+                    t_rest = tr;
+                    let mut c = ctx.clone();
+                    handles.push(sc.spawn(move || {
+                        buf.fint.iter_mut().for_each(|v| *v = 0.0);
+                        if want == Want::Tangent {
+                            buf.values.iter_mut().for_each(|v| *v = 0.0);
+                        }
+                        c.elements(
+                            e0..e1,
+                            e0,
+                            h,
+                            th,
+                            &mut buf.fint,
+                            &mut buf.values,
+                            &mut buf.eout,
+                        )
+                    }));
                 }
+                let mut c = ctx.clone();
+                let first = c.elements(
+                    0..bounds[1],
+                    0,
+                    h_first,
+                    t_first,
+                    &mut self.fint,
+                    &mut self.values,
+                    &mut self.eout,
+                );
+                let mut r = vec![first];
+                r.extend(
+                    handles
+                        .into_iter()
+                        .map(|h| h.join().expect("assembly thread")),
+                );
+                r
+            });
+            for r in results {
+                r?;
             }
-            if want == Want::Tangent {
-                let slots = &self.elem_slots[e * 576..(e + 1) * 576];
-                for (k, &s) in slots.iter().enumerate() {
-                    if s != NONE {
-                        self.values[s as usize] += self.eout.stiffness[k];
-                    }
+            for buf in &self.par_bufs {
+                self.fint
+                    .iter_mut()
+                    .zip(&buf.fint)
+                    .for_each(|(a, b)| *a += b);
+                if want == Want::Tangent {
+                    self.values
+                        .iter_mut()
+                        .zip(&buf.values)
+                        .for_each(|(a, b)| *a += b);
                 }
             }
         }
+        let p = &self.problem;
+        let u = &self.u_trial;
         // Nodal loads
         for l in &p.nodal_loads {
             let f = l.force * l.curve.eval(t);
@@ -721,6 +1132,16 @@ impl Solver {
     pub fn increment(&mut self, t_new: f64) -> Result<IncrementReport> {
         let dt = t_new - self.time;
         self.u_trial.copy_from_slice(&self.u);
+        if self.settings.extrapolate && dt > 0.0 {
+            if let Some((up, dtp)) = &self.predictor {
+                if *dtp > 0.0 {
+                    let r = (dt / dtp).min(4.0);
+                    for ((t, u), p) in self.u_trial.iter_mut().zip(&self.u).zip(up) {
+                        *t += r * (u - p);
+                    }
+                }
+            }
+        }
         let mut ut = std::mem::take(&mut self.u_trial);
         self.apply_dirichlet(&mut ut, t_new);
         self.u_trial = ut;
@@ -729,12 +1150,23 @@ impl Solver {
         let res = self.newton(t_new, dt);
         match res {
             Ok(rep) => {
+                if dt > 0.0 {
+                    match &mut self.predictor {
+                        Some((p, d)) => {
+                            p.copy_from_slice(&self.u_conv);
+                            *d = dt;
+                        }
+                        None => self.predictor = Some((self.u_conv.clone(), dt)),
+                    }
+                }
                 self.u.copy_from_slice(&self.u_trial);
                 std::mem::swap(&mut self.hist_old, &mut self.hist_new);
                 self.time = t_new;
                 Ok(rep)
             }
             Err(e) => {
+                // the factorisation may come from a diverging iterate
+                self.factor_valid = false;
                 self.u.copy_from_slice(&self.u_conv);
                 self.u_trial.copy_from_slice(&self.u_conv);
                 Err(e)
@@ -749,11 +1181,26 @@ impl Solver {
             reason,
         };
         let s = self.settings;
+        let qn = s.max_updates > 0;
         // `u` holds the current iterate base from here on.
         self.u.copy_from_slice(&self.u_trial);
+        self.n_updates = 0;
+        // Full Newton, or a quasi-Newton solver without a usable
+        // factorisation, forms the tangent at the first iterate.
+        let mut reform = !qn || !self.factor_valid || !s.reuse_across_increments;
+        let first = if reform {
+            Want::Tangent
+        } else {
+            Want::Residual
+        };
         let mut norms = self
-            .assemble(t, dt, Want::Tangent)
+            .assemble(t, dt, first)
             .map_err(|e| fail(format!("{e:?}")))?;
+        // whether `values` holds the tangent at the current iterate
+        let mut have_tangent = first == Want::Tangent;
+        // line-search evaluations: full Newton needs the tangent at the
+        // accepted point for its next iteration, quasi-Newton only residuals
+        let ls_want = if qn { Want::Residual } else { Want::Tangent };
         let mut residuals = vec![norms.residual];
         let mut last_energy = f64::INFINITY;
         for k in 0..=s.max_iterations {
@@ -782,11 +1229,32 @@ impl Solver {
                 break;
             }
             self.stats.iterations += 1;
-            self.linear.factorize(&self.values)?;
-            self.du.copy_from_slice(&self.rhs);
-            self.linear.solve(&mut self.du)?;
-            self.du.iter_mut().for_each(|v| *v = -*v);
-            let s0 = self.dot_du_r();
+            // Direction: Newton with a fresh tangent, or BFGS on the kept
+            // factorisation; a stale direction that is not one of descent
+            // is replaced by a fresh Newton direction.
+            let mut s0;
+            reform |= !qn;
+            loop {
+                let fresh = reform;
+                if reform {
+                    if !have_tangent {
+                        self.assemble(t, dt, Want::Tangent)
+                            .map_err(|e| fail(format!("{e:?}")))?;
+                        have_tangent = true;
+                    }
+                    self.factor_valid = false;
+                    self.refactorize()?;
+                    self.factor_valid = qn;
+                    self.n_updates = 0;
+                    reform = false;
+                }
+                self.quasi_newton_direction()?;
+                s0 = self.dot_du_r();
+                if fresh || s0 < 0.0 {
+                    break;
+                }
+                reform = true;
+            }
             if k == 0 {
                 self.energy_scale = self.energy_scale.max(s0.abs());
             }
@@ -802,11 +1270,14 @@ impl Solver {
                     }
                 }
             }
+            if qn {
+                self.rhs_old.copy_from_slice(&self.rhs);
+            }
             let mut best: Option<(Norms, f64, f64)> = None;
             let mut last_ok = false;
             for ls in 0..=s.line_search_max {
                 self.set_trial(eta);
-                match self.assemble(t, dt, Want::Tangent) {
+                match self.assemble(t, dt, ls_want) {
                     Ok(n) => {
                         let s_eta = self.dot_du_r();
                         best = Some((n, s_eta, eta));
@@ -839,17 +1310,27 @@ impl Solver {
                 // re-evaluate at the last admissible step length
                 self.set_trial(best_eta);
                 n = self
-                    .assemble(t, dt, Want::Tangent)
+                    .assemble(t, dt, ls_want)
                     .map_err(|e| fail(format!("{e:?}")))?;
                 s_eta = self.dot_du_r();
             }
+            have_tangent = ls_want == Want::Tangent;
             let eta = best_eta;
+            let previous = norms.residual;
             norms = n;
             last_energy = (eta * s_eta).abs();
             self.u.copy_from_slice(&self.u_trial);
             residuals.push(norms.residual);
             if norms.residual > 1e8 * residuals[0].max(norms.reference) {
                 return Err(fail("residual diverged".into()));
+            }
+            if qn {
+                // keep the pair for the next direction; re-form the tangent
+                // when convergence slows or the update would not be safe
+                let stored = self.push_update(eta);
+                if !stored || norms.residual > s.reform_ratio * previous {
+                    reform = true;
+                }
             }
         }
         Err(fail(format!(
@@ -860,7 +1341,20 @@ impl Solver {
 
     /// Advances to `t_target` in one increment, halving it on divergence (and
     /// growing it back after success), at most `max_cuts` successive times.
+    ///
+    /// A quasi-Newton solver whose increment fails first retries it with
+    /// full Newton (a fresh tangent every iteration) for the rest of the
+    /// call before it cuts: the kept factorisation can miss a contact that
+    /// has just closed (the blade meeting the incisor), where Newton still
+    /// converges.
     pub fn advance(&mut self, t_target: f64) -> Result<StepReport> {
+        let saved = self.settings;
+        let r = self.advance_inner(t_target);
+        self.settings = saved;
+        r
+    }
+
+    fn advance_inner(&mut self, t_target: f64) -> Result<StepReport> {
         let mut report = StepReport::default();
         let full = t_target - self.time;
         if !(full >= 0.0) {
@@ -892,6 +1386,9 @@ impl Solver {
                     if full == 0.0 {
                         break;
                     }
+                }
+                Err(_) if self.settings.max_updates > 0 => {
+                    self.settings.max_updates = 0;
                 }
                 Err(e) => {
                     cuts += 1;
@@ -933,6 +1430,10 @@ impl Solver {
     }
 }
 
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
 /// Isoparametric coordinates of element corners (re-exported for locating points).
 pub const CORNERS: [[f64; 3]; 8] = HEX_NODE_COORDS;
 
@@ -963,7 +1464,8 @@ impl Solver {
                 reason: format!("{e:?}"),
             })?;
         let t1 = Instant::now();
-        self.linear.factorize(&self.values)?;
+        self.factor_valid = false;
+        self.refactorize()?;
         let t2 = Instant::now();
         self.du.copy_from_slice(&self.rhs);
         self.linear.solve(&mut self.du)?;
@@ -984,6 +1486,17 @@ impl Solver {
     /// returns δ**u** on all dofs (zero where prescribed). This is the exact
     /// derivative of the equilibrium with respect to a load parameter.
     pub fn linear_response(&mut self, dt: f64, delta_f: &[f64]) -> Result<Vec<f64>> {
+        self.linear_response_impl(dt, delta_f, false)
+    }
+
+    /// [`Solver::linear_response`] that keeps the fresh factorisation of the
+    /// converged state as the quasi-Newton base of the next increments
+    /// (haptic stepping: the next full solve starts from the best tangent).
+    pub fn linear_response_reform(&mut self, dt: f64, delta_f: &[f64]) -> Result<Vec<f64>> {
+        self.linear_response_impl(dt, delta_f, true)
+    }
+
+    fn linear_response_impl(&mut self, dt: f64, delta_f: &[f64], reform: bool) -> Result<Vec<f64>> {
         if delta_f.len() != self.u.len() {
             return Err(Error::Definition(
                 "load perturbation of the wrong size".into(),
@@ -997,11 +1510,26 @@ impl Solver {
                 cuts: 0,
                 reason: format!("{e:?}"),
             })?;
-        self.linear.factorize(&self.values)?;
+        // the quasi-Newton solver's kept factorisation is put back afterwards,
+        // so that asking for derivatives does not change later results
+        let kept = if self.factor_valid && !reform {
+            self.linear.factor_copy()
+        } else {
+            None
+        };
+        self.factor_valid = false;
+        self.refactorize()?;
         for (k, &g) in self.free.iter().enumerate() {
             self.du[k] = delta_f[g];
         }
-        self.linear.solve(&mut self.du)?;
+        let solved = self.linear.solve(&mut self.du);
+        if reform {
+            self.factor_valid = self.settings.max_updates > 0;
+        } else if kept.is_some() {
+            self.linear.set_factor(kept.as_ref())?;
+            self.factor_valid = true;
+        }
+        solved?;
         let mut out = vec![0.0; self.u.len()];
         for (k, &g) in self.free.iter().enumerate() {
             out[g] = self.du[k];

@@ -302,6 +302,53 @@ fn element_setup() -> (ElementGeometry, Vec<f64>, Vec<ElementCase>) {
     (geom, u, cases)
 }
 
+/// The residual-only path (first Piola-Kirchhoff form, stress without
+/// tangent, used by the quasi-Newton iterations) gives the energy, force,
+/// volume ratio and updated history of the tangent path to rounding.
+#[test]
+fn residual_path_equals_the_tangent_path() {
+    let (geom, u, cases) = element_setup();
+    for case in &cases {
+        let mut h_res = vec![0.0; case.history_old.len()];
+        let mut h_tan = vec![0.0; case.history_old.len()];
+        let mut res = ElementOutput::default();
+        let mut tan = ElementOutput::default();
+        for (want, h, out) in [
+            (Want::Residual, &mut h_res, &mut res),
+            (Want::Tangent, &mut h_tan, &mut tan),
+        ] {
+            hex8_kernel(
+                &geom,
+                &nodal(&u),
+                &*case.material,
+                case.formulation,
+                case.step,
+                &case.history_old,
+                h,
+                want,
+                out,
+            )
+            .unwrap();
+        }
+        let err = relative_error(&res.force, &tan.force);
+        assert!(err < 1e-12, "{}: force differs by {err:e}", case.label);
+        assert!(
+            (res.energy - tan.energy).abs() <= 1e-12 * tan.energy.abs().max(1e-30),
+            "{}: energy {} vs {}",
+            case.label,
+            res.energy,
+            tan.energy
+        );
+        assert_eq!(res.theta, tan.theta, "{}", case.label);
+        let herr = relative_error(&h_res, &h_tan);
+        assert!(
+            h_tan.is_empty() || herr < 1e-12,
+            "{}: history differs by {herr:e}",
+            case.label
+        );
+    }
+}
+
 #[test]
 fn element_force_is_the_gradient_of_its_energy() {
     let (geom, u, cases) = element_setup();

@@ -12,7 +12,7 @@ use laryngoscopy::fmi2::model_description::{
 };
 use laryngoscopy::fmi2::variables::{
     by_name, by_value_reference, interface_fingerprint, markdown_table, BaseType, Value,
-    VariableId, MATERIAL_ITEMS, VARIABLES,
+    VariableId, MATERIAL_ITEMS, SCALAR_VARIABLES, VARIABLES,
 };
 use laryngoscopy::model::{MaterialKind, ModelParameters};
 use quick_xml::events::{BytesStart, Event};
@@ -264,10 +264,22 @@ fn root_interfaces_and_experiment() {
     ];
     for (k, v) in expect_cs {
         assert_eq!(cs.req(k), v, "CoSimulation {k}");
-        if let Some(me) = me.filter(|_| k != "canHandleVariableCommunicationStepSize") {
+        if let Some(me) = me.filter(|_| {
+            k != "canHandleVariableCommunicationStepSize" && k != "providesDirectionalDerivative"
+        }) {
             assert_eq!(me.req(k), v, "ModelExchange {k}");
         }
     }
+    // Model Exchange would need d(derivatives)/d(states): not provided.
+    if let Some(me) = me {
+        assert_eq!(
+            me.req("providesDirectionalDerivative"),
+            b(c.me_provides_directional_derivative)
+        );
+        assert_eq!(me.req("providesDirectionalDerivative"), "false");
+        assert_eq!(me.req("modelIdentifier"), MODEL_IDENTIFIER);
+    }
+    const { assert!(SUPPORTS_MODEL_EXCHANGE, "Model Exchange is implemented") };
     if let Some(me) = me {
         assert!(me.attr("canHandleVariableCommunicationStepSize").is_none());
     }
@@ -591,7 +603,7 @@ fn variables_are_legal() {
             "view_beyond_cords"
         ]
     );
-    assert_eq!(of("parameter").len(), 11);
+    assert_eq!(of("parameter").len(), 14);
     for v in svs.iter().filter(|v| v.causality == "parameter") {
         assert_eq!(v.variability, "fixed", "{}", v.name);
     }
@@ -699,9 +711,15 @@ fn model_structure_is_exactly_what_fmi2_requires() {
     // Their dependencies name knowns of Continuous-Time Mode / communication
     // points (inputs, continuous states, the independent variable); the
     // FE outputs depend on the blade load.
+    let states: Vec<usize> = svs
+        .iter()
+        .filter_map(|v| v.ty.attr("derivative"))
+        .map(|d| d.parse().unwrap())
+        .collect();
+    assert_eq!(states.len(), laryngoscopy::model_exchange::state_count());
     let inputs: Vec<usize> = svs
         .iter()
-        .filter(|v| v.causality == "input")
+        .filter(|v| v.causality == "input" || states.contains(&v.index))
         .map(|v| v.index)
         .collect();
     let blade_force = svs.iter().find(|v| v.name == "blade_force").unwrap().index;
@@ -714,15 +732,37 @@ fn model_structure_is_exactly_what_fmi2_requires() {
         assert!(deps.windows(2).all(|w| w[0] < w[1]), "dependencies sorted");
         assert!(deps.iter().all(|d| inputs.contains(d)));
         assert!(deps.contains(&blade_force));
+        // in Model Exchange the outputs depend on every state
+        assert!(states.iter().all(|s| deps.contains(s)));
         let kinds: Vec<&str> = u.req("dependenciesKind").split_whitespace().collect();
         assert_eq!(kinds.len(), deps.len());
         assert!(kinds.iter().all(|k| *k == "dependent"));
     }
 
-    // No continuous states: no Derivatives.
+    // Derivatives: every variable with a derivative attribute, once, in
+    // index order; the state it names is a continuous Real with a nominal
+    // and initial exact (start 0), the derivative is calculated.
     let derivatives = unknowns(ms.child("Derivatives"));
-    assert!(derivatives.is_empty());
-    assert!(svs.iter().all(|v| v.ty.attr("derivative").is_none()));
+    let expected: Vec<usize> = svs
+        .iter()
+        .filter(|v| v.ty.attr("derivative").is_some())
+        .map(|v| v.index)
+        .collect();
+    assert_eq!(indices(&derivatives), expected);
+    for d in &derivatives {
+        let der = &svs[d.req("index").parse::<usize>().unwrap() - 1];
+        let state = &svs[der.ty.req("derivative").parse::<usize>().unwrap() - 1];
+        assert_eq!(der.name, format!("der({})", state.name));
+        assert_eq!(der.variability, "continuous");
+        assert_eq!(der.initial, Some("calculated"));
+        assert!(der.ty.attr("start").is_none());
+        assert_eq!(state.variability, "continuous");
+        assert_eq!(state.initial, Some("exact"));
+        assert_eq!(state.ty.req("start"), "0");
+        assert!(state.ty.req("nominal").parse::<f64>().unwrap() > 0.0);
+        assert_eq!(state.ty.req("unit"), "Pa");
+        assert_eq!(der.ty.req("unit"), "Pa/s");
+    }
 
     // InitialUnknowns: outputs with initial approx/calculated, calculated
     // parameters, and states and derivatives with initial approx/calculated
@@ -804,12 +844,19 @@ fn starts_agree_with_model_parameters_default() {
         int_start(VariableId::MeshRefinement) as usize,
         p.mesh_refinement
     );
+    assert_eq!(
+        int_start(VariableId::MaxIncrementHalvings) as usize,
+        laryngoscopy::solver::SolverSettings::default().max_cuts
+    );
     assert_eq!(real_start(VariableId::PeakForce), 35.0);
     assert!(laryngoscopy::loading::PAPER_PEAK_FORCES_N.contains(&35.0));
     assert_eq!(real_start(VariableId::BladeForce), 0.0);
+    // With the start values a run with no input connected is the paper's
+    // easy case: the built-in curve at 35 N (a master driving blade_force
+    // sets use_builtin_load_curve = false).
     assert_eq!(
         VariableId::UseBuiltinLoadCurve.variable().start,
-        Some(Value::Boolean(false))
+        Some(Value::Boolean(true))
     );
     assert_eq!(
         VariableId::PatientFile.variable().start,
@@ -865,8 +912,20 @@ fn lookups_for_the_c_layer() {
     assert!(by_name("no_such_variable").is_none());
     let md = markdown_table();
     assert!(md.starts_with("| Name | VR |"));
+    // the two generated families are one row each
     assert_eq!(
         md.lines().filter(|l| l.starts_with("| `")).count(),
-        VARIABLES.len() + MATERIAL_ITEMS.len()
+        SCALAR_VARIABLES.len() + 2 + MATERIAL_ITEMS.len()
     );
+    // the families by value reference
+    let n = laryngoscopy::model_exchange::state_count() as u32;
+    let first = by_value_reference(BaseType::Real, 1000).unwrap();
+    assert_eq!(first.name, "q[0].xx");
+    let last = by_value_reference(BaseType::Real, 1000 + n - 1).unwrap();
+    assert_eq!(by_name(last.name), Some(last));
+    let der = by_value_reference(BaseType::Real, 5000 + n - 1).unwrap();
+    assert_eq!(der.name, format!("der({})", last.name));
+    assert_eq!(der.derivative_of(), Some(last.index()));
+    assert!(by_value_reference(BaseType::Real, 1000 + n).is_none());
+    assert!(by_value_reference(BaseType::Integer, 1000).is_none());
 }

@@ -1,6 +1,18 @@
 //! The safe core of one FMU instance: the values of the variables, the
-//! state machine of FMI 2.0 Co-Simulation, the model built at
-//! `fmi2ExitInitializationMode`, and the versioned FMU-state byte format.
+//! state machines of FMI 2.0 Co-Simulation and Model Exchange, the model
+//! built at `fmi2ExitInitializationMode`, and the versioned FMU-state byte
+//! format.
+//!
+//! # Model Exchange
+//! The continuous states are the values of the `q[z].c` variables
+//! ([`crate::model_exchange`]); the instance's time is set by `fmi2SetTime`.
+//! Outputs, derivatives and directional derivatives come from the
+//! equilibrium at the current (time, states, blade load), solved on demand
+//! and cached on that key (an importer's `fmi2GetReal` after
+//! `fmi2GetDerivatives` at the same point costs nothing). The discrete
+//! outputs (`newton_iterations`, `converged`, `view_beyond_cords`) are
+//! diagnostics of that same equilibrium: strictly FMI 2.0 wants discrete
+//! variables constant between events; these may change with it.
 //! No `unsafe` here: the C layer ([`crate::fmi2::shell`]) converts pointers
 //! to slices and strings and calls these methods.
 
@@ -8,22 +20,39 @@ use crate::anatomy::Patient;
 use crate::error::{check_range, Error, Result};
 use crate::fmi2::model_description::GUID;
 use crate::fmi2::variables::{
-    by_value_reference, BaseType, Causality, Value, Variable, VariableId, VARIABLES,
+    by_value_reference, BaseType, Causality, Value, Variable, VariableId, SCALAR_VARIABLES,
+    VARIABLES,
 };
 use crate::model::{MaterialKind, Model, ModelParameters, Outputs, Snapshot};
+use crate::model_exchange::{state_count, STATE_NOMINAL};
 use std::path::PathBuf;
 
-/// The states of the FMI 2.0 Co-Simulation state machine (a step that
-/// returns fmi2Discard keeps the instance in [`State::StepComplete`]: the
-/// state of the last communication point is kept, so a master can retry).
+/// The interface an instance was created for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Interface {
+    /// `fmi2CoSimulation`.
+    CoSimulation,
+    /// `fmi2ModelExchange`.
+    ModelExchange,
+}
+
+/// The states of the FMI 2.0 Co-Simulation and Model Exchange state
+/// machines (a step that returns fmi2Discard keeps the instance in
+/// [`State::StepComplete`]: the state of the last communication point is
+/// kept, so a master can retry).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum State {
     /// After `fmi2Instantiate` (or `fmi2Reset`).
     Instantiated,
     /// Between `fmi2EnterInitializationMode` and `fmi2ExitInitializationMode`.
     InitializationMode,
-    /// Stepping.
+    /// Stepping (Co-Simulation).
     StepComplete,
+    /// Event mode (Model Exchange; after initialisation and
+    /// `fmi2EnterEventMode`).
+    EventMode,
+    /// Continuous-time mode (Model Exchange).
+    ContinuousTimeMode,
     /// After `fmi2Terminate`.
     Terminated,
     /// After a call returned fmi2Error (only reset, free, getters).
@@ -42,6 +71,8 @@ impl State {
             State::Terminated => 8,
             State::Error => 16,
             State::Fatal => 32,
+            State::EventMode => 64,
+            State::ContinuousTimeMode => 128,
         }
     }
 }
@@ -72,8 +103,9 @@ impl From<Value> for Scalar {
 
 /// Magic of a serialised FMU state.
 pub const STATE_MAGIC: &[u8; 8] = b"LARYNXST";
-/// Version of the serialised FMU-state format.
-pub const STATE_FORMAT_VERSION: u32 = 1;
+/// Version of the serialised FMU-state format (2: with the values of the
+/// Model Exchange states).
+pub const STATE_FORMAT_VERSION: u32 = 2;
 
 /// A copy of an instance's mutable state (`fmi2GetFMUstate`).
 #[derive(Debug, Clone)]
@@ -102,11 +134,19 @@ pub struct Instance {
     stop_time: Option<f64>,
     /// Communication time.
     time: f64,
-    /// Communication time at which the model's time is 0: the start time
-    /// plus the steps skipped while the model had never been loaded (see
-    /// [`Instance::do_step`]).
+    /// Communication time at which the model's time is 0: the start time.
     offset: f64,
     model: Option<Model>,
+    /// Co-Simulation or Model Exchange.
+    pub interface: Interface,
+    /// Model Exchange: the key (model time, blade load, states) of the
+    /// equilibrium the model holds.
+    me_key: Option<(f64, f64, Vec<f64>)>,
+}
+
+/// Position in [`VARIABLES`] (and in the values) of continuous state k.
+fn state_position(k: usize) -> usize {
+    SCALAR_VARIABLES.len() + k
 }
 
 fn position(v: &Variable) -> usize {
@@ -148,8 +188,13 @@ pub fn variable(base: BaseType, vr: u32) -> Result<&'static Variable> {
 }
 
 impl Instance {
-    /// A new instance with the start values.
+    /// A new Co-Simulation instance with the start values.
     pub fn new(resources: Option<PathBuf>) -> Self {
+        Self::with_interface(resources, Interface::CoSimulation)
+    }
+
+    /// A new instance of `interface` with the start values.
+    pub fn with_interface(resources: Option<PathBuf>, interface: Interface) -> Self {
         Self {
             state: State::Instantiated,
             resources,
@@ -159,12 +204,14 @@ impl Instance {
             time: 0.0,
             offset: 0.0,
             model: None,
+            interface,
+            me_key: None,
         }
     }
 
     /// `fmi2Reset`: start values, time 0, no model.
     pub fn reset(&mut self) {
-        *self = Self::new(self.resources.take());
+        *self = Self::with_interface(self.resources.take(), self.interface);
     }
 
     /// Communication time.
@@ -223,6 +270,29 @@ impl Instance {
             })?,
         };
         p.validate()?;
+        let halvings = self.integer(VariableId::MaxIncrementHalvings);
+        if !(0..=30).contains(&halvings) {
+            return Err(Error::invalid(
+                "max_increment_halvings",
+                halvings,
+                "an integer in [0, 30]",
+            ));
+        }
+        let steps = self.integer(VariableId::LinearisedSteps);
+        if !(0..=100_000).contains(&steps) {
+            return Err(Error::invalid(
+                "linearised_steps",
+                steps,
+                "an integer in [0, 100000]",
+            ));
+        }
+        check_range(
+            "linearised_force_window",
+            self.real(VariableId::LinearisedForceWindow),
+            0.0,
+            1e4,
+            (true, true),
+        )?;
         check_range(
             "peak_force",
             self.real(VariableId::PeakForce),
@@ -231,6 +301,21 @@ impl Instance {
             (true, false),
         )?;
         Ok(p)
+    }
+
+    /// The model of the current parameter values, with the solver's
+    /// increment cutting limited by `max_increment_halvings`.
+    fn new_model(&self) -> Result<Model> {
+        let mut model = Model::new(self.patient()?, self.parameters()?)?;
+        let halvings = self.integer(VariableId::MaxIncrementHalvings);
+        model.solver.settings.max_cuts = usize::try_from(halvings).unwrap_or(0);
+        if self.interface == Interface::CoSimulation {
+            model.set_linearised_stepping(crate::model::LinearisedStepping {
+                max_steps: usize::try_from(self.integer(VariableId::LinearisedSteps)).unwrap_or(0),
+                max_force_change_n: self.real(VariableId::LinearisedForceWindow),
+            })?;
+        }
+        Ok(model)
     }
 
     fn patient(&self) -> Result<Patient> {
@@ -252,6 +337,23 @@ impl Instance {
     pub fn set(&mut self, var: &'static Variable, value: Scalar) -> Result<()> {
         match var.causality {
             Causality::Input => {}
+            Causality::Local if var.id == VariableId::ContinuousState => {
+                if !matches!(self.state, State::Instantiated | State::InitializationMode) {
+                    return Err(Error::invalid(
+                        var.name,
+                        "a new value",
+                        "fmi2SetReal before the end of initialisation \
+                         (afterwards: fmi2SetContinuousStates, Model Exchange)",
+                    ));
+                }
+                match value {
+                    Scalar::Real(x) if x.is_finite() => {}
+                    _ => return Err(Error::invalid(var.name, "the value", "a finite Real")),
+                }
+                self.values[position(var)] = Some(value);
+                self.me_key = None;
+                return Ok(());
+            }
             Causality::Parameter => {
                 if !matches!(self.state, State::Instantiated | State::InitializationMode) {
                     return Err(Error::invalid(
@@ -289,13 +391,140 @@ impl Instance {
     }
 
     /// The value of a variable (outputs: zero before initialisation ends).
-    pub fn get(&self, var: &'static Variable) -> Scalar {
+    /// In Model Exchange the outputs and derivatives are those of the
+    /// equilibrium at the current time, states and load (solved if needed).
+    /// In Co-Simulation a state `q[z].c` reports the zone mean of the
+    /// model's internal variable and its derivative that of the last
+    /// communication point.
+    pub fn get(&mut self, var: &'static Variable) -> Result<Scalar> {
+        let k = var.member as usize;
+        match (var.id, self.interface) {
+            (VariableId::ContinuousState, Interface::CoSimulation) => {
+                return Ok(Scalar::Real(
+                    self.model.as_ref().map_or(0.0, |m| m.me_states()[k]),
+                ))
+            }
+            (VariableId::StateDerivative, Interface::CoSimulation) => {
+                return Ok(Scalar::Real(
+                    self.model.as_ref().map_or(0.0, |m| m.me_derivatives()[k]),
+                ))
+            }
+            (VariableId::StateDerivative, Interface::ModelExchange) => {
+                if self.model.is_none() {
+                    return Ok(Scalar::Real(0.0));
+                }
+                return Ok(Scalar::Real(self.derivatives()?[k]));
+            }
+            _ => {}
+        }
         if var.causality != Causality::Output {
-            return self.values[position(var)].clone().expect("has a value");
+            return Ok(self.values[position(var)].clone().expect("has a value"));
+        }
+        if self.model.is_some() {
+            self.ensure_equilibrium()?;
         }
         let default = Outputs::default();
         let o = self.model.as_ref().map(|m| m.outputs()).unwrap_or(&default);
-        output(o, var.id)
+        Ok(output(o, var.id))
+    }
+
+    /// Model Exchange: the current continuous states.
+    pub fn continuous_states(&self) -> Vec<f64> {
+        (0..state_count())
+            .map(|k| match &self.values[state_position(k)] {
+                Some(Scalar::Real(x)) => *x,
+                other => panic!("state {k} holds {other:?}"),
+            })
+            .collect()
+    }
+
+    /// Model Exchange: sets the continuous states (`fmi2SetContinuousStates`).
+    pub fn set_continuous_states(&mut self, x: &[f64]) -> Result<()> {
+        let n = state_count();
+        if x.len() != n {
+            return Err(Error::invalid("nx", x.len(), format!("{n} states")));
+        }
+        if let Some(k) = x.iter().position(|v| !v.is_finite()) {
+            return Err(Error::invalid(
+                VARIABLES[state_position(k)].name,
+                x[k],
+                "a finite state",
+            ));
+        }
+        for (k, &v) in x.iter().enumerate() {
+            self.values[state_position(k)] = Some(Scalar::Real(v));
+        }
+        Ok(())
+    }
+
+    /// Model Exchange: the nominal values of the states.
+    pub fn nominals(&self) -> Vec<f64> {
+        vec![STATE_NOMINAL; state_count()]
+    }
+
+    /// Model Exchange: `fmi2SetTime`. Any finite time from the start time
+    /// on: an integrator may evaluate the right-hand side beyond stopTime
+    /// (CVode steps past it and interpolates back).
+    pub fn set_time(&mut self, t: f64) -> Result<()> {
+        if !t.is_finite() || t < self.start_time {
+            return Err(Error::invalid(
+                "time",
+                t,
+                format!("a finite time ≥ the start time {}", self.start_time),
+            ));
+        }
+        self.time = t;
+        Ok(())
+    }
+
+    /// Model Exchange: solves the equilibrium at the current (time, states,
+    /// load) unless the model already holds it.
+    fn ensure_equilibrium(&mut self) -> Result<()> {
+        if self.interface != Interface::ModelExchange {
+            return Ok(());
+        }
+        let model = self
+            .model
+            .as_ref()
+            .ok_or_else(|| Error::Definition("no model: initialisation has not finished".into()))?;
+        // elastic materials: the states are inert and do not enter the key
+        // (a difference-quotient Jacobian costs no solve)
+        let x = if model.has_active_states() {
+            self.continuous_states()
+        } else {
+            Vec::new()
+        };
+        let force = self.force_at(self.time);
+        let t = self.time - self.offset;
+        if let Some((t0, f0, x0)) = &self.me_key {
+            if *t0 == t && *f0 == force && *x0 == x {
+                return Ok(());
+            }
+        }
+        let model = self
+            .model
+            .as_mut()
+            .ok_or_else(|| Error::Definition("no model: initialisation has not finished".into()))?;
+        self.me_key = None;
+        let states = if x.is_empty() {
+            vec![0.0; state_count()]
+        } else {
+            x.clone()
+        };
+        model.me_equilibrium(t, &states, force)?;
+        self.me_key = Some((t, force, x));
+        Ok(())
+    }
+
+    /// Model Exchange: the state derivatives at the current (time, states,
+    /// load); zeros for the elastic materials.
+    pub fn derivatives(&mut self) -> Result<Vec<f64>> {
+        self.ensure_equilibrium()?;
+        let model = self
+            .model
+            .as_ref()
+            .ok_or_else(|| Error::Definition("no model: initialisation has not finished".into()))?;
+        Ok(model.me_derivatives())
     }
 
     /// `fmi2SetupExperiment`.
@@ -317,9 +546,14 @@ impl Instance {
 
     /// `fmi2ExitInitializationMode`: builds the model.
     pub fn exit_initialization(&mut self) -> Result<()> {
-        let params = self.parameters()?;
-        let patient = self.patient()?;
-        self.model = Some(Model::new(patient, params)?);
+        let model = self.new_model()?;
+        if self.interface == Interface::ModelExchange && !model.has_active_states() {
+            // elastic materials: the states are inert (value 0, derivative 0)
+            let n = state_count();
+            self.set_continuous_states(&vec![0.0; n])?;
+        }
+        self.model = Some(model);
+        self.me_key = None;
         self.time = self.start_time;
         self.offset = self.start_time;
         Ok(())
@@ -367,15 +601,7 @@ impl Instance {
             .model
             .as_mut()
             .ok_or_else(|| Error::Definition("no model: initialisation has not finished".into()))?;
-        if is_idle(model, force) {
-            // Never loaded and still unloaded: the solution is the reference
-            // configuration at any time (the solver's relative residual test
-            // has no scale for a load that has always been zero), so the
-            // model's clock starts when the load first becomes non-zero.
-            self.offset += h;
-        } else {
-            model.step(t_end - self.offset, force)?;
-        }
+        model.step(t_end - self.offset, force)?;
         self.time = t_end;
         Ok(())
     }
@@ -387,6 +613,9 @@ impl Instance {
         unknowns: &[&'static Variable],
         seed: f64,
     ) -> Result<Vec<f64>> {
+        if self.model.is_some() {
+            self.ensure_equilibrium()?;
+        }
         let model = self
             .model
             .as_mut()
@@ -417,13 +646,23 @@ impl Instance {
 
     /// `fmi2SetFMUstate`.
     pub fn set_state(&mut self, s: &FmuState) -> Result<()> {
+        let parameters = |values: &[Option<Scalar>]| -> Vec<Option<Scalar>> {
+            VARIABLES
+                .iter()
+                .zip(values)
+                .filter(|(v, _)| v.causality == Causality::Parameter)
+                .map(|(_, x)| x.clone())
+                .collect()
+        };
+        let same_parameters = parameters(&self.values) == parameters(&s.values);
+        self.me_key = None;
         match (&mut self.model, &s.snapshot) {
             (Some(m), Some(snap)) => {
-                if self.values != s.values {
+                if !same_parameters {
                     // Parameters differ: rebuild the model with them first.
                     let mut copy = Self::new(self.resources.clone());
                     copy.values = s.values.clone();
-                    let mut model = Model::new(copy.patient()?, copy.parameters()?)?;
+                    let mut model = copy.new_model()?;
                     model.restore(snap)?;
                     *m = model;
                 } else {
@@ -434,10 +673,13 @@ impl Instance {
             (_, Some(snap)) => {
                 let mut copy = Self::new(self.resources.clone());
                 copy.values = s.values.clone();
-                let mut model = Model::new(copy.patient()?, copy.parameters()?)?;
+                let mut model = copy.new_model()?;
                 model.restore(snap)?;
                 self.model = Some(model);
-                self.state = State::StepComplete;
+                self.state = match self.interface {
+                    Interface::CoSimulation => State::StepComplete,
+                    Interface::ModelExchange => State::EventMode,
+                };
             }
             (Some(_), None) => {
                 return Err(Error::invalid(
@@ -542,7 +784,7 @@ impl Instance {
             return Err(bad("one value per variable"));
         }
         let mut values = Vec::with_capacity(n);
-        for var in VARIABLES {
+        for var in VARIABLES.iter() {
             let tag = r.take(1).ok_or_else(|| bad("a value tag"))?[0];
             let v = match tag {
                 0 => None,
@@ -606,12 +848,6 @@ impl Instance {
     }
 }
 
-/// Whether a step of `model` to the load `force` is trivial: the model has
-/// never been loaded (its clock has not started) and the load stays zero.
-pub fn is_idle(model: &Model, force: f64) -> bool {
-    force == 0.0 && model.force() == 0.0 && model.time() == 0.0
-}
-
 fn put_bytes(out: &mut Vec<u8>, b: &[u8]) {
     out.extend_from_slice(&(b.len() as u64).to_le_bytes());
     out.extend_from_slice(b);
@@ -664,6 +900,123 @@ pub fn output(o: &Outputs, id: VariableId) -> Scalar {
         | VariableId::UseBuiltinLoadCurve
         | VariableId::PeakForce
         | VariableId::PatientFile
-        | VariableId::MeshRefinement => panic!("{id:?} is not an output"),
+        | VariableId::MeshRefinement
+        | VariableId::MaxIncrementHalvings
+        | VariableId::LinearisedSteps
+        | VariableId::LinearisedForceWindow
+        | VariableId::ContinuousState
+        | VariableId::StateDerivative => panic!("{id:?} is not an output"),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// An initialised instance driven by the input `blade_force`
+    /// (`use_builtin_load_curve = false`).
+    fn initialised(interface: Interface) -> Instance {
+        let mut i = Instance::with_interface(None, interface);
+        i.setup_experiment(0.0, Some(17.0)).unwrap();
+        i.state = State::InitializationMode;
+        i.set(
+            VariableId::UseBuiltinLoadCurve.variable(),
+            Scalar::Boolean(false),
+        )
+        .unwrap();
+        i.exit_initialization().unwrap();
+        i.state = match interface {
+            Interface::CoSimulation => State::StepComplete,
+            Interface::ModelExchange => State::EventMode,
+        };
+        i
+    }
+
+    /// Zero load for the first 3 s, then a ramp: every step is solved (no
+    /// idle shortcut) and the outputs equal the library's `Model::step`
+    /// with the same loads, bit for bit.
+    #[test]
+    fn zero_load_first_seconds_equals_the_library() {
+        let mut fmu = initialised(Interface::CoSimulation);
+        let mut lib = Model::new(Patient::default(), ModelParameters::default()).unwrap();
+        let force = |t: f64| if t < 3.0 { 0.0 } else { 5.0 * (t - 3.0) };
+        for k in 0..8 {
+            let t = k as f64;
+            fmu.set(
+                VariableId::BladeForce.variable(),
+                Scalar::Real(force(t + 1.0)),
+            )
+            .unwrap();
+            fmu.do_step(t, 1.0).unwrap();
+            let o = *lib.step(t + 1.0, force(t + 1.0)).unwrap();
+            assert_eq!(fmu.model.as_ref().unwrap().outputs(), &o, "t = {}", t + 1.0);
+            assert!(o.converged);
+        }
+        assert!(fmu.model.as_ref().unwrap().outputs().blade_angle_rad > 0.0);
+    }
+
+    /// With the start values (no input set) the instance runs the paper's
+    /// easy case: the built-in curve at 35 N, `blade_force` ignored; equal,
+    /// bit for bit, to the library stepped to 35 N × f(t).
+    #[test]
+    fn start_values_run_the_builtin_35_n_curve() {
+        let mut fmu = Instance::new(None);
+        fmu.setup_experiment(0.0, Some(17.0)).unwrap();
+        fmu.state = State::InitializationMode;
+        fmu.exit_initialization().unwrap();
+        fmu.state = State::StepComplete;
+        fmu.set(VariableId::BladeForce.variable(), Scalar::Real(500.0))
+            .unwrap();
+        let mut lib = Model::new(Patient::default(), ModelParameters::default()).unwrap();
+        for k in 0..17 {
+            let t = f64::from(k);
+            fmu.do_step(t, 1.0).unwrap();
+            let o = *lib
+                .step(t + 1.0, 35.0 * crate::loading::paper_shape(t + 1.0))
+                .unwrap();
+            assert_eq!(fmu.model.as_ref().unwrap().outputs(), &o, "t = {}", t + 1.0);
+            if k == 10 {
+                assert_eq!(o.blade_force_n, 35.0, "the peak at 11 s");
+            }
+        }
+    }
+
+    /// Model Exchange: derivatives and outputs at one (t, x, load) come
+    /// from one cached equilibrium; the states round-trip.
+    #[test]
+    fn model_exchange_caches_the_equilibrium() {
+        let mut i = Instance::with_interface(None, Interface::ModelExchange);
+        i.setup_experiment(0.0, None).unwrap();
+        i.state = State::InitializationMode;
+        i.set(VariableId::Material.variable(), Scalar::Integer(3))
+            .unwrap();
+        i.set(
+            VariableId::UseBuiltinLoadCurve.variable(),
+            Scalar::Boolean(true),
+        )
+        .unwrap();
+        i.exit_initialization().unwrap();
+        i.state = State::ContinuousTimeMode;
+        i.set_time(6.0).unwrap();
+        let d = i.derivatives().unwrap();
+        let iterations = i.model.as_ref().unwrap().solver.stats.iterations;
+        let view = i.get(VariableId::View.variable()).unwrap();
+        let d2 = i.derivatives().unwrap();
+        assert_eq!(d, d2);
+        assert_eq!(
+            i.model.as_ref().unwrap().solver.stats.iterations,
+            iterations,
+            "no new solve"
+        );
+        assert!(matches!(view, Scalar::Real(v) if v.is_finite()));
+        let x: Vec<f64> = d.iter().map(|v| v * 2.0).collect();
+        i.set_continuous_states(&x).unwrap();
+        assert_eq!(i.continuous_states(), x);
+        i.derivatives().unwrap();
+        let q = i.model.as_ref().unwrap().me_states();
+        for (a, b) in q.iter().zip(&x) {
+            assert!((a - b).abs() <= 1e-9 * (1.0 + b.abs()));
+        }
+        assert!(i.set_continuous_states(&x[1..]).is_err());
     }
 }

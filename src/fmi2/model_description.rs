@@ -19,17 +19,23 @@
 //!   are results of the same solve. Declaring a direct dependency is the
 //!   conservative choice: a master may treat it as a possible algebraic
 //!   loop, but never misses one.
-//! * `<Derivatives>`: none; the model exposes no continuous states yet.
+//!   In Model Exchange the outputs also depend on the continuous states
+//!   (the equilibrium is solved at the current states), so the states are
+//!   listed too, also `dependent`.
+//! * `<Derivatives>`: one `<Unknown>` per state derivative (`der(q[z].c)`,
+//!   see [`crate::model_exchange`]), in index order, without a
+//!   `dependencies` attribute: each depends on all the states and the input
+//!   through the finite-element equilibrium.
 //! * `<InitialUnknowns>`: exactly the set the standard requires, in index
 //!   order: the outputs with `initial` = `approx` or `calculated` (here all of
 //!   them), the `calculatedParameter`s (none), and the continuous states and
-//!   state derivatives with `initial` = `approx` or `calculated` (none). No
-//!   `dependencies` attribute: each depends on all the knowns of
-//!   Initialization Mode (the input and every parameter), as the FE solution
-//!   does.
+//!   state derivatives with `initial` = `approx` or `calculated` (the
+//!   derivatives; the states are `exact`). No `dependencies` attribute:
+//!   each depends on all the knowns of Initialization Mode (the input, the
+//!   states' start values and every parameter), as the FE solution does.
 
 use crate::fmi2::variables::{
-    Causality, Value, Variable, VariableType, MATERIAL_ITEMS, MATERIAL_TYPE,
+    Causality, Value, Variable, VariableId, VariableType, MATERIAL_ITEMS, MATERIAL_TYPE,
     MATERIAL_TYPE_DESCRIPTION, VARIABLES,
 };
 use quick_xml::events::{BytesDecl, Event};
@@ -41,21 +47,20 @@ use serde::Serialize;
 ///
 /// **Change it (to a new random UUID, in braces) whenever the variable
 /// table changes in a way an importer can see**: a variable added, removed
-/// or renamed, a value reference, type, causality or variability changed,
-/// or the enumeration items changed; then update
+/// or renamed, a value reference, type, causality, variability or start
+/// value changed, or the enumeration items changed; then update
 /// [`GUID_INTERFACE_FINGERPRINT`] and regenerate `modelDescription.xml`
 /// (`LARYNX_BLESS=1 cargo test --test model_description`). The test fails
 /// until both are done.
-pub const GUID: &str = "{d0fbbcd0-109a-428f-aec0-453ba890068c}";
+pub const GUID: &str = "{fb923bab-78cd-4073-bf07-1758e39f66f1}";
 
 /// [`crate::fmi2::variables::interface_fingerprint`] of the variable table
 /// that [`GUID`] was issued for.
-pub const GUID_INTERFACE_FINGERPRINT: u64 = 0x7ce8_9b74_f4da_cee2;
+pub const GUID_INTERFACE_FINGERPRINT: u64 = 0xb090_9621_b23c_5b3b;
 
-/// Whether `<ModelExchange>` is declared: false, Model Exchange is not
-/// implemented yet (`fmi2Instantiate` refuses it), so only
-/// `<CoSimulation>` is generated and the capability flags stay honest.
-pub const SUPPORTS_MODEL_EXCHANGE: bool = false;
+/// Whether `<ModelExchange>` is declared: true, Model Exchange is
+/// implemented in the same FMU (see [`crate::model_exchange`]).
+pub const SUPPORTS_MODEL_EXCHANGE: bool = true;
 
 /// [`GUID`], as a function.
 pub fn guid() -> &'static str {
@@ -90,9 +95,15 @@ pub struct Capabilities {
     /// `canSerializeFMUstate` (both): `fmi2SerializedFMUstateSize`,
     /// `fmi2SerializeFMUstate`, `fmi2DeSerializeFMUstate`.
     pub can_serialize_fmu_state: bool,
-    /// `providesDirectionalDerivative` (both): `fmi2GetDirectionalDerivative`
-    /// from the FE tangent.
+    /// `providesDirectionalDerivative` of `<CoSimulation>`:
+    /// `fmi2GetDirectionalDerivative` of the outputs with respect to the
+    /// input, from the FE tangent.
     pub provides_directional_derivative: bool,
+    /// `providesDirectionalDerivative` of `<ModelExchange>`: false, as Model
+    /// Exchange would also need the derivatives of the state derivatives
+    /// with respect to the states, which are not implemented (the
+    /// outputs-by-input product still works in Model Exchange).
+    pub me_provides_directional_derivative: bool,
     /// `canHandleVariableCommunicationStepSize` (Co-Simulation only).
     pub can_handle_variable_communication_step_size: bool,
 }
@@ -105,6 +116,7 @@ pub const CAPABILITIES: Capabilities = Capabilities {
     can_get_and_set_fmu_state: true,
     can_serialize_fmu_state: true,
     provides_directional_derivative: true,
+    me_provides_directional_derivative: false,
     can_handle_variable_communication_step_size: true,
 };
 
@@ -202,6 +214,16 @@ pub const UNITS: &[UnitDefinition] = &[
         }],
     },
     UnitDefinition {
+        name: "Pa/s",
+        base: BaseUnit {
+            kg: 1,
+            m: -1,
+            s: -3,
+            rad: 0,
+        },
+        display_units: &[],
+    },
+    UnitDefinition {
         name: "rad",
         base: BaseUnit {
             kg: 0,
@@ -245,8 +267,9 @@ pub const LOG_CATEGORIES: &[LogCategory] = &[
     },
     LogCategory {
         name: "logStatusWarning",
-        description: "Calls that return fmi2Warning or fmi2Discard, e.g. a step that did not \
-                      converge and was rolled back to the last communication point",
+        description: "Calls that return fmi2Warning or fmi2Discard (fmi2Discard always logged), \
+                      e.g. a step that did not converge and was rolled back to the last \
+                      communication point",
     },
     LogCategory {
         name: "logEvents",
@@ -504,8 +527,12 @@ struct RealXml {
     min: Option<f64>,
     #[serde(rename = "@max", skip_serializing_if = "Option::is_none")]
     max: Option<f64>,
+    #[serde(rename = "@nominal", skip_serializing_if = "Option::is_none")]
+    nominal: Option<f64>,
     #[serde(rename = "@start", skip_serializing_if = "Option::is_none")]
     start: Option<f64>,
+    #[serde(rename = "@derivative", skip_serializing_if = "Option::is_none")]
+    derivative: Option<usize>,
 }
 
 #[derive(Serialize)]
@@ -546,6 +573,8 @@ struct EnumerationXml {
 struct ModelStructureXml {
     #[serde(rename = "Outputs", skip_serializing_if = "Option::is_none")]
     outputs: Option<UnknownsXml>,
+    #[serde(rename = "Derivatives", skip_serializing_if = "Option::is_none")]
+    derivatives: Option<UnknownsXml>,
     #[serde(rename = "InitialUnknowns", skip_serializing_if = "Option::is_none")]
     initial_unknowns: Option<UnknownsXml>,
 }
@@ -596,7 +625,9 @@ fn type_element(v: &Variable) -> TypeXml {
             display_unit: v.display_unit,
             min: real(v.min),
             max: real(v.max),
+            nominal: v.nominal,
             start: real(v.start),
+            derivative: v.derivative_of(),
         }),
         VariableType::Integer => TypeXml::Integer(IntegerXml {
             min: integer(v.min),
@@ -647,17 +678,28 @@ fn index_list(vars: &[&Variable]) -> String {
 }
 
 fn model_structure() -> ModelStructureXml {
-    let inputs: Vec<&Variable> = VARIABLES
+    let knowns: Vec<&Variable> = VARIABLES
         .iter()
-        .filter(|v| v.causality == Causality::Input)
+        .filter(|v| v.causality == Causality::Input || v.id == VariableId::ContinuousState)
         .collect();
+    let deps = index_list(&knowns);
+    let kinds = vec!["dependent"; knowns.len()].join(" ");
     let outputs: Vec<UnknownXml> = VARIABLES
         .iter()
         .filter(|v| v.causality == Causality::Output)
         .map(|v| UnknownXml {
             index: v.index(),
-            dependencies: Some(index_list(&inputs)),
-            dependencies_kind: Some(vec!["dependent"; inputs.len()].join(" ")),
+            dependencies: Some(deps.clone()),
+            dependencies_kind: Some(kinds.clone()),
+        })
+        .collect();
+    let derivatives: Vec<UnknownXml> = VARIABLES
+        .iter()
+        .filter(|v| v.id == VariableId::StateDerivative)
+        .map(|v| UnknownXml {
+            index: v.index(),
+            dependencies: None,
+            dependencies_kind: None,
         })
         .collect();
     let initial_unknowns: Vec<UnknownXml> = VARIABLES
@@ -672,20 +714,22 @@ fn model_structure() -> ModelStructureXml {
     let nonempty = |u: Vec<UnknownXml>| (!u.is_empty()).then_some(UnknownsXml { unknowns: u });
     ModelStructureXml {
         outputs: nonempty(outputs),
+        derivatives: nonempty(derivatives),
         initial_unknowns: nonempty(initial_unknowns),
     }
 }
 
 /// Whether `v` belongs to `<InitialUnknowns>` (FMI 2.0, section 2.2.8): an
 /// output with `initial` = `approx` or `calculated` (an output without an
-/// `initial` attribute defaults to `calculated`), or a `calculatedParameter`.
-/// Continuous states and state derivatives would also belong; the model has
-/// none.
+/// `initial` attribute defaults to `calculated`), a `calculatedParameter`,
+/// or a continuous state or state derivative with `initial` = `approx` or
+/// `calculated` (the derivatives; the states are `exact`).
 pub fn is_initial_unknown(v: &Variable) -> bool {
     use crate::fmi2::variables::Initial;
     match v.causality {
         Causality::Output => !matches!(v.initial, Some(Initial::Exact)),
         Causality::CalculatedParameter => true,
+        _ if v.id.is_family() => !matches!(v.initial, Some(Initial::Exact)),
         _ => false,
     }
 }
@@ -702,8 +746,6 @@ fn document(guid: &str) -> FmiModelDescription {
         generation_tool: generation_tool(),
         variable_naming_convention: "flat",
         number_of_event_indicators: 0,
-        // Model Exchange is not implemented yet (fmi2Instantiate refuses it):
-        // the element is left out so that the capabilities are honest.
         model_exchange: SUPPORTS_MODEL_EXCHANGE.then_some(ModelExchangeXml {
             model_identifier: MODEL_IDENTIFIER,
             needs_execution_tool: c.needs_execution_tool,
@@ -711,7 +753,7 @@ fn document(guid: &str) -> FmiModelDescription {
             can_not_use_memory_management_functions: c.can_not_use_memory_management_functions,
             can_get_and_set_fmu_state: c.can_get_and_set_fmu_state,
             can_serialize_fmu_state: c.can_serialize_fmu_state,
-            provides_directional_derivative: c.provides_directional_derivative,
+            provides_directional_derivative: c.me_provides_directional_derivative,
         }),
         co_simulation: CoSimulationXml {
             model_identifier: MODEL_IDENTIFIER,

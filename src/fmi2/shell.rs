@@ -8,9 +8,11 @@
 //! [`crate::fmi2::instance`]. There is no global mutable state: the instance
 //! is a `Box<Component>` behind `fmi2Component`.
 //!
-//! Model Exchange is not supported: `fmi2Instantiate` with
-//! `fmi2ModelExchange` returns NULL with a logged reason, and the
-//! ME-only functions log "not supported" and return fmi2Error.
+//! Both interfaces are implemented: `fmi2Instantiate` with
+//! `fmi2ModelExchange` creates a Model Exchange instance (continuous
+//! states: [`crate::model_exchange`]); a function of the other interface
+//! is an illegal call in its state machine (fmi2Error, logged). Model
+//! Exchange has no event indicators and never asks for an event.
 //!
 //! After a step that returns fmi2Discard the instance stays in the
 //! step-complete state with the state of the last communication point, so a
@@ -22,7 +24,7 @@
 #![allow(clippy::not_unsafe_ptr_arg_deref)]
 
 use crate::error::Error;
-use crate::fmi2::instance::{variable, FmuState, Instance, Scalar, State};
+use crate::fmi2::instance::{variable, FmuState, Instance, Interface, Scalar, State};
 use crate::fmi2::model_description::{GUID, LOG_CATEGORIES};
 use crate::fmi2::variables::{BaseType, Causality, VariableId};
 use std::ffi::{c_char, c_int, c_uint, c_void, CStr, CString};
@@ -128,9 +130,11 @@ const N: u8 = State::InitializationMode.bit();
 const S: u8 = State::StepComplete.bit();
 const T: u8 = State::Terminated.bit();
 const E: u8 = State::Error.bit();
-const ANY_BUT_FATAL: u8 = I | N | S | T | E;
-const GETTERS: u8 = N | S | T | E;
-const SETTERS: u8 = I | N | S;
+const EV: u8 = State::EventMode.bit();
+const CT: u8 = State::ContinuousTimeMode.bit();
+const ANY_BUT_FATAL: u8 = I | N | S | T | E | EV | CT;
+const GETTERS: u8 = N | S | T | E | EV | CT;
+const SETTERS: u8 = I | N | S | EV | CT;
 
 /// Log-category positions in [`LOG_CATEGORIES`].
 const CAT_ERROR: &str = "logStatusError";
@@ -148,16 +152,23 @@ pub struct Component {
     enabled: Vec<bool>,
     /// Strings returned by `fmi2GetString` (valid until the next call).
     strings: Vec<CString>,
+    /// Unit tests: every (status, message) handed to the logger.
+    #[cfg(test)]
+    logged: std::cell::RefCell<Vec<(fmi2Status, String)>>,
 }
 
 impl Component {
     fn log(&self, status: fmi2Status, category: &str, message: &str) {
-        let always = status >= fmi2Error;
+        // errors and discards (a rolled-back step: the master needs the
+        // reason) are logged whatever the categories
+        let always = status >= fmi2Discard;
         let on = LOG_CATEGORIES
             .iter()
             .position(|c| c.name == category)
             .is_some_and(|i| self.enabled[i]);
         if always || on {
+            #[cfg(test)]
+            self.logged.borrow_mut().push((status, message.to_string()));
             log_to(
                 self.logger,
                 self.environment,
@@ -199,10 +210,14 @@ fn log_to(
 
 /// The fmi2Status of a library error in `function`: invalid values and
 /// definitions → fmi2Error; a step that cannot converge in `fmi2DoStep` →
-/// fmi2Discard (the state of the last communication point is kept).
+/// fmi2Discard (the state of the last communication point is kept), and
+/// an equilibrium that cannot be solved in `fmi2GetDerivatives` (Model
+/// Exchange) → fmi2Discard (the integrator may retry with a smaller step).
 fn map_error(function: &str, e: &Error) -> fmi2Status {
     match e {
-        Error::NoConvergence { .. } | Error::LinearSolver(_) if function == "fmi2DoStep" => {
+        Error::NoConvergence { .. } | Error::LinearSolver(_)
+            if function == "fmi2DoStep" || function == "fmi2GetDerivatives" =>
+        {
             fmi2Discard
         }
         _ => fmi2Error,
@@ -280,7 +295,7 @@ fn call(
 fn unsupported(c: fmi2Component, function: &str) -> fmi2Status {
     call(c, function, ANY_BUT_FATAL, |_| {
         Err(Error::Definition(format!(
-            "{function} is not supported (Co-Simulation only)"
+            "{function} is not supported by this FMU"
         )))
     })
 }
@@ -420,8 +435,8 @@ pub extern "C" fn fmi2SetDebugLogging(
 // ---------------------------------------------------------------------------
 // Creation and destruction.
 
-/// `fmi2Instantiate`: Co-Simulation only; checks the GUID, the instance
-/// name and the callbacks; NULL with a logged reason on a mismatch.
+/// `fmi2Instantiate`: Co-Simulation or Model Exchange; checks the GUID, the
+/// instance name and the callbacks; NULL with a logged reason on a mismatch.
 #[no_mangle]
 pub extern "C" fn fmi2Instantiate(
     instanceName: fmi2String,
@@ -482,15 +497,11 @@ pub extern "C" fn fmi2Instantiate(
                 "GUID mismatch: the importer passed {guid}, this FMU is {GUID}"
             ));
         }
-        match fmuType {
-            fmi2CoSimulation => {}
-            fmi2ModelExchange => {
-                return fail(
-                    "Model Exchange is not supported by this FMU (Co-Simulation only)".into(),
-                )
-            }
+        let interface = match fmuType {
+            fmi2CoSimulation => Interface::CoSimulation,
+            fmi2ModelExchange => Interface::ModelExchange,
             other => return fail(format!("unknown fmuType {other}")),
-        }
+        };
         let resources = if fmuResourceLocation.is_null() {
             None
         } else {
@@ -506,17 +517,22 @@ pub extern "C" fn fmi2Instantiate(
         };
         let on = loggingOn != fmi2False;
         let comp = Box::new(Component {
-            inner: Instance::new(resources),
+            inner: Instance::with_interface(resources, interface),
             name: cname.clone(),
             logger,
             environment: env,
             enabled: vec![on; LOG_CATEGORIES.len()],
             strings: Vec::new(),
+            #[cfg(test)]
+            logged: Default::default(),
         });
         comp.log(
             fmi2OK,
             CAT_EVENTS,
-            "fmi2Instantiate: Co-Simulation instance created",
+            match interface {
+                Interface::CoSimulation => "fmi2Instantiate: Co-Simulation instance created",
+                Interface::ModelExchange => "fmi2Instantiate: Model Exchange instance created",
+            },
         );
         Box::into_raw(comp) as fmi2Component
     });
@@ -570,16 +586,26 @@ pub extern "C" fn fmi2EnterInitializationMode(c: fmi2Component) -> fmi2Status {
 pub extern "C" fn fmi2ExitInitializationMode(c: fmi2Component) -> fmi2Status {
     call(c, "fmi2ExitInitializationMode", N, |comp| {
         comp.inner.exit_initialization()?;
-        comp.inner.state = State::StepComplete;
-        comp.log(fmi2OK, CAT_EVENTS, "model built; step mode");
+        comp.inner.state = match comp.inner.interface {
+            Interface::CoSimulation => State::StepComplete,
+            Interface::ModelExchange => State::EventMode,
+        };
+        comp.log(
+            fmi2OK,
+            CAT_EVENTS,
+            "model built; step mode (CS) or event mode (ME)",
+        );
         Ok(fmi2OK)
     })
 }
 
-/// `fmi2Terminate`.
+/// `fmi2Terminate`: from step mode (Co-Simulation) or event and
+/// continuous-time mode (Model Exchange); not after a call returned
+/// fmi2Error (FMI 2.0's state machine allows only the getters, `fmi2Reset`
+/// and `fmi2FreeInstance` then).
 #[no_mangle]
 pub extern "C" fn fmi2Terminate(c: fmi2Component) -> fmi2Status {
-    call(c, "fmi2Terminate", S | E, |comp| {
+    call(c, "fmi2Terminate", S | EV | CT, |comp| {
         comp.inner.state = State::Terminated;
         comp.log(fmi2OK, CAT_EVENTS, "terminated");
         Ok(fmi2OK)
@@ -614,7 +640,7 @@ fn get_values<T: Copy>(
         // SAFETY: as above.
         let out = unsafe { slice_mut(value, nvr, "value")? };
         for (v, o) in vrs.iter().zip(out.iter_mut()) {
-            *o = convert(comp.inner.get(variable(base, *v)?));
+            *o = convert(comp.inner.get(variable(base, *v)?)?);
         }
         Ok(fmi2OK)
     })
@@ -724,7 +750,7 @@ pub extern "C" fn fmi2GetString(
         let out = unsafe { slice_mut(value, nvr, "value")? };
         let mut strings = Vec::with_capacity(nvr);
         for v in vrs {
-            let s = match comp.inner.get(variable(BaseType::String, *v)?) {
+            let s = match comp.inner.get(variable(BaseType::String, *v)?)? {
                 Scalar::String(s) => s,
                 _ => String::new(),
             };
@@ -839,7 +865,10 @@ pub extern "C" fn fmi2SetFMUstate(c: fmi2Component, FMUstate: fmi2FMUstate) -> f
         let s = unsafe { &*(FMUstate as *const FmuState) };
         comp.inner.set_state(s)?;
         if matches!(comp.inner.state, State::Error | State::Terminated) {
-            comp.inner.state = State::StepComplete;
+            comp.inner.state = match comp.inner.interface {
+                Interface::CoSimulation => State::StepComplete,
+                Interface::ModelExchange => State::EventMode,
+            };
         }
         comp.log(fmi2OK, CAT_EVENTS, "FMU state restored");
         Ok(fmi2OK)
@@ -954,7 +983,7 @@ pub extern "C" fn fmi2GetDirectionalDerivative(
     dvKnown: *const fmi2Real,
     dvUnknown: *mut fmi2Real,
 ) -> fmi2Status {
-    call(c, "fmi2GetDirectionalDerivative", S | T, |comp| {
+    call(c, "fmi2GetDirectionalDerivative", S | T | EV | CT, |comp| {
         // SAFETY: the importer passes arrays of the given lengths.
         let (unknown, known, seed, out) = unsafe {
             (
@@ -1143,31 +1172,58 @@ pub extern "C" fn fmi2GetStringStatus(
 }
 
 // ---------------------------------------------------------------------------
-// Model Exchange: not supported.
+// Model Exchange.
 
-/// `fmi2EnterEventMode` (Model Exchange): not supported.
+/// `fmi2EnterEventMode` (Model Exchange): from continuous-time or event
+/// mode.
 #[no_mangle]
 pub extern "C" fn fmi2EnterEventMode(c: fmi2Component) -> fmi2Status {
-    unsupported(c, "fmi2EnterEventMode")
+    call(c, "fmi2EnterEventMode", EV | CT, |comp| {
+        comp.inner.state = State::EventMode;
+        comp.log(fmi2OK, CAT_EVENTS, "event mode");
+        Ok(fmi2OK)
+    })
 }
 
-/// `fmi2NewDiscreteStates` (Model Exchange): not supported.
+/// `fmi2NewDiscreteStates` (Model Exchange): the model has no discrete
+/// states and no time or state events; nothing changes and no further
+/// iteration is needed.
 #[no_mangle]
 pub extern "C" fn fmi2NewDiscreteStates(
     c: fmi2Component,
     fmi2eventInfo: *mut fmi2EventInfo,
 ) -> fmi2Status {
-    let _ = fmi2eventInfo;
-    unsupported(c, "fmi2NewDiscreteStates")
+    call(c, "fmi2NewDiscreteStates", EV, |_| {
+        if fmi2eventInfo.is_null() {
+            return Err(null("fmi2eventInfo"));
+        }
+        // SAFETY: non-null and writable by the importer's contract.
+        unsafe {
+            *fmi2eventInfo = fmi2EventInfo {
+                newDiscreteStatesNeeded: fmi2False,
+                terminateSimulation: fmi2False,
+                nominalsOfContinuousStatesChanged: fmi2False,
+                valuesOfContinuousStatesChanged: fmi2False,
+                nextEventTimeDefined: fmi2False,
+                nextEventTime: 0.0,
+            };
+        }
+        Ok(fmi2OK)
+    })
 }
 
-/// `fmi2EnterContinuousTimeMode` (Model Exchange): not supported.
+/// `fmi2EnterContinuousTimeMode` (Model Exchange).
 #[no_mangle]
 pub extern "C" fn fmi2EnterContinuousTimeMode(c: fmi2Component) -> fmi2Status {
-    unsupported(c, "fmi2EnterContinuousTimeMode")
+    call(c, "fmi2EnterContinuousTimeMode", EV, |comp| {
+        comp.inner.state = State::ContinuousTimeMode;
+        comp.log(fmi2OK, CAT_EVENTS, "continuous-time mode");
+        Ok(fmi2OK)
+    })
 }
 
-/// `fmi2CompletedIntegratorStep` (Model Exchange): not supported.
+/// `fmi2CompletedIntegratorStep` (Model Exchange): never asks for an event
+/// or for termination.
 #[no_mangle]
 pub extern "C" fn fmi2CompletedIntegratorStep(
     c: fmi2Component,
@@ -1175,74 +1231,129 @@ pub extern "C" fn fmi2CompletedIntegratorStep(
     enterEventMode: *mut fmi2Boolean,
     terminateSimulation: *mut fmi2Boolean,
 ) -> fmi2Status {
-    let _ = (
-        noSetFMUStatePriorToCurrentPoint,
-        enterEventMode,
-        terminateSimulation,
-    );
-    unsupported(c, "fmi2CompletedIntegratorStep")
+    let _ = noSetFMUStatePriorToCurrentPoint;
+    call(c, "fmi2CompletedIntegratorStep", CT, |comp| {
+        if enterEventMode.is_null() || terminateSimulation.is_null() {
+            return Err(null("enterEventMode or terminateSimulation"));
+        }
+        // SAFETY: both non-null and writable.
+        unsafe {
+            *enterEventMode = fmi2False;
+            *terminateSimulation = fmi2False;
+        }
+        comp.log(
+            fmi2OK,
+            CAT_SOLVER,
+            &format!("integrator step completed at t = {} s", comp.inner.time()),
+        );
+        Ok(fmi2OK)
+    })
 }
 
-/// `fmi2SetTime` (Model Exchange): not supported.
+/// `fmi2SetTime` (Model Exchange).
 #[no_mangle]
 pub extern "C" fn fmi2SetTime(c: fmi2Component, time: fmi2Real) -> fmi2Status {
-    let _ = time;
-    unsupported(c, "fmi2SetTime")
+    call(c, "fmi2SetTime", EV | CT, |comp| {
+        comp.inner.set_time(time)?;
+        Ok(fmi2OK)
+    })
 }
 
-/// `fmi2SetContinuousStates` (Model Exchange): not supported.
+/// `fmi2SetContinuousStates` (Model Exchange): `nx` must be the number of
+/// states of modelDescription.xml.
 #[no_mangle]
 pub extern "C" fn fmi2SetContinuousStates(
     c: fmi2Component,
     x: *const fmi2Real,
     nx: usize,
 ) -> fmi2Status {
-    let _ = (x, nx);
-    unsupported(c, "fmi2SetContinuousStates")
+    call(c, "fmi2SetContinuousStates", EV | CT, |comp| {
+        // SAFETY: the importer passes nx values.
+        let x = unsafe { slice(x, nx, "x")? };
+        comp.inner.set_continuous_states(x)?;
+        Ok(fmi2OK)
+    })
 }
 
-/// `fmi2GetDerivatives` (Model Exchange): not supported.
+/// `fmi2GetDerivatives` (Model Exchange): from the equilibrium at the
+/// current time, states and load; fmi2Discard if it cannot be solved.
 #[no_mangle]
 pub extern "C" fn fmi2GetDerivatives(
     c: fmi2Component,
     derivatives: *mut fmi2Real,
     nx: usize,
 ) -> fmi2Status {
-    let _ = (derivatives, nx);
-    unsupported(c, "fmi2GetDerivatives")
+    call(c, "fmi2GetDerivatives", EV | CT | T | E, |comp| {
+        let n = crate::model_exchange::state_count();
+        if nx != n {
+            return Err(Error::invalid("nx", nx, format!("{n} states")));
+        }
+        // SAFETY: the importer passes nx writable values.
+        let out = unsafe { slice_mut(derivatives, nx, "derivatives")? };
+        let d = comp.inner.derivatives()?;
+        out.copy_from_slice(&d);
+        Ok(fmi2OK)
+    })
 }
 
-/// `fmi2GetEventIndicators` (Model Exchange): not supported.
+/// `fmi2GetEventIndicators` (Model Exchange): there are none (`ni` = 0).
 #[no_mangle]
 pub extern "C" fn fmi2GetEventIndicators(
     c: fmi2Component,
     eventIndicators: *mut fmi2Real,
     ni: usize,
 ) -> fmi2Status {
-    let _ = (eventIndicators, ni);
-    unsupported(c, "fmi2GetEventIndicators")
+    let _ = eventIndicators;
+    call(c, "fmi2GetEventIndicators", EV | CT | T | E, |_| {
+        if ni != 0 {
+            return Err(Error::invalid("ni", ni, "0 (numberOfEventIndicators is 0)"));
+        }
+        Ok(fmi2OK)
+    })
 }
 
-/// `fmi2GetContinuousStates` (Model Exchange): not supported.
+/// `fmi2GetContinuousStates` (Model Exchange).
 #[no_mangle]
 pub extern "C" fn fmi2GetContinuousStates(
     c: fmi2Component,
     x: *mut fmi2Real,
     nx: usize,
 ) -> fmi2Status {
-    let _ = (x, nx);
-    unsupported(c, "fmi2GetContinuousStates")
+    call(c, "fmi2GetContinuousStates", ANY_BUT_FATAL, |comp| {
+        let n = crate::model_exchange::state_count();
+        if nx != n {
+            return Err(Error::invalid("nx", nx, format!("{n} states")));
+        }
+        // SAFETY: the importer passes nx writable values.
+        let out = unsafe { slice_mut(x, nx, "x")? };
+        out.copy_from_slice(&comp.inner.continuous_states());
+        Ok(fmi2OK)
+    })
 }
 
-/// `fmi2GetNominalsOfContinuousStates` (Model Exchange): not supported.
+/// `fmi2GetNominalsOfContinuousStates` (Model Exchange): a stress scale,
+/// [`crate::model_exchange::STATE_NOMINAL`] Pa, for every state.
 #[no_mangle]
 pub extern "C" fn fmi2GetNominalsOfContinuousStates(
     c: fmi2Component,
     x_nominal: *mut fmi2Real,
     nx: usize,
 ) -> fmi2Status {
-    let _ = (x_nominal, nx);
-    unsupported(c, "fmi2GetNominalsOfContinuousStates")
+    call(
+        c,
+        "fmi2GetNominalsOfContinuousStates",
+        ANY_BUT_FATAL,
+        |comp| {
+            let n = crate::model_exchange::state_count();
+            if nx != n {
+                return Err(Error::invalid("nx", nx, format!("{n} states")));
+            }
+            // SAFETY: the importer passes nx writable values.
+            let out = unsafe { slice_mut(x_nominal, nx, "x_nominal")? };
+            out.copy_from_slice(&comp.inner.nominals());
+            Ok(fmi2OK)
+        },
+    )
 }
 
 pub use super::exports::EXPORTED;
@@ -1250,6 +1361,101 @@ pub use super::exports::EXPORTED;
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A Co-Simulation component as `fmi2Instantiate` makes it, without a
+    /// logger (a C-variadic logger cannot be written in stable Rust).
+    fn component() -> fmi2Component {
+        Box::into_raw(Box::new(Component {
+            inner: Instance::new(None),
+            name: c"unit".to_owned(),
+            logger: None,
+            environment: std::ptr::null_mut(),
+            enabled: vec![false; LOG_CATEGORIES.len()],
+            strings: Vec::new(),
+            logged: Default::default(),
+        })) as fmi2Component
+    }
+
+    fn state(c: fmi2Component) -> State {
+        // SAFETY: a live component of `component()`.
+        unsafe { (*(c as *const Component)).inner.state }
+    }
+
+    /// The messages handed to the logger so far (and forgets them).
+    fn logged(c: fmi2Component) -> Vec<(fmi2Status, String)> {
+        // SAFETY: a live component of `component()`.
+        unsafe { (*(c as *const Component)).logged.take() }
+    }
+
+    /// Panic -> fmi2Fatal, and Fatal is final: a panic inside a body is
+    /// caught (it does not cross the C boundary), the call returns
+    /// fmi2Fatal, and every later call but fmi2FreeInstance is an illegal
+    /// call sequence (fmi2Error) that leaves the state Fatal; even
+    /// fmi2Reset does not recover.
+    #[test]
+    fn panic_is_fatal_and_fatal_is_final() {
+        let c = component();
+        assert_eq!(fmi2SetupExperiment(c, 0, 0.0, 0.0, 1, 17.0), fmi2OK);
+        assert_eq!(fmi2EnterInitializationMode(c), fmi2OK);
+        assert_eq!(fmi2ExitInitializationMode(c), fmi2OK);
+        assert_eq!(state(c), State::StepComplete);
+        assert_eq!(call(c, "f", ANY_BUT_FATAL, |_| panic!("boom")), fmi2Fatal);
+        assert_eq!(state(c), State::Fatal);
+        assert_eq!(
+            logged(c),
+            [(fmi2Fatal, "f: internal error (panic): boom".to_string())],
+            "the panic is logged as fmi2Fatal"
+        );
+        assert_eq!(fmi2Reset(c), fmi2Error);
+        assert_eq!(fmi2DoStep(c, 0.0, 1.0, fmi2True), fmi2Error);
+        assert_eq!(fmi2Terminate(c), fmi2Error);
+        let vr = [VariableId::View.value_reference()];
+        let mut view = [f64::NAN];
+        assert_eq!(fmi2GetReal(c, vr.as_ptr(), 1, view.as_mut_ptr()), fmi2Error);
+        assert_eq!(
+            call(c, "g", ANY_BUT_FATAL, |_| Ok(fmi2OK)),
+            fmi2Error,
+            "no function runs in the Fatal state"
+        );
+        assert_eq!(state(c), State::Fatal, "Fatal is final");
+        let messages = logged(c);
+        assert_eq!(messages.len(), 5);
+        assert!(
+            messages.iter().all(
+                |(st, m)| *st == fmi2Error && m.contains("illegal call sequence (state Fatal)")
+            ),
+            "{messages:?}"
+        );
+        fmi2FreeInstance(c);
+    }
+
+    /// After fmi2Error only the getters, fmi2Reset and fmi2FreeInstance are
+    /// allowed (FMI 2.0): fmi2Terminate is an illegal call sequence there.
+    #[test]
+    fn terminate_is_refused_in_the_error_state() {
+        let c = component();
+        assert_eq!(fmi2SetupExperiment(c, 0, 0.0, 0.0, 1, 17.0), fmi2OK);
+        assert_eq!(fmi2EnterInitializationMode(c), fmi2OK);
+        assert_eq!(fmi2ExitInitializationMode(c), fmi2OK);
+        let vr = [VariableId::BladeForce.value_reference()];
+        assert_eq!(fmi2SetReal(c, vr.as_ptr(), 1, [-1.0].as_ptr()), fmi2Error);
+        assert_eq!(state(c), State::Error);
+        logged(c);
+        assert_eq!(fmi2Terminate(c), fmi2Error);
+        assert_eq!(state(c), State::Error);
+        assert_eq!(
+            logged(c),
+            [(
+                fmi2Error,
+                "fmi2Terminate: illegal call sequence (state Error)".to_string()
+            )]
+        );
+        let mut force = [f64::NAN];
+        assert_eq!(fmi2GetReal(c, vr.as_ptr(), 1, force.as_mut_ptr()), fmi2OK);
+        assert_eq!(fmi2Reset(c), fmi2OK);
+        assert_eq!(state(c), State::Instantiated);
+        fmi2FreeInstance(c);
+    }
 
     #[test]
     fn resource_uris() {

@@ -14,16 +14,28 @@
 //! | 1–99      | `input`                                     |
 //! | 100–199   | `output`                                    |
 //! | 200–299   | `parameter` (variability `fixed`)           |
+//! | 1000–4999 | `local` continuous states (Model Exchange)  |
+//! | 5000–8999 | `local` state derivatives (Model Exchange)  |
+//!
+//! The states and their derivatives are two *families* of generated rows
+//! (one per state, [`crate::model_exchange::state_count`] of each): the
+//! value reference of member k is [`VariableId::ContinuousState`] + k
+//! (resp. [`VariableId::StateDerivative`] + k), named `q[z].c` and
+//! `der(q[z].c)` for zone z and Voigt component c (`xx`, `yy`, `zz`, `xy`,
+//! `yz`, `xz`); see [`crate::model_exchange`] for what they are.
 //!
 //! The value reference of each variable is the discriminant of its
-//! [`VariableId`] (`VariableId::Stiffness as u32 == 201`), written once.
-//! [`VARIABLES`] is sorted by value reference, which is also the order of
+//! [`VariableId`] (`VariableId::Stiffness as u32 == 201`), written once,
+//! plus its [`Variable::member`] within a family (0 for the others).
+//! [`VARIABLES`] (the hand-written [`SCALAR_VARIABLES`] followed by the
+//! generated families) is sorted by value reference, which is also the order of
 //! `<ModelVariables>`: the 1-based position of a variable in [`VARIABLES`] is
 //! its ScalarVariable index in `<ModelStructure>` ([`Variable::index`]).
 //!
 //! Whenever this table changes in a way an importer can see (a variable
-//! added, removed or renamed, a value reference, type, causality or
-//! variability changed), [`crate::fmi2::model_description::GUID`] must change
+//! added, removed or renamed, a value reference, type, causality,
+//! variability or start value changed),
+//! [`crate::fmi2::model_description::GUID`] must change
 //! too; `tests/model_description.rs` enforces it through
 //! [`interface_fingerprint`].
 //!
@@ -41,9 +53,15 @@
 //!   structural parameters), `initial="exact"` and a `start`.
 //! * Integer, Boolean, String and Enumeration variables are never
 //!   `continuous`.
+//! * A continuous state is `local`, `continuous`, `initial="exact"` with a
+//!   `start` (0: the relaxed tongue) and a `nominal`; its derivative is
+//!   `local`, `continuous`, `initial="calculated"`, no `start`, with the
+//!   `derivative` attribute naming the state's index.
 
 use crate::model::MaterialKind;
+use crate::model_exchange::{state_count, COMPONENTS, COMPONENT_NAMES, STATE_NOMINAL};
 use std::fmt::Write as _;
+use std::sync::LazyLock;
 
 /// The `fmi2Get*`/`fmi2Set*` family through which a variable is accessed
 /// (an Enumeration is read and written with `fmi2GetInteger` and
@@ -274,6 +292,18 @@ pub enum VariableId {
     PatientFile = 209,
     /// Parameter `mesh_refinement`.
     MeshRefinement = 210,
+    /// Parameter `max_increment_halvings`.
+    MaxIncrementHalvings = 211,
+    /// Parameter `linearised_steps` (haptic stepping).
+    LinearisedSteps = 212,
+    /// Parameter `linearised_force_window`, N.
+    LinearisedForceWindow = 213,
+    /// The family of continuous states `q[z].c` (Model Exchange), Pa:
+    /// value references 1000 + k.
+    ContinuousState = 1000,
+    /// The family of state derivatives `der(q[z].c)`, Pa/s: value
+    /// references 5000 + k.
+    StateDerivative = 5000,
 }
 
 impl VariableId {
@@ -282,20 +312,32 @@ impl VariableId {
         self as u32
     }
 
-    /// The table row of this variable.
+    /// The table row of this variable (of a family: its first member).
     pub fn variable(self) -> &'static Variable {
         VARIABLES
             .iter()
             .find(|v| v.id == self)
             .expect("every VariableId has a row in VARIABLES")
     }
+
+    /// Whether this is a generated family (states, derivatives).
+    pub const fn is_family(self) -> bool {
+        matches!(
+            self,
+            VariableId::ContinuousState | VariableId::StateDerivative
+        )
+    }
 }
 
 /// One ScalarVariable of `modelDescription.xml`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Variable {
-    /// Identity; its discriminant is the value reference.
+    /// Identity; its discriminant is the value reference (of a family: of
+    /// its first member).
     pub id: VariableId,
+    /// The member of a family (state k), 0 otherwise; added to the value
+    /// reference.
+    pub member: u32,
     /// Name (flat naming convention).
     pub name: &'static str,
     /// Type element.
@@ -319,6 +361,8 @@ pub struct Variable {
     pub min: Option<Value>,
     /// Upper bound (Real, Integer and Enumeration only).
     pub max: Option<Value>,
+    /// Nominal value (Real only; the continuous states).
+    pub nominal: Option<f64>,
     /// Description.
     pub description: &'static str,
 }
@@ -326,7 +370,13 @@ pub struct Variable {
 impl Variable {
     /// The value reference.
     pub const fn value_reference(&self) -> u32 {
-        self.id.value_reference()
+        self.id.value_reference() + self.member
+    }
+
+    /// For a state derivative, the index of its state.
+    pub fn derivative_of(&self) -> Option<usize> {
+        (self.id == VariableId::StateDerivative)
+            .then(|| SCALAR_VARIABLES.len() + self.member as usize + 1)
     }
 
     /// The API family the variable is accessed through.
@@ -337,11 +387,18 @@ impl Variable {
     /// The 1-based ScalarVariable index: the position in `<ModelVariables>`,
     /// used by `<ModelStructure>`.
     pub fn index(&self) -> usize {
-        VARIABLES
-            .iter()
-            .position(|v| v.id == self.id)
-            .expect("a Variable is a row of VARIABLES")
-            + 1
+        let n = SCALAR_VARIABLES.len();
+        match self.id {
+            VariableId::ContinuousState => n + self.member as usize + 1,
+            VariableId::StateDerivative => n + state_count() + self.member as usize + 1,
+            _ => {
+                SCALAR_VARIABLES
+                    .iter()
+                    .position(|v| v.id == self.id)
+                    .expect("a Variable is a row of VARIABLES")
+                    + 1
+            }
+        }
     }
 }
 
@@ -397,6 +454,8 @@ const fn input(
 ) -> Variable {
     Variable {
         id,
+        member: 0,
+        nominal: None,
         name,
         kind: VariableType::Real,
         causality: Causality::Input,
@@ -421,6 +480,8 @@ const fn real_output(
 ) -> Variable {
     Variable {
         id,
+        member: 0,
+        nominal: None,
         name,
         kind: VariableType::Real,
         causality: Causality::Output,
@@ -447,6 +508,8 @@ const fn discrete_output(
 ) -> Variable {
     Variable {
         id,
+        member: 0,
+        nominal: None,
         name,
         kind,
         causality: Causality::Output,
@@ -470,6 +533,8 @@ const fn parameter(
 ) -> Variable {
     Variable {
         id,
+        member: 0,
+        nominal: None,
         name,
         kind,
         causality: Causality::Parameter,
@@ -512,14 +577,18 @@ const fn real_parameter(
     v
 }
 
-/// Every variable of the FMU, sorted by value reference (= the order of
-/// `<ModelVariables>`). The parameters' starts are the defaults of
+/// The hand-written variables (inputs, outputs, parameters), sorted by
+/// value reference; [`VARIABLES`] appends the generated state families.
+/// The parameters' starts are the defaults of
 /// [`crate::model::ModelParameters`] (the paper's Fig. 19 case: Mooney-Rivlin,
-/// 3e6 dyn/cm², 35 N, no prosthesis); their bounds are those of
+/// 3e6 dyn/cm², no prosthesis, driven by the built-in 35 N load curve:
+/// with the start values the default experiment is the paper's easy case,
+/// and a master that drives the input `blade_force` sets
+/// `use_builtin_load_curve = false`); their bounds are those of
 /// [`crate::model::ModelParameters::validate`] (where that range is open, the
 /// bound given here is the closed one and the end point itself is rejected
 /// at initialisation, as the description says).
-pub const VARIABLES: &[Variable] = &[
+pub const SCALAR_VARIABLES: &[Variable] = &[
     input(
         VariableId::BladeForce,
         "blade_force",
@@ -528,7 +597,8 @@ pub const VARIABLES: &[Variable] = &[
         (0.0, 1.0e4),
         "Blade load at the current communication point, N: the total of the two follower \
          face loads on the middle of the blade, normal to its face, pushing the tongue down. \
-         Ignored when use_builtin_load_curve is true",
+         Ignored while use_builtin_load_curve is true (its start value): a master driving \
+         this input must set use_builtin_load_curve = false",
     ),
     real_output(
         VariableId::View,
@@ -687,10 +757,12 @@ pub const VARIABLES: &[Variable] = &[
         VariableId::UseBuiltinLoadCurve,
         "use_builtin_load_curve",
         VariableType::Boolean,
-        Value::Boolean(false),
-        "true: the blade load is the paper's load curve, peak_force * f(t), rising to the peak \
-         at 11 s and back to 0 at 17 s, and the input blade_force is ignored; false: the \
-         load is the input blade_force",
+        Value::Boolean(true),
+        "true (the start value): the blade load is the paper's load curve, peak_force * f(t) \
+         at the communication time t, rising to the peak at 11 s and back to 0 at 17 s, and \
+         the input blade_force is ignored, so that a run with no input connected is the \
+         paper's 17-s manoeuvre; false: the load is the input blade_force. A master that \
+         drives blade_force must set use_builtin_load_curve = false",
     ),
     real_parameter(
         VariableId::PeakForce,
@@ -700,8 +772,8 @@ pub const VARIABLES: &[Variable] = &[
         35.0,
         0.0,
         None,
-        "Peak of the built-in load curve, N, > 0 (paper, Fig. 19: 35 N; its range: 20 to \
-         52 N); used only when use_builtin_load_curve is true",
+        "Peak of the built-in load curve, N, > 0 (paper, Fig. 19: 35 N, the start value: the \
+         easy case; its range: 20 to 52 N); used only when use_builtin_load_curve is true",
     ),
     parameter(
         VariableId::PatientFile,
@@ -724,7 +796,114 @@ pub const VARIABLES: &[Variable] = &[
         v.max = Some(Value::Integer(6));
         v
     },
+    {
+        let mut v = parameter(
+            VariableId::MaxIncrementHalvings,
+            "max_increment_halvings",
+            VariableType::Integer,
+            Value::Integer(MAX_INCREMENT_HALVINGS_START),
+            "Co-Simulation: most successive halvings of the load increment within one \
+             fmi2DoStep (the solver's increment cutting; the smallest increment is the \
+             communication step / 2^n). A step that would need more returns fmi2Discard with \
+             the last communication point's state kept, so that the master can retry with \
+             smaller steps. 0: every step in one increment",
+        );
+        v.min = Some(Value::Integer(0));
+        v.max = Some(Value::Integer(30));
+        v
+    },
+    {
+        let mut v = parameter(
+            VariableId::LinearisedSteps,
+            "linearised_steps",
+            VariableType::Integer,
+            Value::Integer(0),
+            "Co-Simulation, haptic-rate stepping: at most this many consecutive steps are the              linearisation about the last fully solved equilibrium, u = u_r + du/dF (F - F_r),              outputs to first order likewise (from the finite-element tangent; microseconds              per step), before a step is solved in full again; a step whose blade force is              farther than linearised_force_window from F_r is always solved in full. Elastic              materials only (a viscoelastic tongue is always solved). 0: every step is solved              in full",
+        );
+        v.min = Some(Value::Integer(0));
+        v.max = Some(Value::Integer(100_000));
+        v
+    },
+    real_parameter(
+        VariableId::LinearisedForceWindow,
+        "linearised_force_window",
+        "N",
+        None,
+        0.5,
+        0.0,
+        Some(1e4),
+        "Haptic-rate stepping: the largest |F - F_r| a linearised step may take (see \
+         linearised_steps), N",
+    ),
 ];
+
+/// Start of `max_increment_halvings`: the solver's default
+/// ([`crate::solver::SolverSettings::max_cuts`]).
+pub const MAX_INCREMENT_HALVINGS_START: i32 = 12;
+
+/// Description of every continuous state.
+pub const STATE_DESCRIPTION: &str =
+    "Model Exchange state: viscous variable Q = S0 - H of a tongue zone (Voigt component), Pa";
+
+/// Description of every state derivative.
+pub const DERIVATIVE_DESCRIPTION: &str = "Time derivative of the Model Exchange state, Pa/s";
+
+/// The name of state k: `q[z].c`.
+pub fn state_name(k: usize) -> String {
+    format!("q[{}].{}", k / COMPONENTS, COMPONENT_NAMES[k % COMPONENTS])
+}
+
+fn family() -> Vec<Variable> {
+    let n = state_count();
+    let mut out = Vec::with_capacity(2 * n);
+    for k in 0..n {
+        out.push(Variable {
+            id: VariableId::ContinuousState,
+            member: k as u32,
+            name: Box::leak(state_name(k).into_boxed_str()),
+            kind: VariableType::Real,
+            causality: Causality::Local,
+            variability: Variability::Continuous,
+            initial: Some(Initial::Exact),
+            start: Some(Value::Real(0.0)),
+            unit: Some("Pa"),
+            display_unit: Some("kPa"),
+            min: None,
+            max: None,
+            nominal: Some(STATE_NOMINAL),
+            description: STATE_DESCRIPTION,
+        });
+    }
+    for k in 0..n {
+        out.push(Variable {
+            id: VariableId::StateDerivative,
+            member: k as u32,
+            name: Box::leak(format!("der({})", state_name(k)).into_boxed_str()),
+            kind: VariableType::Real,
+            causality: Causality::Local,
+            variability: Variability::Continuous,
+            initial: Some(Initial::Calculated),
+            start: None,
+            unit: Some("Pa/s"),
+            display_unit: None,
+            min: None,
+            max: None,
+            nominal: None,
+            description: DERIVATIVE_DESCRIPTION,
+        });
+    }
+    out
+}
+
+/// Every variable of the FMU, sorted by value reference (= the order of
+/// `<ModelVariables>`): [`SCALAR_VARIABLES`], then the continuous states,
+/// then their derivatives (built once; the generated names live for the
+/// whole process).
+pub static VARIABLES: LazyLock<Vec<Variable>> = LazyLock::new(|| {
+    let mut v = SCALAR_VARIABLES.to_vec();
+    v.extend(family());
+    v
+});
 
 /// The variable named `name`.
 pub fn by_name(name: &str) -> Option<&'static Variable> {
@@ -735,9 +914,28 @@ pub fn by_name(name: &str) -> Option<&'static Variable> {
 /// reference `vr`; `None` when there is no such variable or it is of another
 /// base type (e.g. `fmi2SetReal` on the value reference of a Boolean).
 pub fn by_value_reference(base: BaseType, vr: u32) -> Option<&'static Variable> {
-    VARIABLES
-        .iter()
-        .find(|v| v.value_reference() == vr && v.base_type() == base)
+    const _: () = assert!(
+        VariableId::ContinuousState as usize + state_count()
+            <= VariableId::StateDerivative as usize,
+        "the state and derivative value-reference ranges overlap"
+    );
+    let n = state_count() as u32;
+    let s = VariableId::ContinuousState as u32;
+    let d = VariableId::StateDerivative as u32;
+    let family = if (s..s + n).contains(&vr) {
+        Some(SCALAR_VARIABLES.len() + (vr - s) as usize)
+    } else if (d..d + n).contains(&vr) {
+        Some(SCALAR_VARIABLES.len() + n as usize + (vr - d) as usize)
+    } else {
+        None
+    };
+    match family {
+        Some(i) => Some(&VARIABLES[i]).filter(|v| v.base_type() == base),
+        None => SCALAR_VARIABLES
+            .iter()
+            .position(|v| v.value_reference() == vr && v.base_type() == base)
+            .map(|i| &VARIABLES[i]),
+    }
 }
 
 /// The variables of one causality, in `<ModelVariables>` order.
@@ -757,24 +955,30 @@ pub fn material_from_value(value: i32) -> crate::Result<MaterialKind> {
 
 /// A 64-bit FNV-1a fingerprint of what an importer sees of the variable
 /// table: per variable the name, value reference, type (and declared type),
-/// causality and variability, and the items of the enumeration type. The
-/// GUID of `modelDescription.xml` must change whenever this changes.
+/// causality, variability and start value, and the items of the
+/// enumeration type. The GUID of `modelDescription.xml` must change
+/// whenever this changes. Start values are in it because the binary holds
+/// them too (`fmi2Instantiate` starts from them, and FMI 2.0 lets an
+/// importer rely on the XML's start without setting it): an XML with other
+/// starts than the binary's is not compatible with it.
 pub fn interface_fingerprint() -> u64 {
     let mut text = String::new();
-    for v in VARIABLES {
+    for v in VARIABLES.iter() {
         let declared = match v.kind {
             VariableType::Enumeration { declared_type } => declared_type,
             _ => "",
         };
+        let start = v.start.map(|s| s.to_string()).unwrap_or_default();
         let _ = writeln!(
             text,
-            "{} {} {} {} {} {}",
+            "{} {} {} {} {} {} {:?}",
             v.value_reference(),
             v.name,
             v.kind.as_str(),
             declared,
             v.causality.as_str(),
-            v.variability.as_str()
+            v.variability.as_str(),
+            start
         );
     }
     for item in MATERIAL_ITEMS {
@@ -787,7 +991,8 @@ pub fn interface_fingerprint() -> u64 {
 
 /// The variables as a Markdown table (for the FMU's documentation): name,
 /// value reference, type, causality, variability, initial, start, unit,
-/// display unit, bounds and description, in `<ModelVariables>` order,
+/// display unit, bounds and description, in `<ModelVariables>` order
+/// (each generated family as one row naming its first and last member),
 /// followed by the items of the `Material` enumeration.
 pub fn markdown_table() -> String {
     let cell = |s: &str| s.replace('|', "\\|");
@@ -796,7 +1001,20 @@ pub fn markdown_table() -> String {
         "| Name | VR | Type | Causality | Variability | Initial | Start | Unit | Display unit | Min | Max | Description |\n\
          |---|---:|---|---|---|---|---:|---|---|---:|---:|---|\n",
     );
-    for v in VARIABLES {
+    let n = state_count();
+    for v in VARIABLES.iter() {
+        if v.id.is_family() && v.member != 0 {
+            continue;
+        }
+        let (name, vr) = if v.id.is_family() {
+            let last = &VARIABLES[v.index() - 1 + n - 1];
+            (
+                format!("{}` … `{}", v.name, last.name),
+                format!("{}–{}", v.value_reference(), last.value_reference()),
+            )
+        } else {
+            (v.name.to_string(), v.value_reference().to_string())
+        };
         let kind = match v.kind {
             VariableType::Enumeration { declared_type } => format!("Enumeration ({declared_type})"),
             k => k.as_str().to_string(),
@@ -808,8 +1026,8 @@ pub fn markdown_table() -> String {
         let _ = writeln!(
             out,
             "| `{}` | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
-            v.name,
-            v.value_reference(),
+            name,
+            vr,
             kind,
             v.causality.as_str(),
             v.variability.as_str(),
@@ -855,7 +1073,9 @@ mod tests {
                 by_value_reference(v.base_type(), v.value_reference()),
                 Some(v)
             );
-            assert_eq!(v.id.variable(), v);
+            if !v.id.is_family() || v.member == 0 {
+                assert_eq!(v.id.variable(), v);
+            }
         }
         // fmi2SetReal on a Boolean's value reference addresses nothing.
         let converged = VariableId::Converged.value_reference();
@@ -870,9 +1090,13 @@ mod tests {
     #[test]
     fn markdown_lists_every_variable() {
         let md = markdown_table();
-        for v in VARIABLES {
+        for v in SCALAR_VARIABLES {
             assert!(md.contains(&format!("| `{}` | {} |", v.name, v.value_reference())));
         }
+        assert!(
+            md.contains("| `q[0].xx` … `q[559].xz` | 1000–4359 |"),
+            "{md}"
+        );
         assert!(md.contains("| `viscoelastic` | 3 |"));
     }
 }

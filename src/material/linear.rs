@@ -138,6 +138,21 @@ impl Material for LinearElastic {
             tangent: (sym_identity() - m * m.transpose() / 3.0) * (2.0 * mu),
         }
     }
+
+    fn isochoric_stress(
+        &self,
+        f: &Matrix3<f64>,
+        _step: TimeStep,
+        _history_old: &[f64],
+        _history_new: &mut [f64],
+    ) -> (f64, super::Stress) {
+        let mu = self.shear_modulus();
+        let grad_u = f - Matrix3::identity();
+        let eps = 0.5 * (grad_u + grad_u.transpose());
+        let dev = eps - Matrix3::identity() * (eps.trace() / 3.0);
+        let s = to_voigt_stress(&dev);
+        (mu * s.dot(&to_voigt_strain(&dev)), s * (2.0 * mu))
+    }
 }
 
 #[cfg(test)]

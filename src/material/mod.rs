@@ -109,6 +109,22 @@ pub trait Material: Send + Sync + std::fmt::Debug {
         history_old: &[f64],
         history_new: &mut [f64],
     ) -> IsoResponse;
+
+    /// Energy and stress of [`Material::isochoric`] without the tangent: the
+    /// residual evaluations of a quasi-Newton iteration need no more. Writes
+    /// the same `history_new`. The default drops the tangent of
+    /// [`Material::isochoric`]; materials override it when the stress alone
+    /// is much cheaper.
+    fn isochoric_stress(
+        &self,
+        f: &Matrix3<f64>,
+        step: TimeStep,
+        history_old: &[f64],
+        history_new: &mut [f64],
+    ) -> (f64, Stress) {
+        let r = self.isochoric(f, step, history_old, history_new);
+        (r.energy, r.stress)
+    }
 }
 
 /// Full (coupled) response ψ, **S**, ℂ of a material at one point, with the

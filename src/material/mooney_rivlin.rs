@@ -55,7 +55,7 @@ use serde::{Deserialize, Serialize};
 
 use super::tensor::{self, identity_voigt, sym_identity, to_voigt_stress};
 use super::volumetric::{bulk_modulus, shear_modulus};
-use super::{IsoResponse, Material, TimeStep, Volumetric, VolumetricKind};
+use super::{IsoResponse, Material, Stress, TimeStep, Volumetric, VolumetricKind};
 use crate::error::{check_range, Error, Result};
 
 /// Uncoupled Mooney-Rivlin material ψ = C₁₀(Ī₁ − 3) + C₀₁(Ī₂ − 3) + U(J).
@@ -174,6 +174,36 @@ impl MooneyRivlin {
         self.c01
     }
 
+    /// Isochoric energy and stress alone (the terms of
+    /// [`MooneyRivlin::isochoric_response`] without the tangent).
+    pub fn isochoric_energy_stress(&self, f: &Matrix3<f64>) -> (f64, Stress) {
+        let j = f.determinant();
+        let c = f.transpose() * f;
+        let cinv = match c.try_inverse() {
+            Some(ci) if j > 0.0 => ci,
+            _ => return (f64::NAN, Vector6::repeat(f64::NAN)),
+        };
+        let i1 = c.trace();
+        let i2 = 0.5 * (i1 * i1 - c.component_mul(&c).sum());
+        let j_m23 = j_minus_two_thirds(j);
+        let j_m43 = j_m23 * j_m23;
+        let energy = self.c10 * (j_m23 * i1 - 3.0) + self.c01 * (j_m43 * i2 - 3.0);
+        let a = 2.0 * self.c10 * j_m23;
+        let b = 2.0 * self.c01 * j_m43;
+        let x_c = a * i1 + 2.0 * b * i2;
+        // S = a I + b (I₁ I − C) − (x_c/3) C⁻¹
+        let diag = a + b * i1;
+        let stress = Vector6::new(
+            diag - b * c[(0, 0)] - x_c / 3.0 * cinv[(0, 0)],
+            diag - b * c[(1, 1)] - x_c / 3.0 * cinv[(1, 1)],
+            diag - b * c[(2, 2)] - x_c / 3.0 * cinv[(2, 2)],
+            -b * c[(0, 1)] - x_c / 3.0 * cinv[(0, 1)],
+            -b * c[(1, 2)] - x_c / 3.0 * cinv[(1, 2)],
+            -b * c[(0, 2)] - x_c / 3.0 * cinv[(0, 2)],
+        );
+        (energy, stress)
+    }
+
     /// Isochoric energy, stress and tangent at deformation gradient `f` (see
     /// the module documentation). For J = det **F** ≤ 0 every entry is NaN,
     /// which the solver treats as divergence.
@@ -186,7 +216,7 @@ impl MooneyRivlin {
         };
         let i1 = c.trace();
         let i2 = 0.5 * (i1 * i1 - c.component_mul(&c).sum());
-        let j_m23 = j.cbrt().powi(-2); // J^{-2/3}
+        let j_m23 = j_minus_two_thirds(j);
         let j_m43 = j_m23 * j_m23; // J^{-4/3}
 
         let energy = self.c10 * (j_m23 * i1 - 3.0) + self.c01 * (j_m43 * i2 - 3.0);
@@ -212,6 +242,25 @@ impl MooneyRivlin {
             stress,
             tangent,
         }
+    }
+}
+
+/// J^{-2/3}. Near J = 1 (nearly incompressible tissue) by Newton's method
+/// for y = J^{-1/3} (y ← y (4 − J y³)/3) from the second-order series
+/// 1 − x/3 + 2x²/9, x = J − 1: three iterations reach rounding for
+/// |x| ≤ 1/4 (the error squares each time from below 3e-3), several times
+/// cheaper than `cbrt`; elsewhere `cbrt`.
+#[inline]
+fn j_minus_two_thirds(j: f64) -> f64 {
+    let x = j - 1.0;
+    if x.abs() <= 0.25 {
+        let mut y = 1.0 - x / 3.0 + 2.0 / 9.0 * x * x;
+        for _ in 0..3 {
+            y *= (4.0 - j * y * y * y) / 3.0;
+        }
+        y * y
+    } else {
+        j.cbrt().powi(-2)
     }
 }
 
@@ -247,6 +296,16 @@ impl Material for MooneyRivlin {
     ) -> IsoResponse {
         self.isochoric_response(f)
     }
+
+    fn isochoric_stress(
+        &self,
+        f: &Matrix3<f64>,
+        _step: TimeStep,
+        _history_old: &[f64],
+        _history_new: &mut [f64],
+    ) -> (f64, Stress) {
+        self.isochoric_energy_stress(f)
+    }
 }
 
 #[cfg(test)]
@@ -254,6 +313,21 @@ mod tests {
     use super::*;
     use crate::material::tensor::{from_voigt_stress, to_voigt_strain};
     use nalgebra::Rotation3;
+
+    /// The Newton J^{-2/3} agrees with `cbrt` to a few ulps over its range
+    /// and switches to `cbrt` outside it.
+    #[test]
+    fn j_minus_two_thirds_matches_cbrt() {
+        for k in 0..=2000 {
+            let j = 0.7 + 0.6 * k as f64 / 2000.0;
+            let exact = j.cbrt().powi(-2);
+            let got = j_minus_two_thirds(j);
+            assert!(
+                (got - exact).abs() <= 8.0 * f64::EPSILON * exact,
+                "J = {j}: {got} vs {exact}"
+            );
+        }
+    }
 
     fn field_of(r: Result<MooneyRivlin>) -> String {
         match r {

@@ -273,15 +273,51 @@ impl Material for SimoViscoelastic {
         history_old: &[f64],
         history_new: &mut [f64],
     ) -> IsoResponse {
+        let inst = self.elastic.isochoric_response(f);
+        let (energy, stress, ratio) =
+            self.update(f, step, inst.energy, &inst.stress, history_old, history_new);
+        IsoResponse {
+            energy,
+            stress,
+            tangent: inst.tangent * ratio,
+        }
+    }
+
+    fn isochoric_stress(
+        &self,
+        f: &Matrix3<f64>,
+        step: TimeStep,
+        history_old: &[f64],
+        history_new: &mut [f64],
+    ) -> (f64, Vector6<f64>) {
+        let (e0, s0) = self.elastic.isochoric_energy_stress(f);
+        let (energy, stress, _) = self.update(f, step, e0, &s0, history_old, history_new);
+        (energy, stress)
+    }
+}
+
+impl SimoViscoelastic {
+    /// The history update of one step (module documentation) given the
+    /// instantaneous elastic energy ψ₀ and stress **S**₀ at **F**: returns the
+    /// incremental energy, the algorithmic stress and the tangent ratio
+    /// g∞ + Σᵢ gᵢ γᵢ; writes **H**ᵢⁿ⁺¹ and **S**₀ⁿ⁺¹ into `history_new`.
+    fn update(
+        &self,
+        f: &Matrix3<f64>,
+        step: TimeStep,
+        psi0: f64,
+        s0: &Vector6<f64>,
+        history_old: &[f64],
+        history_new: &mut [f64],
+    ) -> (f64, Vector6<f64>, f64) {
         debug_assert!(step.dt >= 0.0, "negative time step {}", step.dt);
         debug_assert_eq!(history_old.len(), self.history_len());
         debug_assert_eq!(history_new.len(), self.history_len());
         let n = self.terms.len();
-        let inst = self.elastic.isochoric_response(f);
         let s0_old = Vector6::from_column_slice(&history_old[6 * n..6 * n + 6]);
-        let ds0 = inst.stress - s0_old;
+        let ds0 = s0 - s0_old;
 
-        let mut stress = inst.stress * self.long_term_ratio;
+        let mut stress = s0 * self.long_term_ratio;
         let mut ratio = self.long_term_ratio;
         // Σ gᵢ (aᵢ Hᵢⁿ − γᵢ S₀ⁿ): the frozen-history part of the stress.
         let mut frozen = Vector6::zeros();
@@ -295,14 +331,14 @@ impl Material for SimoViscoelastic {
             ratio += term.weight * gamma;
             frozen += (h_old * a - s0_old * gamma) * term.weight;
         }
-        history_new[6 * n..6 * n + 6].copy_from_slice(inst.stress.as_slice());
+        history_new[6 * n..6 * n + 6].copy_from_slice(s0.as_slice());
 
         let green = 0.5 * (f.transpose() * f - Matrix3::identity());
-        IsoResponse {
-            energy: ratio * inst.energy + frozen.dot(&to_voigt_strain(&green)),
+        (
+            ratio * psi0 + frozen.dot(&to_voigt_strain(&green)),
             stress,
-            tangent: inst.tangent * ratio,
-        }
+            ratio,
+        )
     }
 }
 

@@ -1,5 +1,11 @@
 """Tests of the packaged FMU fmu/Laryngoscopy.fmu with fmpy (FMI 2.0
-Co-Simulation). Build it first: `bash scripts/build-fmu`."""
+Co-Simulation; Model Exchange: test_model_exchange.py). Build it first:
+`bash scripts/build-fmu`.
+
+With its start values the FMU runs the paper's easy case on the built-in
+35 N load curve (use_builtin_load_curve = true) and ignores the input
+blade_force: every test that drives blade_force sets
+use_builtin_load_curve = false (`INPUT_DRIVEN`, `Slave.init`)."""
 
 import ctypes
 import shutil
@@ -37,8 +43,13 @@ VR = {
     "poisson_ratio": 202,
     "use_builtin_load_curve": 207,
     "peak_force": 208,
+    "max_increment_halvings": 211,
+    "linearised_steps": 212,
+    "linearised_force_window": 213,
 }
 REAL_OUTPUTS = [100, 101, 102, 103, 104, 105, 106]
+# start values of a run driven by the input blade_force
+INPUT_DRIVEN = {"use_builtin_load_curve": False}
 
 
 @pytest.fixture(scope="session")
@@ -89,10 +100,17 @@ class Slave:
         self.fmu.instantiate(callbacks=self.cb, loggingOn=False)
         self.c = self.fmu.component
 
-    def init(self, **reals):
+    def init(self, builtin=False, **reals):
+        """Instantiate and initialise; driven by the input blade_force
+        (use_builtin_load_curve = false) unless `builtin`."""
         self.instantiate()
+        self.initialise(builtin, **reals)
+
+    def initialise(self, builtin=False, **reals):
+        """setupExperiment, initialisation (after instantiate or reset)."""
         self.fmu.setupExperiment(startTime=0.0)
         self.fmu.enterInitializationMode()
+        self.fmu.setBoolean([VR["use_builtin_load_curve"]], [builtin])
         for k, v in reals.items():
             self.fmu.setReal([VR[k]], [v])
         self.fmu.exitInitializationMode()
@@ -154,24 +172,75 @@ def test_exports_exactly_the_44_fmi2_functions(unzipdir):
     assert len(set(names)) == 44
 
 
-def test_default_experiment_runs(md):
+def cli_easy_case(tmp_path, peak=35.0):
+    """An in-process run of the library: `larynx simulate --case easy` (the
+    paper's curve at `peak`, frames at 0, 1, ..., 17 s)."""
+    out = tmp_path / "cli"
+    larynx = ROOT / "target" / "release" / "larynx"
+    subprocess.run(
+        [str(larynx), "simulate", "--case", "easy", "--peak-force", str(peak), "--no-figures", "--out", str(out)],
+        check=True,
+        capture_output=True,
+    )
+    return np.genfromtxt(out / "timeseries.csv", delimiter=",", names=True)
+
+
+def test_default_experiment_runs(md, tmp_path):
+    """`fmpy simulate` with nothing set (no input, start values, the default
+    experiment 0..17 s) is the paper's easy case: the built-in curve at
+    35 N, peak at 11 s; the view at 11 s equals an in-process run of the
+    library (`larynx simulate --case easy --peak-force 35`)."""
+    de = md.defaultExperiment
+    assert (float(de.startTime), float(de.stopTime), float(de.stepSize)) == (0.0, 17.0, 1.0)
+    starts = {v.name: v.start for v in md.modelVariables}
+    assert starts["use_builtin_load_curve"] == "true" and float(starts["peak_force"]) == 35.0
     r = simulate_fmu(str(FMU))
-    assert len(r) == 18 and r["time"][-1] == pytest.approx(float(md.defaultExperiment.stopTime))
-    assert np.all(r["blade_tip_displacement"] == 0.0)  # no load: unloaded
-
-
-def test_simulate_with_input_matches_reference():
-    r = simulate_fmu(str(FMU), input=input_signal())
+    assert len(r) == 18 and r["time"][-1] == pytest.approx(float(de.stopTime))
+    assert np.all(r["converged"])
+    k11 = int(np.flatnonzero(r["time"] == 11.0)[0])
+    # loaded: the blade pushes (non-zero force on the tongue), most at the peak
+    assert r["contact_force"][k11] > 0 and r["blade_tip_displacement"][k11] > 0
+    assert np.argmax(r["blade_tip_displacement"]) == k11
+    assert r["blade_tip_displacement"][0] == 0.0 and r["blade_tip_displacement"][-1] < 1e-3 * r["blade_tip_displacement"][k11]
+    lib = cli_easy_case(tmp_path)
+    j11 = int(np.flatnonzero(np.isclose(lib["time_s"], 11.0))[0])
+    assert lib["blade_force_n"][j11] == pytest.approx(35.0, rel=1e-12), "the CLI's peak"
+    # (the CLI writes 10 significant digits)
+    np.testing.assert_allclose(r["view"][k11], lib["view_m"][j11], rtol=1e-8, atol=1e-12)
+    for name, col in [("blade_angle", "blade_angle_rad"), ("blade_tip_displacement", "blade_tip_displacement_m")]:
+        np.testing.assert_allclose(r[name][k11], lib[col][j11], rtol=1e-8, err_msg=name)
+    # the whole run equals the cross-check reference (an in-process run too)
     ref = reference()
-    assert len(r) == len(ref)
     for name in ref.dtype.names:
         np.testing.assert_allclose(r[name], ref[name], rtol=1e-9, atol=1e-300, err_msg=name)
 
 
-def test_builtin_load_curve_runs():
-    r = simulate_fmu(str(FMU), start_values={"use_builtin_load_curve": True, "peak_force": 35.0})
+def test_simulate_with_input_matches_reference():
+    """The FMI cross-check files: with the start values (the built-in curve;
+    the input file is connected but ignored) and with the input used
+    (use_builtin_load_curve = false), simulate_fmu reproduces
+    Laryngoscopy_ref.csv, an in-process library run (src/package.rs)."""
+    ref = reference()
+    opt = dict(line.split(",", 1) for line in (ROOT / "fmu" / "Laryngoscopy_ref.opt").read_text().splitlines())
+    assert (float(opt["StartTime"]), float(opt["StopTime"]), float(opt["StepSize"])) == (0.0, 17.0, 1.0)
+    inp = input_signal()
+    assert inp["blade_force"].max() == pytest.approx(35.0, rel=1e-12), "the 35 N curve"
+    for start_values in ({}, INPUT_DRIVEN):
+        r = simulate_fmu(str(FMU), input=inp, start_values=start_values)
+        assert len(r) == len(ref)
+        for name in ref.dtype.names:
+            np.testing.assert_allclose(r[name], ref[name], rtol=1e-9, atol=1e-300, err_msg=f"{start_values} {name}")
+    assert ref["blade_tip_displacement"].max() > 0
+
+
+def test_builtin_load_curve_runs(tmp_path):
+    """Another peak force on the built-in curve: the easy case at 52 N."""
+    r = simulate_fmu(str(FMU), start_values={"peak_force": 52.0})
     assert r["blade_tip_displacement"].max() > 0
     assert np.all(r["converged"])
+    lib = cli_easy_case(tmp_path, 52.0)
+    k = [i for i, t in enumerate(lib["time_s"]) if t <= 17.0 + 1e-9]
+    np.testing.assert_allclose(r["view"], lib["view_m"][k], rtol=1e-8, atol=1e-12)
 
 
 def test_get_set_fmu_state_roundtrip(unzipdir, md):
@@ -226,9 +295,7 @@ def test_reset_then_rerun_is_identical(unzipdir, md):
     s.init()
     a = run_curve(s, 0, 17, curve_35)
     s.fmu.reset()
-    s.fmu.setupExperiment(startTime=0.0)
-    s.fmu.enterInitializationMode()
-    s.fmu.exitInitializationMode()
+    s.initialise()  # use_builtin_load_curve = false again (reset restored its start)
     b = run_curve(s, 0, 17, curve_35)
     assert a == b
     s.free()
@@ -241,15 +308,18 @@ def test_wrong_guid_fails_with_logged_reason(unzipdir, md):
     assert any("GUID" in m for m in s.errors()), s.messages
 
 
-def test_model_exchange_is_refused(unzipdir, md):
-    assert md.modelExchange is None
+def test_model_exchange_instantiates(unzipdir, md):
+    assert md.modelExchange is not None
     s = Slave(unzipdir, md)
     f = s.dll.fmi2Instantiate
     f.restype = c_void_p
     uri = (Path(unzipdir) / "resources").as_uri().encode()
-    c = f(b"me", 0, md.guid.encode(), uri, byref(s.cb), 0, 0)
-    assert c is None
-    assert any("Model Exchange" in m for m in s.errors())
+    c = f(b"me", 0, md.guid.encode(), uri, byref(s.cb), 0, 1)
+    assert c is not None
+    assert any("Model Exchange instance created" in m for _, _, m in s.messages)
+    free = s.dll.fmi2FreeInstance
+    free.argtypes = [c_void_p]
+    free(c)
 
 
 def test_do_step_before_initialisation_is_an_error(unzipdir, md):
@@ -321,24 +391,80 @@ def test_directional_derivative_matches_finite_difference(unzipdir, md):
     s.free()
 
 
-@pytest.mark.skip(
-    reason="cannot be provoked within the time budget: the solver needs minutes to give up "
-    "on a 1e4 N step (13 increment cuts); the Discard path is mapped in shell.rs::map_error"
-)
 def test_discard_then_smaller_step_succeeds(unzipdir, md):
+    """A load jump that the solver cannot take in one increment: with
+    max_increment_halvings = 0 (no cutting inside doStep) a 0 -> 160 N step
+    returns fmi2Discard with the last communication point kept and the
+    reason logged; a master that rolls back (fmi2SetFMUstate) and retries
+    with a halved step along the same input ramp succeeds, and goes on
+    (halving on each discard) to above 120 N. (Near 150 N the blade meets
+    the incisor contact and small increments stall: the master is not
+    required to reach 160 N.)"""
     s = Slave(unzipdir, md)
-    s.init()
-    run_curve(s, 0, 2, curve_35)
+    s.instantiate()
+    s.fmu.setupExperiment(startTime=0.0)
+    s.fmu.enterInitializationMode()
+    s.fmu.setBoolean([VR["use_builtin_load_curve"]], [False])  # driven by the input
+    s.fmu.setInteger([VR["max_increment_halvings"]], [0])
+    s.fmu.exitInitializationMode()
+    ramp = lambda t: 160.0 * min(t, 1.0)  # the input signal, N
     before = s.outputs()
-    s.fmu.setReal([VR["blade_force"]], [1.0e4])  # a huge force step
-    status = s.do_step(2.0, 1.0)
-    if status == OK:
-        pytest.skip("a 1e4 N step converged: no non-convergence to provoke")
-    assert status == DISCARD, s.messages[-3:]
+    saved = s.fmu.getFMUstate()
+    s.fmu.setReal([VR["blade_force"]], [ramp(1.0)])
+    assert s.do_step(0.0, 1.0) == DISCARD, s.messages[-3:]
     assert s.outputs() == before, "the state of the last communication point is kept"
-    s.fmu.setReal([VR["blade_force"]], [curve_35(2)])
-    assert s.do_step(2.0, 0.5) == OK
+    warnings = [m for st, _, m in s.messages if st == DISCARD]
+    assert warnings and "fmi2DoStep" in warnings[-1] and "kept" in warnings[-1], s.messages[-3:]
+    # the master's retry: roll back, halve the step until it is accepted
+    t, h, accepted = 0.0, 0.5, []
+    while t < 1.0 - 1e-12 and h >= 1.0 / 64:
+        s.fmu.setFMUstate(saved)
+        s.fmu.setReal([VR["blade_force"]], [ramp(t + h)])
+        status = s.do_step(t, h)
+        if status == DISCARD:
+            assert s.fmu.getReal([VR["view"]])[0] == (accepted[-1] if accepted else before[0])
+            h /= 2
+            continue
+        assert status == OK, s.messages[-3:]
+        t += h
+        accepted.append(s.fmu.getReal([VR["view"]])[0])
+        assert s.fmu.getBoolean([VR["converged"]])[0]
+        s.fmu.freeFMUstate(saved)
+        saved = s.fmu.getFMUstate()  # the new communication point
+    assert len(accepted) >= 2 and ramp(t) > 120.0, (t, accepted)
+    assert accepted[0] != before[0], "the smaller step moved the blade"
+    s.fmu.freeFMUstate(saved)
     s.free()
+
+
+def test_zero_load_first_seconds_equals_the_library(tmp_path):
+    """No load for the first 4 s (every step at zero load is solved: the
+    solver's absolute residual floor converges the unloaded state), then a
+    ramp: the FMU equals an in-process run of the library through
+    `larynx simulate --load-curve` (its force at t is the FMU's input at the
+    previous communication point)."""
+    signal = [(0.0, 0.0), (4.0, 0.0), (10.0, 30.0), (16.0, 10.0), (17.0, 10.0)]
+    t_in = np.array([p[0] for p in signal])
+    f_in = np.array([p[1] for p in signal])
+    inp = np.array(list(zip(t_in, f_in)), dtype=[("time", np.float64), ("blade_force", np.float64)])
+    r = simulate_fmu(str(FMU), input=inp, output_interval=1.0, start_values=INPUT_DRIVEN)
+    assert np.all(r["converged"])
+    assert np.all(r["blade_tip_displacement"][:5] == 0.0), "unloaded until 4 s (reached at 5 s)"
+    # the CLI applies curve(t) at t: the FMU's input one step earlier
+    csv = tmp_path / "curve.csv"
+    csv.write_text("time_s,force_n\n" + "".join(f"{t + 1.0},{f}\n" for t, f in [(-1.0, 0.0)] + signal))
+    out = tmp_path / "cli"
+    larynx = ROOT / "target" / "release" / "larynx"
+    subprocess.run(
+        [str(larynx), "simulate", "--load-curve", str(csv), "--no-rescale", "--dt", "1", "--out", str(out)],
+        check=True,
+        capture_output=True,
+    )
+    lib = np.genfromtxt(out / "timeseries.csv", delimiter=",", names=True)
+    k = [i for i, t in enumerate(lib["time_s"]) if t <= 17.0 + 1e-9]
+    np.testing.assert_allclose(lib["time_s"][k], r["time"], atol=1e-12)
+    np.testing.assert_allclose(r["view"], lib["view_m"][k], rtol=1e-8, atol=1e-12)
+    np.testing.assert_allclose(r["blade_angle"], lib["blade_angle_rad"][k], rtol=1e-8, atol=1e-12)
 
 
 def test_eight_threads_give_the_same_results(unzipdir, md):
@@ -359,3 +485,56 @@ def test_eight_threads_give_the_same_results(unzipdir, md):
     assert len(results) == 8
     for k, v in results.items():
         assert v == serial["serial"], k
+
+
+def test_linearised_haptic_steps_stay_close_to_full_solves(unzipdir, md):
+    """Haptic-rate stepping through the FMU: 1-ms steps with a slowly rising
+    blade force; with linearised_steps = 20 most steps are linearisations
+    (newton_iterations = 0) and the view stays within 1e-6 m (1e-4 cm; the
+    first-order error over a 20-step window, measured 1.2e-7 m) of an
+    instance that solves every step; a bad value of the parameter is an
+    error naming it."""
+    full, lin = Slave(unzipdir, md, "full"), Slave(unzipdir, md, "lin")
+    full.init()
+    lin.instantiate()
+    lin.fmu.setupExperiment(startTime=0.0)
+    lin.fmu.enterInitializationMode()
+    lin.fmu.setBoolean([VR["use_builtin_load_curve"]], [False])
+    lin.fmu.setInteger([VR["linearised_steps"]], [20])
+    lin.fmu.setReal([VR["linearised_force_window"]], [0.5])
+    lin.fmu.exitInitializationMode()
+    t, h = 0.0, 0.25
+    for s in (full, lin):  # preload to 20 N in 4 steps
+        tt = 0.0
+        for k in range(1, 5):
+            s.fmu.setReal([VR["blade_force"]], [5.0 * k])
+            assert s.do_step(tt, h) == OK
+            tt += h
+    t = 1.0
+    linearised, worst = 0, 0.0
+    force = 20.0
+    for i in range(200):
+        force += 2e-3
+        for s in (full, lin):
+            s.fmu.setReal([VR["blade_force"]], [force])
+            assert s.do_step(t, 1e-3) == OK
+        t += 1e-3
+        a, b = lin.fmu.getReal([VR["view"]])[0], full.fmu.getReal([VR["view"]])[0]
+        worst = max(worst, abs(a - b))
+        if lin.fmu.getInteger([VR["newton_iterations"]])[0] == 0:
+            linearised += 1
+    assert linearised >= 150, linearised
+    print(f"{linearised} of 200 steps linearised; max |view difference| {worst:.2e} m")
+    assert worst < 1e-6, worst
+    full.free()
+    lin.free()
+
+    bad = Slave(unzipdir, md, "bad")
+    bad.instantiate()
+    bad.fmu.setupExperiment(startTime=0.0)
+    bad.fmu.enterInitializationMode()
+    f = bad.dll.fmi2SetInteger
+    f.argtypes = [c_void_p, ctypes.POINTER(c_uint), c_size_t, ctypes.POINTER(ctypes.c_int)]
+    assert f(bad.c, (c_uint * 1)(VR["linearised_steps"]), 1, (ctypes.c_int * 1)(-1)) == ERROR
+    assert any("linearised_steps" in m for m in bad.errors()), bad.errors()
+    bad.free()

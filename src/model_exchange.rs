@@ -1,0 +1,452 @@
+//! Model Exchange of the laryngoscopy model: the viscoelastic internal
+//! variables as continuous states, their derivatives from the current
+//! equilibrium.
+//!
+//! # The states
+//! The viscoelastic material ([`crate::material::SimoViscoelastic`]) stores
+//! per Gauss point **H**ᵢ (6 Voigt components per Prony term), then **S**₀,
+//! the last instantaneous isochoric PK2 stress, with
+//! **S**_iso = g∞ **S**₀ + Σ gᵢ **H**ᵢ and, over a step,
+//! **H**ᵢⁿ⁺¹ = aᵢ **H**ᵢⁿ + γᵢ (**S**₀ⁿ⁺¹ − **S**₀ⁿ). With
+//! **Q**ᵢ = **S**₀ − **H**ᵢ the continuous model is
+//!
+//! ```text
+//! dQᵢ/dt = (S₀(u) − Qᵢ)/τᵢ,     S_iso = S₀ − Σᵢ gᵢ Qᵢ,
+//! ```
+//!
+//! and the displacement **u** is the quasi-static equilibrium of the current
+//! load and **Q** (an algebraic constraint solved inside the FMU). These
+//! **Q** are the Model Exchange states.
+//!
+//! # A reduced set of fixed size
+//! Per Gauss point there would be 6 × 8 × 280 = 13 440 states at refinement
+//! 1, more when refined; fmpy's CVode uses a dense Jacobian by difference
+//! quotients (one right-hand side per state per Jacobian), and FMI 2.0 fixes
+//! the number of states in `modelDescription.xml`, whatever `material` and
+//! `mesh_refinement`. The FMU therefore uses one **Q** (6 Voigt
+//! components, Pa) per *zone*: the tongue's parametric block (dorsum ×
+//! width × depth) is divided into [`ZONES`] = 7 × 8 × 10 zones, so at
+//! refinement 1 a zone is the upper or the lower half (in depth) of a brick,
+//! holding its 4 Gauss points on that side; at refinement r the Gauss
+//! points of the r³ child bricks in that half share it, and a patient file
+//! with another grid maps each Gauss point to the zone containing its
+//! parametric position. Every Gauss point of a zone shares its **Q**; its
+//! derivative uses the zone's volume-weighted mean of **S**₀:
+//!
+//! ```text
+//! dQ_z/dt = (⟨S₀⟩_z − Q_z)/τ,   ⟨S₀⟩_z = Σ_{gp ∈ z} S₀ dV / Σ_{gp ∈ z} dV.
+//! ```
+//!
+//! Because the evolution is linear, the zone's **Q** is exactly the mean of
+//! the per-Gauss-point **Q** the full model would carry; what the reduction
+//! loses is the variation of **Q** inside a zone (the relaxation of the
+//! bending stress inside a brick). Measured against Co-Simulation (easy
+//! case, built-in 35-N curve, τ = 11 s, g∞ = 0.7, 1-s outputs; the ignored
+//! test `zoning_accuracy` integrates the reduced model with 0.1-s Heun
+//! steps, fmpy's CVode gives the same figures), the largest deviation of
+//! the view is, of max|view| = 1.77 cm:
+//!
+//! | zones | states | max \|Δ view\| | of max\|view\| |
+//! |---|---:|---:|---:|
+//! | 14 × 16 × 10 (one per Gauss point) | 13 440 | 0.0072 mm | 0.04 % |
+//! | 7 × 8 × 10 (half bricks in depth, **used**) | 3 360 | 0.122 mm | 0.69 % |
+//! | 14 × 8 × 5 / 7 × 16 × 5 (half bricks along / across) | 3 360 | 0.169 / 0.173 mm | 0.95 / 0.98 % |
+//! | 7 × 8 × 5 (one per brick) | 1 680 | 0.224 mm | 1.27 % |
+//! | 4 × 4 × 5 | 480 | 0.561 mm | 3.2 % |
+//! | 2 × 2 × 2 | 48 | 1.17 mm | 6.6 % |
+//!
+//! (Co-Simulation itself, 1-s against 0.1-s steps: 0.0072 mm; the
+//! per-Gauss-point set reproduces it, which validates the frozen-state
+//! equilibrium.) The split in depth is the best of the 3 360-state sets, as
+//! the tongue bends through its depth under the blade. fmpy's CVode run of
+//! the used set takes 9–15 s on the shared 2-core machine (the dense
+//! difference-quotient Jacobian costs one equilibrium per state; with the
+//! full-Newton solver of before the quasi-Newton one it took 38–114 s, and
+//! the 1 680-state set 13 s); the 13 440-state set would need a dense
+//! 13 440² Jacobian (1.4 GB) and is not offered.
+//!
+//! The model has one Prony term (τ = `relaxation_time`, g = 1 − g∞). For
+//! the elastic materials (linear, Mooney-Rivlin) the states exist (their
+//! number is fixed) but are inert: value 0, derivative 0 — the elastic
+//! materials have no active states.
+//!
+//! # The equilibrium at frozen states
+//! With the existing material and solver, unchanged: each Gauss point's
+//! history is set to **H** := −**Q**_z and **S**₀ := 0 and an increment with
+//! Δt = 0 is solved ([`Model::step`] to the current time). For Δt = 0,
+//! a = γ = 1, so the material computes **H**ⁿ⁺¹ = **S**₀(u) − **Q**, the
+//! stress **S**₀ − g **Q** and the tangent ℂ₀ — exactly the frozen-**Q**
+//! problem. **S**₀ per Gauss point is read back from the updated history
+//! (its last 6 components), and **S**₀ − **H**ⁿ⁺¹ = **Q** still holds there,
+//! so the model's history always encodes the current states. Newton starts
+//! from the last equilibrium; when a jump in load or states is too large
+//! for one Newton solve, the change is split in halves (continuation) up to
+//! [`MAX_CONTINUATION_DEPTH`] times.
+
+use crate::error::{Error, Result};
+use crate::model::{MaterialKind, Model, Outputs};
+
+/// Zones of the reduced state set along the tongue grid's three directions
+/// (dorsum, width, depth): at refinement 1, the two halves in depth of each
+/// of the 7 × 8 × 5 bricks (module documentation).
+pub const ZONES: [usize; 3] = [7, 8, 10];
+
+/// Voigt components per zone.
+pub const COMPONENTS: usize = 6;
+
+/// Number of Model Exchange continuous states: 6 per zone.
+pub const fn state_count() -> usize {
+    COMPONENTS * ZONES[0] * ZONES[1] * ZONES[2]
+}
+
+/// Nominal value of a state, Pa (a stress scale of the tongue under the
+/// blade: its viscous stresses are of order 10² to 10⁴ Pa), so that CVode's
+/// absolute tolerance (nominal × relative tolerance) is meaningful.
+pub const STATE_NOMINAL: f64 = 1.0e3;
+
+/// Halvings of a load or state jump tried when one Newton solve fails.
+pub const MAX_CONTINUATION_DEPTH: usize = 6;
+
+/// Names of the six Voigt components of a zone's state.
+pub const COMPONENT_NAMES: [&str; 6] = ["xx", "yy", "zz", "xy", "yz", "xz"];
+
+impl Model {
+    /// Whether the material has active Model Exchange states.
+    pub fn has_active_states(&self) -> bool {
+        self.parameters().material == MaterialKind::Viscoelastic
+    }
+
+    /// Per Gauss point (element by element), its zone in a division of the
+    /// tongue's parametric block into `zones`: the zone containing the
+    /// point's parametric position.
+    pub(crate) fn gauss_zones(&self, zones: [usize; 3]) -> Vec<usize> {
+        let base = self.patient().tongue.elements;
+        let r = self.parameters().mesh_refinement;
+        let n = base.map(|c| c * r);
+        let gps = crate::element::gauss_points();
+        let mut out = Vec::with_capacity(n[0] * n[1] * n[2] * gps.len());
+        let zone = |i: usize, xi: f64, n: usize, z: usize| {
+            let f = (i as f64 + 0.5 * (1.0 + xi)) / n as f64;
+            ((f * z as f64) as usize).min(z - 1)
+        };
+        for k in 0..n[2] {
+            for j in 0..n[1] {
+                for i in 0..n[0] {
+                    for g in &gps {
+                        let (a, b, c) = (
+                            zone(i, g[0], n[0], zones[0]),
+                            zone(j, g[1], n[1], zones[1]),
+                            zone(k, g[2], n[2], zones[2]),
+                        );
+                        out.push(a + zones[0] * (b + zones[1] * c));
+                    }
+                }
+            }
+        }
+        out
+    }
+
+    fn gauss_layout(&self) -> (usize, usize) {
+        // (history length per Gauss point, Gauss points per element)
+        let s = &self.solver;
+        let per_element = s.element_history(0).len();
+        let gp = s.element_geometry(0).dv.len();
+        (per_element / gp, gp)
+    }
+
+    /// Per zone and Voigt component, the volume-weighted mean over the
+    /// zone's Gauss points of `value(history of the point, component)`.
+    fn zone_means(&self, zones: [usize; 3], value: impl Fn(&[f64], usize) -> f64) -> Vec<f64> {
+        let nz = zones[0] * zones[1] * zones[2];
+        let mut x = vec![0.0; COMPONENTS * nz];
+        let (hl, ngp) = self.gauss_layout();
+        let gz = self.gauss_zones(zones);
+        let mut vol = vec![0.0; nz];
+        for (e, zs) in gz.chunks(ngp).enumerate() {
+            let dv = &self.solver.element_geometry(e).dv;
+            for (g, (&w, &z)) in dv.iter().zip(zs).enumerate() {
+                let off = (e * ngp + g) * hl;
+                let h = &self.state.history[off..off + hl];
+                for c in 0..COMPONENTS {
+                    x[COMPONENTS * z + c] += w * value(h, c);
+                }
+                vol[z] += w;
+            }
+        }
+        for z in 0..nz {
+            for c in 0..COMPONENTS {
+                x[COMPONENTS * z + c] /= vol[z];
+            }
+        }
+        x
+    }
+
+    /// The states encoded in the current history: per zone the
+    /// volume-weighted mean of **S**₀ − **H** (equal to the zone's **Q** at
+    /// a Model Exchange equilibrium); zeros for the elastic materials.
+    pub fn me_states_with(&self, zones: [usize; 3]) -> Vec<f64> {
+        if !self.has_active_states() {
+            return vec![0.0; COMPONENTS * zones[0] * zones[1] * zones[2]];
+        }
+        let hl = self.gauss_layout().0;
+        self.zone_means(zones, |h, c| h[hl - 6 + c] - h[c])
+    }
+
+    /// [`Model::me_states_with`] for the FMU's [`ZONES`].
+    pub fn me_states(&self) -> Vec<f64> {
+        self.me_states_with(ZONES)
+    }
+
+    /// The derivatives of the states at the current equilibrium:
+    /// (⟨S₀⟩_z − Q_z)/τ; zeros for the elastic materials.
+    pub fn me_derivatives_with(&self, zones: [usize; 3]) -> Vec<f64> {
+        if !self.has_active_states() {
+            return vec![0.0; COMPONENTS * zones[0] * zones[1] * zones[2]];
+        }
+        let tau = self.parameters().relaxation_time_s;
+        let q = self.me_states_with(zones);
+        let hl = self.gauss_layout().0;
+        let s0 = self.zone_means(zones, |h, c| h[hl - 6 + c]);
+        s0.iter().zip(&q).map(|(s, q)| (s - q) / tau).collect()
+    }
+
+    /// [`Model::me_derivatives_with`] for the FMU's [`ZONES`].
+    pub fn me_derivatives(&self) -> Vec<f64> {
+        self.me_derivatives_with(ZONES)
+    }
+
+    /// One Newton solve of the equilibrium at time `t`, load `force` and
+    /// frozen states `x` (ignored for the elastic materials), from the
+    /// current displacements.
+    fn me_solve_once(&mut self, t: f64, x: &[f64], force: f64, zones: [usize; 3]) -> Result<()> {
+        let mut history = self.state.history.clone();
+        if self.has_active_states() {
+            let (hl, _) = self.gauss_layout();
+            let gz = self.gauss_zones(zones);
+            for (p, &z) in gz.iter().enumerate() {
+                let h = &mut history[p * hl..(p + 1) * hl];
+                h.fill(0.0);
+                // one Prony term: H := −Q, S₀ := 0
+                for c in 0..COMPONENTS {
+                    h[c] = -x[COMPONENTS * z + c];
+                }
+            }
+        }
+        let saved = self.state.clone();
+        self.solver.set_state(t, &self.state.u, &history)?;
+        self.state.time = t;
+        self.state.step_start = t;
+        self.state.history = history;
+        match self.step(t, force) {
+            Ok(_) => Ok(()),
+            Err(e) => {
+                self.solver
+                    .set_state(saved.time, &saved.u, &saved.history)?;
+                self.solver.set_convergence_scales(saved.scales);
+                self.state = saved;
+                Err(e)
+            }
+        }
+    }
+
+    /// The Model Exchange equilibrium at time `t`, states `x` (Pa, 6 per
+    /// zone of `zones`) and blade load `force` (N): afterwards the outputs
+    /// are those of that equilibrium and [`Model::me_derivatives_with`]
+    /// gives the state derivatives. A jump too large for one Newton solve
+    /// is split in halves (at most [`MAX_CONTINUATION_DEPTH`] levels). On
+    /// failure the model is left as it was.
+    pub fn me_equilibrium_with(
+        &mut self,
+        t: f64,
+        x: &[f64],
+        force: f64,
+        zones: [usize; 3],
+    ) -> Result<&Outputs> {
+        let n = COMPONENTS * zones[0] * zones[1] * zones[2];
+        if x.len() != n {
+            return Err(Error::invalid(
+                "continuous states",
+                x.len(),
+                format!("{n} values"),
+            ));
+        }
+        if let Some(k) = x.iter().position(|v| !v.is_finite()) {
+            return Err(Error::invalid(
+                "continuous states",
+                format!("x[{k}] = {}", x[k]),
+                "finite values",
+            ));
+        }
+        if !t.is_finite() {
+            return Err(Error::invalid("time", t, "a finite time"));
+        }
+        let x0 = self.me_states_with(zones);
+        let f0 = self.force();
+        let saved = self.snapshot();
+        // Continuation from (x0, f0) to (x, force): s in (0, 1].
+        let mut done = 0.0_f64;
+        let mut h = 1.0_f64;
+        let min_h = 0.5_f64.powi(MAX_CONTINUATION_DEPTH as i32);
+        while done < 1.0 {
+            let s = (done + h).min(1.0);
+            let xs: Vec<f64> = x0.iter().zip(x).map(|(a, b)| a + s * (b - a)).collect();
+            let xs = if s == 1.0 { x.to_vec() } else { xs };
+            let fs = if s == 1.0 {
+                force
+            } else {
+                f0 + s * (force - f0)
+            };
+            match self.me_solve_once(t, &xs, fs, zones) {
+                Ok(()) => {
+                    done = s;
+                    h = (2.0 * h).min(1.0);
+                }
+                Err(e) => {
+                    h *= 0.5;
+                    if h < min_h {
+                        self.restore(&saved)?;
+                        return Err(e);
+                    }
+                }
+            }
+        }
+        Ok(self.outputs())
+    }
+
+    /// [`Model::me_equilibrium_with`] for the FMU's [`ZONES`].
+    pub fn me_equilibrium(&mut self, t: f64, x: &[f64], force: f64) -> Result<&Outputs> {
+        self.me_equilibrium_with(t, x, force, ZONES)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::anatomy::Patient;
+    use crate::model::ModelParameters;
+
+    fn visco() -> ModelParameters {
+        ModelParameters {
+            material: MaterialKind::Viscoelastic,
+            ..ModelParameters::default()
+        }
+    }
+
+    /// At zero states and the same load, the Model Exchange equilibrium of
+    /// an elastic material is the Co-Simulation one, and the states are
+    /// inert.
+    #[test]
+    fn elastic_states_are_inert() {
+        let mut cs = Model::new(Patient::default(), ModelParameters::default()).unwrap();
+        let o_cs = *cs.step(1.0, 10.0).unwrap();
+        let mut me = Model::new(Patient::default(), ModelParameters::default()).unwrap();
+        let x = vec![0.0; state_count()];
+        let o_me = *me.me_equilibrium(1.0, &x, 10.0).unwrap();
+        assert!(
+            (o_me.view_m - o_cs.view_m).abs() <= 1e-9,
+            "{o_me:?} {o_cs:?}"
+        );
+        assert!(me.me_derivatives().iter().all(|&d| d == 0.0));
+        assert!(me.me_states().iter().all(|&d| d == 0.0));
+    }
+
+    /// The history encodes the frozen states after a solve, and Q = 0 with
+    /// the load applied suddenly is the instantaneous elastic response
+    /// (a Co-Simulation step of Δt → 0 from rest).
+    #[test]
+    fn frozen_states_round_trip_and_instantaneous_response() {
+        let mut m = Model::new(Patient::default(), visco()).unwrap();
+        let x = vec![0.0; state_count()];
+        let o = *m.me_equilibrium(0.0, &x, 10.0).unwrap();
+        let mut mr = Model::new(Patient::default(), ModelParameters::default()).unwrap();
+        let o_mr = *mr.step(0.0, 10.0).unwrap();
+        assert!((o.view_m - o_mr.view_m).abs() <= 1e-9);
+        let d = m.me_derivatives();
+        assert!(d.iter().any(|&v| v.abs() > 0.0));
+        // non-zero states survive the solve exactly in the history
+        let x2: Vec<f64> = d.iter().map(|v| v * 0.5).collect();
+        m.me_equilibrium(0.5, &x2, 12.0).unwrap();
+        let back = m.me_states();
+        for (a, b) in back.iter().zip(&x2) {
+            assert!((a - b).abs() <= 1e-9 * (1.0 + b.abs()), "{a} {b}");
+        }
+    }
+
+    /// Accuracy of the reduced state set against Co-Simulation (explicit
+    /// Heun integration of the states with 0.1-s steps, built-in 35-N
+    /// curve, τ = 11 s); prints the view deviation for several zonings
+    /// (the table of the module documentation).
+    #[test]
+    #[ignore]
+    fn zoning_accuracy() {
+        let zonings: Vec<[usize; 3]> = vec![
+            [14, 16, 10],
+            [7, 8, 10],
+            [14, 8, 5],
+            [7, 16, 5],
+            [7, 8, 5],
+            [4, 4, 5],
+            [2, 2, 2],
+        ];
+        let p = visco();
+        let cs_run = |sub: usize| {
+            let mut cs = Model::new(Patient::default(), p.clone()).unwrap();
+            let mut v = vec![cs.outputs().view_m];
+            for k in 1..=17 * sub {
+                let t = k as f64 / sub as f64;
+                let o = cs.step(t, 35.0 * crate::loading::paper_shape(t)).unwrap();
+                if k % sub == 0 {
+                    v.push(o.view_m);
+                }
+            }
+            v
+        };
+        let views_cs = cs_run(1);
+        for sub in [4, 10] {
+            let fine = cs_run(sub);
+            let dev = fine
+                .iter()
+                .zip(&views_cs)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
+            eprintln!("CS dt = 1/{sub} s vs 1 s: max |Δview| {dev:.3e} m\n  {fine:?}");
+        }
+        for zones in zonings {
+            let start = std::time::Instant::now();
+            let mut m = Model::new(Patient::default(), p.clone()).unwrap();
+            let n = COMPONENTS * zones[0] * zones[1] * zones[2];
+            let mut x = vec![0.0; n];
+            let dt = 0.1;
+            let mut views = vec![m.outputs().view_m];
+            let f = |t: f64| 35.0 * crate::loading::paper_shape(t);
+            let mut t = 0.0;
+            for k in 1..=170 {
+                m.me_equilibrium_with(t, &x, f(t), zones).unwrap();
+                let d1 = m.me_derivatives_with(zones);
+                let xp: Vec<f64> = x.iter().zip(&d1).map(|(a, b)| a + dt * b).collect();
+                m.me_equilibrium_with(t + dt, &xp, f(t + dt), zones)
+                    .unwrap();
+                let d2 = m.me_derivatives_with(zones);
+                for i in 0..n {
+                    x[i] += 0.5 * dt * (d1[i] + d2[i]);
+                }
+                t = k as f64 * dt;
+                if k % 10 == 0 {
+                    views.push(m.me_equilibrium_with(t, &x, f(t), zones).unwrap().view_m);
+                }
+            }
+            let scale = views_cs.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
+            let dev = views
+                .iter()
+                .zip(&views_cs)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
+            eprintln!(
+                "zones {zones:?}: {n} states, max |Δview| {dev:.3e} m = {:.2} % of max|view| {scale:.3e}; {:.1} s",
+                100.0 * dev / scale,
+                start.elapsed().as_secs_f64()
+            );
+            eprintln!("  cs {views_cs:?}\n  me {views:?}");
+        }
+    }
+}
