@@ -29,6 +29,7 @@ from fmpy.fmi2 import (
     fmi2CallbackFreeMemoryTYPE,
 )
 from fmpy.logging import addLoggerProxy
+from fmu_common import recording_callbacks
 
 ROOT = Path(__file__).resolve().parents[2]
 FMU = ROOT / "fmu" / "Laryngoscopy.fmu"
@@ -85,16 +86,7 @@ class Slave:
         self.unzipdir = unzipdir
         self.messages = []
 
-        def log(env, instance, status, category, message):
-            self.messages.append((status, category.decode(), message.decode()))
-
-        self._log = fmi2CallbackLoggerTYPE(log)
-        cb = fmi2CallbackFunctions()
-        cb.logger = self._log
-        cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(lambda n, s: None)
-        cb.freeMemory = fmi2CallbackFreeMemoryTYPE(lambda p: None)
-        addLoggerProxy(byref(cb))
-        self.cb = cb
+        self.cb, self._log = recording_callbacks(self.messages)
         self.fmu = FMU2Slave(
             guid=md.guid,
             unzipDirectory=unzipdir,
