@@ -864,18 +864,18 @@ impl Solver {
         } else {
             1
         };
+        let ctx = ElementPass {
+            problem: &self.problem,
+            geometry: &self.geometry,
+            slots: &self.elem_slots,
+            hist_offsets: &self.hist_offsets,
+            hist_old: &self.hist_old,
+            u: &self.u_trial,
+            step,
+            want,
+        };
         if threads == 1 {
-            let mut ctx = ElementPass {
-                problem: &self.problem,
-                geometry: &self.geometry,
-                slots: &self.elem_slots,
-                hist_offsets: &self.hist_offsets,
-                hist_old: &self.hist_old,
-                u: &self.u_trial,
-                step,
-                want,
-            };
-            ctx.elements(
+            ctx.clone().elements(
                 0..n_el,
                 0,
                 &mut self.hist_new,
@@ -896,16 +896,6 @@ impl Solver {
                 eout: ElementOutput::default(),
             });
             let bounds: Vec<usize> = (0..=threads).map(|k| k * n_el / threads).collect();
-            let ctx = ElementPass {
-                problem: &self.problem,
-                geometry: &self.geometry,
-                slots: &self.elem_slots,
-                hist_offsets: &self.hist_offsets,
-                hist_old: &self.hist_old,
-                u: &self.u_trial,
-                step,
-                want,
-            };
             let (h_first, mut h_rest) = self.hist_new.split_at_mut(self.hist_offsets[bounds[1]]);
             let (t_first, mut t_rest) = self.theta.split_at_mut(bounds[1]);
             let results: Vec<std::result::Result<(), KernelError>> = std::thread::scope(|sc| {
