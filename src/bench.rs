@@ -854,6 +854,9 @@ pub struct IterationRow {
     pub timing: IterationTiming,
     /// Repetitions.
     pub repeats: usize,
+    /// Median tangent assembly with two threads (`SolverSettings::threads`
+    /// = 2), sampled alternately with the one-thread assembly, s.
+    pub assembly_two_threads: f64,
 }
 
 impl IterationRow {
@@ -888,12 +891,17 @@ pub fn newton_iteration(refinement: usize, repeats: usize) -> Result<IterationRo
     let mut a = vec![];
     let mut f = vec![];
     let mut s = vec![];
+    let mut a2 = vec![];
     for _ in 0..n {
+        block.solver.settings.threads = 1;
         let t = block.solver.time_iteration()?;
         a.push(t.assembly);
         f.push(t.factorization);
         s.push(t.solve);
+        block.solver.settings.threads = 2;
+        a2.push(block.solver.time_iteration()?.assembly);
     }
+    block.solver.settings.threads = 1;
     let solver = &block.solver;
     Ok(IterationRow {
         refinement,
@@ -907,6 +915,7 @@ pub fn newton_iteration(refinement: usize, repeats: usize) -> Result<IterationRo
             solve: median(s),
         },
         repeats: n,
+        assembly_two_threads: median(a2),
     })
 }
 
@@ -998,9 +1007,12 @@ fn iteration_section(rows: &[IterationRow], o: &BenchOptions) -> String {
          `Solver::time_iteration`, median of at least {} repetitions ({} at refinement ≥ 3), \
          and of as many as fill 1 s where an iteration is cheap (the samples column), after one \
          warm-up. The block has no contact: in the laryngoscopy, contact is assembled with the \
-         elements and counts as assembly.\n\n\
-         | refinement | elements | equations | tangent nnz | factor storage | samples | assembly (ms) | factorisation (ms) | solve (ms) | iteration (ms) | assembly / factorisation / solve |\n\
-         |---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|\n",
+         elements and counts as assembly. The last column: the same tangent assembly on two \
+         threads (`SolverSettings::threads = 2`, contiguous element ranges; sampled alternately \
+         with the one-thread assembly; the default is one thread, since the machine's other \
+         core is often busy and whole runs gain nothing then).\n\n\
+         | refinement | elements | equations | tangent nnz | factor storage | samples | assembly (ms) | factorisation (ms) | solve (ms) | iteration (ms) | assembly / factorisation / solve | assembly, 2 threads (ms) |\n\
+         |---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|---:|\n",
         o.max_refine, o.repeats, o.large_repeats
     );
     for r in rows {
@@ -1008,7 +1020,7 @@ fn iteration_section(rows: &[IterationRow], o: &BenchOptions) -> String {
         let tot = r.total();
         let _ = writeln!(
             b,
-            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {:.0} / {:.0} / {:.0} % |",
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {:.0} / {:.0} / {:.0} % | {} ({:.2}×) |",
             r.refinement,
             r.elements,
             r.equations,
@@ -1021,7 +1033,9 @@ fn iteration_section(rows: &[IterationRow], o: &BenchOptions) -> String {
             ms(tot),
             100.0 * t.assembly / tot,
             100.0 * t.factorization / tot,
-            100.0 * t.solve / tot
+            100.0 * t.solve / tot,
+            ms(r.assembly_two_threads),
+            t.assembly / r.assembly_two_threads
         );
     }
     if rows.len() >= 2 {
