@@ -232,6 +232,32 @@ pub struct Outputs {
     pub converged: bool,
 }
 
+impl Outputs {
+    /// `f(self, other)` on each continuous output (time and blade force
+    /// included); the discrete outputs are `self`'s.
+    fn combine(&self, other: &Outputs, f: impl Fn(f64, f64) -> f64) -> Outputs {
+        Outputs {
+            time_s: f(self.time_s, other.time_s),
+            blade_force_n: f(self.blade_force_n, other.blade_force_n),
+            view_m: f(self.view_m, other.view_m),
+            blade_angle_rad: f(self.blade_angle_rad, other.blade_angle_rad),
+            blade_tip_displacement_m: f(
+                self.blade_tip_displacement_m,
+                other.blade_tip_displacement_m,
+            ),
+            tongue_max_displacement_m: f(
+                self.tongue_max_displacement_m,
+                other.tongue_max_displacement_m,
+            ),
+            contact_force_n: f(self.contact_force_n, other.contact_force_n),
+            max_von_mises_pa: f(self.max_von_mises_pa, other.max_von_mises_pa),
+            volume_ratio: f(self.volume_ratio, other.volume_ratio),
+            max_penetration_m: f(self.max_penetration_m, other.max_penetration_m),
+            ..*self
+        }
+    }
+}
+
 /// Indices into the structured tongue block.
 #[derive(Debug, Clone)]
 struct Grid {
@@ -300,7 +326,7 @@ pub struct Model {
 pub struct Snapshot {
     state: State,
     outputs: Outputs,
-    /// The solver's algorithmic memory (predictor, kept factorisation), so
+    /// The solver's algorithmic memory (the kept factorisation), so
     /// that a restored model continues bit for bit as the original.
     #[serde(default)]
     memory: SolverMemory,
@@ -316,10 +342,6 @@ pub(crate) struct State {
     pub(crate) force: f64,
     pub(crate) u: Vec<f64>,
     pub(crate) history: Vec<f64>,
-    /// The solver's secant predictor at this state (the kept factorisation
-    /// is copied only by [`Model::snapshot`]).
-    #[serde(default)]
-    pub(crate) predictor: Option<(Vec<f64>, f64)>,
     /// The equilibrium of the last full solve, when linearised stepping is on.
     #[serde(default)]
     pub(crate) linearisation: Option<Linearisation>,
@@ -532,7 +554,6 @@ impl Model {
             force: 0.0,
             u: solver.u.clone(),
             history: solver.history().to_vec(),
-            predictor: solver.memory_predictor(),
             linearisation: None,
         };
         let mut m = Self {
@@ -613,18 +634,18 @@ impl Model {
         self.linearised.max_steps > 0 && self.params.material != MaterialKind::Viscoelastic
     }
 
-    /// A linearised step to (t_end, force_end) if it is allowed; `None` when
+    /// A linearised step to (t_end, force_end) if it is allowed; false when
     /// the step must be solved in full.
-    fn linearised_step(&mut self, t_end: f64, force_end: f64) -> Result<Option<()>> {
+    fn linearised_step(&mut self, t_end: f64, force_end: f64) -> Result<bool> {
         if !self.linearising() {
-            return Ok(None);
+            return Ok(false);
         }
         let Some(lin) = &self.state.linearisation else {
-            return Ok(None);
+            return Ok(false);
         };
         let df = force_end - lin.force;
         if lin.steps >= self.linearised.max_steps || df.abs() > self.linearised.max_force_change_n {
-            return Ok(None);
+            return Ok(false);
         }
         let mut lin = self.state.linearisation.take().expect("checked above");
         for ((u, a), b) in self.state.u.iter_mut().zip(&lin.u).zip(&lin.du_df) {
@@ -641,26 +662,19 @@ impl Model {
         self.state.step_start = self.state.time;
         self.state.time = t_end;
         self.state.force = force_end;
-        // the outputs to first order as well (no element loop)
-        let (o, d) = (lin.outputs, lin.d_outputs);
-        let x = |a: f64, b: f64| a + b * df;
+        // the outputs to first order as well (no element loop); the Boolean
+        // outputs keep their values at F_r
+        let o = lin.outputs.combine(&lin.d_outputs, |a, b| a + b * df);
         self.outputs = Outputs {
             time_s: t_end,
             blade_force_n: force_end,
-            view_m: x(o.view_m, d.view_m),
-            view_beyond_cords: o.view_beyond_cords,
-            blade_angle_rad: x(o.blade_angle_rad, d.blade_angle_rad),
-            blade_tip_displacement_m: x(o.blade_tip_displacement_m, d.blade_tip_displacement_m),
-            tongue_max_displacement_m: x(o.tongue_max_displacement_m, d.tongue_max_displacement_m),
-            contact_force_n: x(o.contact_force_n, d.contact_force_n),
-            max_von_mises_pa: x(o.max_von_mises_pa, d.max_von_mises_pa),
-            volume_ratio: x(o.volume_ratio, d.volume_ratio),
-            max_penetration_m: x(o.max_penetration_m, d.max_penetration_m).max(0.0),
+            max_penetration_m: o.max_penetration_m.max(0.0),
             newton_iterations: 0,
             converged: true,
+            ..o
         };
         self.state.linearisation = Some(lin);
-        Ok(Some(()))
+        Ok(true)
     }
 
     fn set_load(
@@ -763,21 +777,13 @@ impl Model {
         self.solver.set_state(base.time, &base.u, &base.history)?;
         self.state = base;
         let (p, m) = (plus?, minus?);
-        let d = |a: f64, b: f64| (a - b) / (2.0 * h);
         Ok(Outputs {
             time_s: self.state.time,
             blade_force_n: 1.0,
-            view_m: d(p.view_m, m.view_m),
             view_beyond_cords: false,
-            blade_angle_rad: d(p.blade_angle_rad, m.blade_angle_rad),
-            blade_tip_displacement_m: d(p.blade_tip_displacement_m, m.blade_tip_displacement_m),
-            tongue_max_displacement_m: d(p.tongue_max_displacement_m, m.tongue_max_displacement_m),
-            contact_force_n: d(p.contact_force_n, m.contact_force_n),
-            max_von_mises_pa: d(p.max_von_mises_pa, m.max_von_mises_pa),
-            volume_ratio: d(p.volume_ratio, m.volume_ratio),
-            max_penetration_m: d(p.max_penetration_m, m.max_penetration_m),
             newton_iterations: 0,
             converged: true,
+            ..p.combine(&m, |a, b| (a - b) / (2.0 * h))
         })
     }
 
@@ -832,7 +838,7 @@ impl Model {
                 format!("a finite time ≥ {}", self.state.time),
             ));
         }
-        if self.linearised_step(t_end, force_end)?.is_some() {
+        if self.linearised_step(t_end, force_end)? {
             return Ok(&self.outputs);
         }
         let (t0, f0) = (self.state.time, self.state.force);
@@ -840,7 +846,7 @@ impl Model {
         let s = &mut self.solver;
         Self::set_load(s, ids, dirs, pts, (t0, f0), (t_end, force_end));
         // a transaction: on failure the solver's memory (kept
-        // factorisation, predictor) is put back with the state, so that the
+        // factorisation) is put back with the state, so that the
         // model continues exactly as if the step had not been tried
         s.checkpoint();
         let (iters, u, h) = match s.advance(t_end) {
@@ -849,7 +855,6 @@ impl Model {
                 s.set_state(t0, &self.state.u, &self.state.history)?;
                 s.set_convergence_scales(self.state.scales);
                 s.rollback()?;
-                s.set_predictor(self.state.predictor.clone())?;
                 return Err(e);
             }
         };
@@ -862,7 +867,6 @@ impl Model {
                 force: force_end,
                 u,
                 history: h,
-                predictor: s.memory_predictor(),
                 linearisation: None,
             },
         );
@@ -894,7 +898,6 @@ impl Model {
                 self.solver.set_state(old.time, &old.u, &old.history)?;
                 self.solver.set_convergence_scales(old.scales);
                 self.solver.rollback()?;
-                self.solver.set_predictor(old.predictor.clone())?;
                 self.state = old;
                 Err(e)
             }

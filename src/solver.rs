@@ -75,10 +75,6 @@ pub struct SolverSettings {
     /// element ranges, summed in a fixed order, so results are reproducible
     /// for a given count (not bit-identical across counts).
     pub threads: usize,
-    /// Start each increment from the secant extrapolation of the last
-    /// converged one, **u**ₙ + (Δtₙ₊₁/Δtₙ)(**u**ₙ − **u**ₙ₋₁) (default false:
-    /// from **u**ₙ).
-    pub extrapolate: bool,
 }
 
 impl Default for SolverSettings {
@@ -97,7 +93,6 @@ impl Default for SolverSettings {
             reform_ratio: 0.5,
             reuse_across_increments: true,
             threads: 1,
-            extrapolate: false,
         }
     }
 }
@@ -105,45 +100,40 @@ impl Default for SolverSettings {
 impl SolverSettings {
     /// The fast preset used by the laryngoscopy model: BFGS updates of a
     /// factorisation kept across increments (re-formed when convergence
-    /// slows), secant predictor. Same tolerances as the default, so the
-    /// converged states agree with full Newton to within them.
+    /// slows). Same tolerances as the default, so the converged states agree
+    /// with full Newton to within them. (A secant predictor of the increment
+    /// was tried and measured worse on the 17-s laryngoscopy, 81 → 113
+    /// iterations, as contact bends the load path; increments start from
+    /// the last converged state.)
     pub fn quasi_newton() -> Self {
         Self {
             max_updates: 12,
             reform_ratio: 0.5,
-            // measured on the 17-s laryngoscopy: 81 → 113 iterations with
-            // the secant predictor (contact makes the path bend), so off
-            extrapolate: false,
             ..Self::default()
         }
     }
 }
 
-/// The solver's algorithmic memory between increments: the secant predictor
-/// (displacements at the start of the last increment and its Δt) and the
-/// factorisation a quasi-Newton solver keeps. Part of a model's snapshot, so
-/// that a restored model continues exactly as the original did.
+/// The solver's algorithmic memory between increments: the factorisation a
+/// quasi-Newton solver keeps. Part of a model's snapshot, so that a restored
+/// model continues exactly as the original did. Serialised as the Cholesky
+/// factor's values; an LU factorisation is not serialised (the deserialised
+/// solver re-forms its tangent, converging to the same state within the
+/// tolerances).
 #[derive(Debug, Clone, Default)]
 pub struct SolverMemory {
-    /// **u** at the start of the last converged increment and its Δt.
-    pub predictor: Option<(Vec<f64>, f64)>,
     /// The kept factorisation (quasi-Newton only).
     pub factor: Option<FactorCopy>,
 }
 
 #[derive(Serialize, Deserialize)]
 struct SolverMemoryRepr {
-    predictor: Option<(Vec<f64>, f64)>,
-    /// Cholesky factor values; an LU factorisation is not serialised (the
-    /// deserialised solver re-forms its tangent, converging to the same
-    /// state within the tolerances).
     cholesky: Option<Vec<f64>>,
 }
 
 impl Serialize for SolverMemory {
     fn serialize<S: serde::Serializer>(&self, ser: S) -> std::result::Result<S::Ok, S::Error> {
         SolverMemoryRepr {
-            predictor: self.predictor.clone(),
             cholesky: match &self.factor {
                 Some(FactorCopy::Cholesky(v)) => Some(v.clone()),
                 _ => None,
@@ -157,22 +147,22 @@ impl<'de> Deserialize<'de> for SolverMemory {
     fn deserialize<D: serde::Deserializer<'de>>(de: D) -> std::result::Result<Self, D::Error> {
         let r = SolverMemoryRepr::deserialize(de)?;
         Ok(Self {
-            predictor: r.predictor,
             factor: r.cholesky.map(FactorCopy::Cholesky),
         })
     }
 }
 
+/// Equal when both hold no factor, or the same Cholesky values bit for bit
+/// (LU copies are not compared: unequal).
 impl PartialEq for SolverMemory {
     fn eq(&self, other: &Self) -> bool {
-        let f = |m: &SolverMemory| match &m.factor {
-            Some(FactorCopy::Cholesky(v)) => Some(v.clone()),
-            Some(FactorCopy::Lu(_)) => Some(vec![f64::NAN]),
-            None => None,
-        };
-        self.predictor == other.predictor
-            && f(self).map(|v| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>())
-                == f(other).map(|v| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>())
+        match (&self.factor, &other.factor) {
+            (None, None) => true,
+            (Some(FactorCopy::Cholesky(a)), Some(FactorCopy::Cholesky(b))) => {
+                a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
+            }
+            _ => false,
+        }
     }
 }
 
@@ -262,8 +252,6 @@ pub struct Solver {
     force_scale: f64,
     /// Cumulative counters.
     pub stats: SolverStats,
-    /// Secant predictor: **u** at the start of the last increment, its Δt.
-    predictor: Option<(Vec<f64>, f64)>,
     /// The linear solver's factorisation is a usable quasi-Newton base.
     factor_valid: bool,
     /// BFGS pairs (s, y, 1/yᵀs) of the current increment.
@@ -276,6 +264,9 @@ pub struct Solver {
     checkpoint: Option<(bool, bool)>,
     backup: Option<FactorCopy>,
     par_bufs: Vec<ParBuf>,
+    /// Within one [`Solver::advance`]: a quasi-Newton increment failed, so
+    /// the rest of the call uses full Newton.
+    newton_fallback: bool,
 }
 
 impl std::fmt::Debug for Solver {
@@ -611,7 +602,6 @@ impl Solver {
             theta: vec![1.0; n_el],
             eout: ElementOutput::default(),
             stats: SolverStats::default(),
-            predictor: None,
             factor_valid: false,
             bfgs: vec![],
             n_updates: 0,
@@ -620,6 +610,7 @@ impl Solver {
             checkpoint: None,
             backup: None,
             par_bufs: vec![],
+            newton_fallback: false,
             energy_scale: f64::MIN_POSITIVE,
             force_scale: 0.0,
             problem,
@@ -699,10 +690,9 @@ impl Solver {
         Ok(())
     }
 
-    /// The algorithmic memory (predictor, kept factorisation) for a snapshot.
+    /// The algorithmic memory (the kept factorisation) for a snapshot.
     pub fn memory(&self) -> SolverMemory {
         SolverMemory {
-            predictor: self.predictor.clone(),
             factor: if self.factor_valid {
                 self.linear.factor_copy()
             } else {
@@ -711,31 +701,9 @@ impl Solver {
         }
     }
 
-    /// The secant predictor's memory alone (cheap; see [`Solver::memory`]).
-    pub fn memory_predictor(&self) -> Option<(Vec<f64>, f64)> {
-        self.predictor.clone()
-    }
-
-    /// Replaces the secant predictor's memory alone.
-    pub fn set_predictor(&mut self, p: Option<(Vec<f64>, f64)>) -> Result<()> {
-        if let Some((u, _)) = &p {
-            if u.len() != self.u.len() {
-                return Err(Error::Definition("predictor of the wrong size".into()));
-            }
-        }
-        self.predictor = p;
-        Ok(())
-    }
-
     /// Reinstates the algorithmic memory of a snapshot (with
     /// [`Solver::set_state`] this restores the solver exactly).
     pub fn set_memory(&mut self, m: &SolverMemory) -> Result<()> {
-        if let Some((u, _)) = &m.predictor {
-            if u.len() != self.u.len() {
-                return Err(Error::Definition("predictor of the wrong size".into()));
-            }
-        }
-        self.predictor.clone_from(&m.predictor);
         self.checkpoint = None;
         self.linear.set_factor(m.factor.as_ref())?;
         self.factor_valid = m.factor.is_some();
@@ -1122,16 +1090,6 @@ impl Solver {
     pub fn increment(&mut self, t_new: f64) -> Result<IncrementReport> {
         let dt = t_new - self.time;
         self.u_trial.copy_from_slice(&self.u);
-        if self.settings.extrapolate && dt > 0.0 {
-            if let Some((up, dtp)) = &self.predictor {
-                if *dtp > 0.0 {
-                    let r = (dt / dtp).min(4.0);
-                    for ((t, u), p) in self.u_trial.iter_mut().zip(&self.u).zip(up) {
-                        *t += r * (u - p);
-                    }
-                }
-            }
-        }
         let mut ut = std::mem::take(&mut self.u_trial);
         self.apply_dirichlet(&mut ut, t_new);
         self.u_trial = ut;
@@ -1140,15 +1098,6 @@ impl Solver {
         let res = self.newton(t_new, dt);
         match res {
             Ok(rep) => {
-                if dt > 0.0 {
-                    match &mut self.predictor {
-                        Some((p, d)) => {
-                            p.copy_from_slice(&self.u_conv);
-                            *d = dt;
-                        }
-                        None => self.predictor = Some((self.u_conv.clone(), dt)),
-                    }
-                }
                 self.u.copy_from_slice(&self.u_trial);
                 std::mem::swap(&mut self.hist_old, &mut self.hist_new);
                 self.time = t_new;
@@ -1171,7 +1120,7 @@ impl Solver {
             reason,
         };
         let s = self.settings;
-        let qn = s.max_updates > 0;
+        let qn = s.max_updates > 0 && !self.newton_fallback;
         // `u` holds the current iterate base from here on.
         self.u.copy_from_slice(&self.u_trial);
         self.n_updates = 0;
@@ -1338,9 +1287,9 @@ impl Solver {
     /// has just closed (the blade meeting the incisor), where Newton still
     /// converges.
     pub fn advance(&mut self, t_target: f64) -> Result<StepReport> {
-        let saved = self.settings;
+        self.newton_fallback = false;
         let r = self.advance_inner(t_target);
-        self.settings = saved;
+        self.newton_fallback = false;
         r
     }
 
@@ -1377,8 +1326,8 @@ impl Solver {
                         break;
                     }
                 }
-                Err(_) if self.settings.max_updates > 0 => {
-                    self.settings.max_updates = 0;
+                Err(_) if self.settings.max_updates > 0 && !self.newton_fallback => {
+                    self.newton_fallback = true;
                 }
                 Err(e) => {
                     cuts += 1;

@@ -174,23 +174,52 @@ impl MooneyRivlin {
         self.c01
     }
 
-    /// Isochoric energy and stress alone (the terms of
-    /// [`MooneyRivlin::isochoric_response`] without the tangent).
-    pub fn isochoric_energy_stress(&self, f: &Matrix3<f64>) -> (f64, Stress) {
+    /// The quantities both the stress and the tangent paths need: **C**,
+    /// **C**⁻¹, I₁, I₂, the energy and the coefficients a = 2C₁₀J^{-2/3},
+    /// b = 2C₀₁J^{-4/3}, x_c = a I₁ + 2b I₂; `None` for J ≤ 0 or a singular
+    /// **C**.
+    fn invariants(&self, f: &Matrix3<f64>) -> Option<Invariants> {
         let j = f.determinant();
         let c = f.transpose() * f;
         let cinv = match c.try_inverse() {
             Some(ci) if j > 0.0 => ci,
-            _ => return (f64::NAN, Vector6::repeat(f64::NAN)),
+            _ => return None,
         };
         let i1 = c.trace();
         let i2 = 0.5 * (i1 * i1 - c.component_mul(&c).sum());
         let j_m23 = j_minus_two_thirds(j);
-        let j_m43 = j_m23 * j_m23;
+        let j_m43 = j_m23 * j_m23; // J^{-4/3}
         let energy = self.c10 * (j_m23 * i1 - 3.0) + self.c01 * (j_m43 * i2 - 3.0);
         let a = 2.0 * self.c10 * j_m23;
         let b = 2.0 * self.c01 * j_m43;
-        let x_c = a * i1 + 2.0 * b * i2;
+        Some(Invariants {
+            c,
+            cinv,
+            i1,
+            i2,
+            energy,
+            a,
+            b,
+            x_c: a * i1 + 2.0 * b * i2,
+        })
+    }
+
+    /// Isochoric energy and stress alone (the terms of
+    /// [`MooneyRivlin::isochoric_response`] without the tangent).
+    pub fn isochoric_energy_stress(&self, f: &Matrix3<f64>) -> (f64, Stress) {
+        let Some(Invariants {
+            c,
+            cinv,
+            i1,
+            energy,
+            a,
+            b,
+            x_c,
+            ..
+        }) = self.invariants(f)
+        else {
+            return (f64::NAN, Vector6::repeat(f64::NAN));
+        };
         // S = a I + b (I₁ I − C) − (x_c/3) C⁻¹
         let diag = a + b * i1;
         let stress = Vector6::new(
@@ -208,27 +237,24 @@ impl MooneyRivlin {
     /// the module documentation). For J = det **F** ≤ 0 every entry is NaN,
     /// which the solver treats as divergence.
     pub fn isochoric_response(&self, f: &Matrix3<f64>) -> IsoResponse {
-        let j = f.determinant();
-        let c = f.transpose() * f;
-        let cinv = match c.try_inverse() {
-            Some(ci) if j > 0.0 => ci,
-            _ => return nan_response(),
+        let Some(Invariants {
+            c,
+            cinv,
+            i1,
+            i2,
+            energy,
+            a,
+            b,
+            x_c,
+        }) = self.invariants(f)
+        else {
+            return nan_response();
         };
-        let i1 = c.trace();
-        let i2 = 0.5 * (i1 * i1 - c.component_mul(&c).sum());
-        let j_m23 = j_minus_two_thirds(j);
-        let j_m43 = j_m23 * j_m23; // J^{-4/3}
-
-        let energy = self.c10 * (j_m23 * i1 - 3.0) + self.c01 * (j_m43 * i2 - 3.0);
-
-        let a = 2.0 * self.c10 * j_m23;
-        let b = 2.0 * self.c01 * j_m43;
         let eye = identity_voigt();
         let ci = to_voigt_stress(&cinv);
         // I₁ I − C in Voigt form.
         let k = eye * i1 - to_voigt_stress(&c);
         let x = eye * a + k * b;
-        let x_c = a * i1 + 2.0 * b * i2;
         let g = eye * a + k * (2.0 * b);
         let g_c = a * i1 + 4.0 * b * i2;
 
@@ -243,6 +269,18 @@ impl MooneyRivlin {
             tangent,
         }
     }
+}
+
+/// See [`MooneyRivlin::invariants`].
+struct Invariants {
+    c: Matrix3<f64>,
+    cinv: Matrix3<f64>,
+    i1: f64,
+    i2: f64,
+    energy: f64,
+    a: f64,
+    b: f64,
+    x_c: f64,
 }
 
 /// J^{-2/3}. Near J = 1 (nearly incompressible tissue) by Newton's method
