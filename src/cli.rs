@@ -729,7 +729,7 @@ pub fn simulate(a: &SimulateArgs) -> Result<()> {
         for (k, f) in frames.iter().enumerate() {
             let o = f.outputs;
             csv.push_str(&format!(
-                "{},{},{:.9e},{},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9},{:.3e},{},{}\n",
+                "{},{},{:e},{},{:e},{:e},{:e},{:e},{:e},{},{:e},{},{}\n",
                 o.time_s,
                 o.blade_force_n,
                 o.view_m,
