@@ -1,5 +1,6 @@
-//! Typed errors of the library. The CLI maps them once to exit codes
-//! (`crate::cli`), the FMI layer once to `fmi2Status`.
+//! Typed errors of the library. The FMI layer maps them once to
+//! `fmi2Status` ([`crate::fmi2`]); the `larynx` binary maps them once to exit
+//! codes.
 
 use std::path::PathBuf;
 
@@ -19,9 +20,19 @@ pub enum Error {
     /// An inconsistent mesh or mesh definition.
     #[error("mesh: {0}")]
     Mesh(String),
-    /// A problem definition that references something that does not exist.
+    /// A problem definition that references something that does not exist
+    /// or contradicts itself (a node set, a material index, a state of the
+    /// wrong size).
     #[error("model definition: {0}")]
     Definition(String),
+    /// A call that needs something not yet built (the FMU's model before
+    /// the end of initialisation).
+    #[error("not initialised: {0}")]
+    NotInitialised(String),
+    /// A function or feature this library does not provide (an FMI 2.0
+    /// function of a capability the FMU does not declare).
+    #[error("unsupported: {0}")]
+    Unsupported(String),
     /// Newton's method failed even after cutting the increment.
     #[error("no convergence at t = {time} s after {cuts} increment cuts: {reason}")]
     NoConvergence {

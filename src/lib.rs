@@ -1,45 +1,40 @@
 //! # laryngoscopy
 //!
-//! A quasi-static, finite-strain finite-element engine for nearly
-//! incompressible soft tissue, and (in later modules) the model of the tongue
-//! during rigid laryngoscopy of Rodrigues, Gillies and Charters, packaged as
-//! an FMI 2.0 unit.
+//! A finite-element model of the tongue compressed by a rigid laryngoscope
+//! blade, after Rodrigues, Gillies and Charters, *A biomechanical model of
+//! the upper airways for simulating laryngoscopy*, predicting how much of
+//! the vocal cords an anaesthetist sees, and its FMI 2.0 unit.
 //!
-//! ## Layout
-//! * [`mesh`] — hexahedral meshes, node and face sets, structured mapped blocks;
-//! * [`element`] — trilinear hexahedron, Gauss quadrature, Q1/P0 kernel;
-//! * [`material`] — the constitutive trait and its models;
-//! * [`problem`] — constraints, loads, springs, rigid bodies, interactions;
-//! * [`solver`] — assembly into a fixed pattern, Newton-Raphson, load stepping;
-//! * [`linsolve`] — faer sparse Cholesky / LU with symbolic reuse;
-//! * [`rigid`] — rigid bodies rotating about a pivot;
-//! * [`block`] — the "tongue block" benchmark; [`cli`], [`bench`].
+//! ## Layers
+//! The folders are the layers. Each depends only on those above it in this
+//! list, never on one below:
+//!
+//! 1. [`engine`] — the finite-element engine (mesh, reference cell, element,
+//!    materials, problem, rigid bodies, contact, solver, sparse linear
+//!    algebra). It knows nothing of tongues or FMI.
+//! 2. [`model`] — the laryngoscopy model on the engine: the patient
+//!    ([`model::anatomy`]), the load curves ([`model::loading`]), the view of
+//!    the cords ([`model::view`]), the safe, pointer-free [`model::Model`] and
+//!    its Model Exchange form ([`model::exchange`]).
+//! 3. [`fmi2`] — the FMI 2.0 interface of the model: the C functions, the
+//!    state machine, the variable table and `modelDescription.xml`.
+//! 4. The `larynx` binary (`src/bin/larynx/`) — the command line, the
+//!    benchmarks, the study runner, the FMU packager and the figures. It is
+//!    not part of this library, so none of its code (clap, the benchmark
+//!    harness and its Python environments, plotting) is in the shared object
+//!    that ships inside the FMU.
+//!
+//! [`error`] is shared by the three library layers: one typed [`Error`],
+//! mapped once to `fmi2Status` ([`fmi2`]) and once to exit codes (the binary).
 
 // Index loops mirror the index notation of the equations in the kernels.
 #![allow(clippy::needless_range_loop)]
 // `!(x > 0.0)` is used on purpose: it is also true for NaN.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
-pub mod anatomy;
-pub mod bench;
-pub mod block;
-pub mod cli;
-pub mod contact;
-pub mod element;
+pub mod engine;
 pub mod error;
 pub mod fmi2;
-pub mod linsolve;
-pub mod loading;
-pub mod material;
-pub mod mesh;
 pub mod model;
-pub mod model_exchange;
-pub mod package;
-pub mod problem;
-pub mod rigid;
-pub mod solver;
-pub mod study;
-pub mod view;
-pub mod vtu;
 
 pub use error::{Error, Result};

@@ -73,11 +73,11 @@
 //! 38 % at 8 × 8 and still only 70 % at 32 × 32, where the mean-dilatation
 //! element is converged to 0.04 %; the ratio of the two is 2.6 at 4 × 4.
 
-use laryngoscopy::element::Formulation;
-use laryngoscopy::material::{MooneyRivlin, VolumetricKind};
-use laryngoscopy::mesh::{Point, StructuredBlock};
-use laryngoscopy::problem::{Curve, Dirichlet, Problem, SurfaceLoad, SurfaceLoadKind};
-use laryngoscopy::solver::{Solver, SolverSettings};
+use laryngoscopy::engine::element::Formulation;
+use laryngoscopy::engine::material::{MooneyRivlin, VolumetricKind};
+use laryngoscopy::engine::mesh::{Point, StructuredBlock};
+use laryngoscopy::engine::problem::{Curve, Dirichlet, Problem, SurfaceLoad, SurfaceLoadKind};
+use laryngoscopy::engine::solver::{Solver, SolverSettings};
 use nalgebra::Vector3;
 use std::sync::Arc;
 

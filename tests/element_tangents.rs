@@ -29,17 +29,20 @@
 //! Run with `cargo test --release --test element_tangents -- --nocapture` to
 //! print the errors.
 
-use laryngoscopy::element::{hex8_kernel, ElementGeometry, ElementOutput, Formulation, Want};
-use laryngoscopy::material::{
+use laryngoscopy::engine::element::{
+    hex8_kernel, ElementGeometry, ElementOutput, Formulation, Want,
+};
+use laryngoscopy::engine::material::{
     LinearElastic, Material, MooneyRivlin, SimoViscoelastic, TimeStep, VolumetricKind,
 };
-use laryngoscopy::mesh::{Mesh, Point, StructuredBlock, HEX_NODE_COORDS};
-use laryngoscopy::problem::{
+use laryngoscopy::engine::mesh::{Mesh, Point, StructuredBlock};
+use laryngoscopy::engine::problem::{
     Anchor, BodyForce, Configuration, Curve, Dirichlet, Interaction, LocalContribution, Problem,
     Spring, SpringKind, SurfaceLoad, SurfaceLoadKind,
 };
-use laryngoscopy::rigid::RigidBody;
-use laryngoscopy::solver::{IncrementReport, Solver, SolverSettings};
+use laryngoscopy::engine::reference_cell::HEX_NODE_COORDS;
+use laryngoscopy::engine::rigid::RigidBody;
+use laryngoscopy::engine::solver::{IncrementReport, Solver, SolverSettings};
 use nalgebra::{Rotation3, Unit, Vector3};
 use std::f64::consts::PI;
 use std::sync::Arc;
@@ -886,7 +889,7 @@ fn hydrostatic_follower_pressure_gives_the_exact_uniform_dilatation() {
             let material = MooneyRivlin::new(
                 c10,
                 c01_ratio * c10,
-                laryngoscopy::material::Volumetric::quadratic(kappa),
+                laryngoscopy::engine::material::Volumetric::quadratic(kappa),
             )
             .unwrap();
             let mesh = distorted_cube();
@@ -1041,9 +1044,9 @@ fn uniaxial_compression_by_follower_and_dead_pressure_is_exact() {
         );
         print_history(&label, &rep);
         let expected = if follower {
-            laryngoscopy::linsolve::Factorization::Lu
+            laryngoscopy::engine::linsolve::Factorization::Lu
         } else {
-            laryngoscopy::linsolve::Factorization::Cholesky
+            laryngoscopy::engine::linsolve::Factorization::Cholesky
         };
         assert_eq!(
             rep.factorization,

@@ -26,7 +26,6 @@ use fmi::fmi2::schema::{
     Causality as SchemaCausality, Fmi2ModelDescription, ScalarVariable, ScalarVariableElement,
 };
 use fmi::traits::FmiImport;
-use laryngoscopy::anatomy::Patient;
 use laryngoscopy::fmi2::instance::{output, Scalar};
 use laryngoscopy::fmi2::model_description::{
     CAPABILITIES, DEFAULT_EXPERIMENT, GUID, LOG_CATEGORIES, MODEL_IDENTIFIER, UNITS,
@@ -34,6 +33,7 @@ use laryngoscopy::fmi2::model_description::{
 use laryngoscopy::fmi2::variables::{
     BaseType, Causality, Initial, Value, Variable, VariableId, VariableType, VARIABLES,
 };
+use laryngoscopy::model::anatomy::Patient;
 use laryngoscopy::model::{Model, ModelParameters, Outputs};
 use std::collections::BTreeSet;
 use std::path::PathBuf;
@@ -62,7 +62,7 @@ fn fmu_path() -> PathBuf {
         .map(PathBuf::from)
         .unwrap_or_else(|| root().join("fmu").join("Laryngoscopy.fmu"));
     let _guard = PACKAGING.lock().unwrap_or_else(|e| e.into_inner());
-    let library = laryngoscopy::package::locate_library();
+    let library = locate_library();
     let why = if !path.is_file() {
         Some("is missing")
     } else {
@@ -91,6 +91,18 @@ fn fmu_path() -> PathBuf {
     path
 }
 
+/// The cdylib of this build, next to the `larynx` executable (as
+/// `larynx package` finds it).
+fn locate_library() -> Result<PathBuf, String> {
+    let exe = PathBuf::from(env!("CARGO_BIN_EXE_larynx"));
+    let lib = exe.with_file_name("liblaryngoscopy.so");
+    if lib.is_file() {
+        Ok(lib)
+    } else {
+        Err(format!("{} not found", lib.display()))
+    }
+}
+
 /// `binaries/linux64/Laryngoscopy.so` of the FMU at `path`.
 fn packaged_library(path: &std::path::Path) -> Vec<u8> {
     use std::io::Read;
@@ -114,8 +126,18 @@ fn package_atomically(path: &std::path::Path) {
         .join(format!("fmi_crate_import-{}", std::process::id()));
     std::fs::create_dir_all(&staging).expect("staging folder");
     let name = path.file_name().expect("the FMU path names a file");
-    laryngoscopy::package::package(&staging.join(name))
-        .unwrap_or_else(|e| panic!("packaging {} failed: {e}", path.display()));
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_larynx"))
+        .arg("package")
+        .arg("--out")
+        .arg(staging.join(name))
+        .output()
+        .expect("larynx package runs");
+    assert!(
+        out.status.success(),
+        "packaging {} failed: {}",
+        path.display(),
+        String::from_utf8_lossy(&out.stderr)
+    );
     let dir = path
         .parent()
         .filter(|d| !d.as_os_str().is_empty())
@@ -396,18 +418,18 @@ enum Load {
     /// communication point t_k to `paper_curve(35 N, 1 sample/s)(t_k)`, the
     /// value the load reaches at the end of the step from t_k (the FMU's
     /// input semantics).
-    Input(laryngoscopy::problem::Curve),
+    Input(laryngoscopy::engine::problem::Curve),
 }
 
 impl Load {
     fn input() -> Self {
-        Load::Input(laryngoscopy::loading::paper_curve(PEAK_N, 1).expect("paper curve"))
+        Load::Input(laryngoscopy::model::loading::paper_curve(PEAK_N, 1).expect("paper curve"))
     }
 
     /// The force reached at `t_end` by the step from `t`.
     fn force(&self, t: f64, t_end: f64) -> f64 {
         match self {
-            Load::Builtin => PEAK_N * laryngoscopy::loading::paper_shape(t_end),
+            Load::Builtin => PEAK_N * laryngoscopy::model::loading::paper_shape(t_end),
             Load::Input(c) => c.eval(t),
         }
     }

@@ -26,12 +26,14 @@
 //! not by discretisation: a homogeneous state is reproduced exactly by Q1.
 //! Run with `--nocapture` to print the measured errors.
 
-use laryngoscopy::element::{gauss_point_cauchy, Formulation};
-use laryngoscopy::material::tensor::cauchy_from_pk2;
-use laryngoscopy::material::{full_response, Material, MooneyRivlin, TimeStep, VolumetricKind};
-use laryngoscopy::mesh::StructuredBlock;
-use laryngoscopy::problem::{Curve, Dirichlet, Problem};
-use laryngoscopy::solver::{Solver, SolverSettings};
+use laryngoscopy::engine::element::{gauss_point_cauchy, Formulation};
+use laryngoscopy::engine::material::tensor::cauchy_from_pk2;
+use laryngoscopy::engine::material::{
+    full_response, Material, MooneyRivlin, TimeStep, VolumetricKind,
+};
+use laryngoscopy::engine::mesh::StructuredBlock;
+use laryngoscopy::engine::problem::{Curve, Dirichlet, Problem};
+use laryngoscopy::engine::solver::{Solver, SolverSettings};
 use nalgebra::{Matrix3, Vector3};
 use std::sync::Arc;
 

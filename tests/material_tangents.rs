@@ -21,8 +21,8 @@
 //! error O(ε_mach ψ / (h ‖S‖)) is ≈ 1e-11. Run with `--nocapture` to print
 //! the worst errors per material.
 
-use laryngoscopy::material::tensor::{from_voigt_strain, to_voigt_strain};
-use laryngoscopy::material::{
+use laryngoscopy::engine::material::tensor::{from_voigt_strain, to_voigt_strain};
+use laryngoscopy::engine::material::{
     full_response, IsoResponse, Kinematics, LinearElastic, Material, MooneyRivlin, PronyTerm,
     SimoViscoelastic, TimeStep, VolumetricKind,
 };

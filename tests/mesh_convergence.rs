@@ -1,4 +1,4 @@
-//! Mesh convergence of the tongue block (`laryngoscopy::block`): a 6.5 × 6 ×
+//! Mesh convergence of the tongue block (`laryngoscopy::engine::block`): a 6.5 × 6 ×
 //! 6 cm Mooney-Rivlin block (E = 4.5e5 Pa, ν = 0.49, neo-Hookean, U(J) =
 //! κ/2 (J − 1)², mean-dilatation Q1/P0), bottom clamped, 10 kPa follower
 //! pressure on the top; quantity of interest: the vertical displacement
@@ -38,11 +38,11 @@
 //! ((h₂/h₃)ᵖ − 1), is printed as the error band of the finest mesh. Run
 //! with `--nocapture` to see the numbers.
 
-use laryngoscopy::block::{solve_elastic, Block, BlockSpec};
-use laryngoscopy::material::{MooneyRivlin, VolumetricKind};
-use laryngoscopy::mesh::StructuredBlock;
-use laryngoscopy::problem::{Curve, Dirichlet, Problem, SurfaceLoad, SurfaceLoadKind};
-use laryngoscopy::solver::{Solver, SolverSettings};
+use laryngoscopy::engine::block::{solve_elastic, Block, BlockSpec};
+use laryngoscopy::engine::material::{MooneyRivlin, VolumetricKind};
+use laryngoscopy::engine::mesh::StructuredBlock;
+use laryngoscopy::engine::problem::{Curve, Dirichlet, Problem, SurfaceLoad, SurfaceLoadKind};
+use laryngoscopy::engine::solver::{Solver, SolverSettings};
 use std::sync::Arc;
 
 /// Load steps to the final pressure. The block is elastic, so the final

@@ -1,10 +1,10 @@
 //! Physical sanity of the laryngoscopy model (issue: the laryngoscopy model).
 //! Each test states its reference and tolerance.
 
-use laryngoscopy::anatomy::Patient;
-use laryngoscopy::loading::paper_curve;
+use laryngoscopy::engine::problem::Curve;
+use laryngoscopy::model::anatomy::Patient;
+use laryngoscopy::model::loading::paper_curve;
 use laryngoscopy::model::{MaterialKind, Model, ModelParameters, Outputs};
-use laryngoscopy::problem::Curve;
 
 /// Outputs at the peak (11 s) of the paper's curve, reached in `steps` equal steps.
 fn at_peak(p: ModelParameters, peak: f64, steps: usize) -> Outputs {

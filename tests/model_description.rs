@@ -716,7 +716,7 @@ fn model_structure_is_exactly_what_fmi2_requires() {
         .filter_map(|v| v.ty.attr("derivative"))
         .map(|d| d.parse().unwrap())
         .collect();
-    assert_eq!(states.len(), laryngoscopy::model_exchange::state_count());
+    assert_eq!(states.len(), laryngoscopy::model::exchange::state_count());
     let inputs: Vec<usize> = svs
         .iter()
         .filter(|v| v.causality == "input" || states.contains(&v.index))
@@ -846,10 +846,10 @@ fn starts_agree_with_model_parameters_default() {
     );
     assert_eq!(
         int_start(VariableId::MaxIncrementHalvings) as usize,
-        laryngoscopy::solver::SolverSettings::default().max_cuts
+        laryngoscopy::engine::solver::SolverSettings::default().max_cuts
     );
     assert_eq!(real_start(VariableId::PeakForce), 35.0);
-    assert!(laryngoscopy::loading::PAPER_PEAK_FORCES_N.contains(&35.0));
+    assert!(laryngoscopy::model::loading::PAPER_PEAK_FORCES_N.contains(&35.0));
     assert_eq!(real_start(VariableId::BladeForce), 0.0);
     // With the start values a run with no input connected is the paper's
     // easy case: the built-in curve at 35 N (a master driving blade_force
@@ -918,7 +918,7 @@ fn lookups_for_the_c_layer() {
         SCALAR_VARIABLES.len() + 2 + MATERIAL_ITEMS.len()
     );
     // the families by value reference
-    let n = laryngoscopy::model_exchange::state_count() as u32;
+    let n = laryngoscopy::model::exchange::state_count() as u32;
     let first = by_value_reference(BaseType::Real, 1000).unwrap();
     assert_eq!(first.name, "q[0].xx");
     let last = by_value_reference(BaseType::Real, 1000 + n - 1).unwrap();

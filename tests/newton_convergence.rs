@@ -2,7 +2,7 @@
 //! signature of a consistent tangent in the assembled, non-linear problem.
 //!
 //! # One large increment
-//! The tongue block of [`laryngoscopy::block`] (7 × 8 × 5 Q1/P0 bricks,
+//! The tongue block of [`laryngoscopy::engine::block`] (7 × 8 × 5 Q1/P0 bricks,
 //! bottom clamped, pressure on the top face) is loaded in a single large
 //! increment with the line search disabled, so every iterate is a full
 //! Newton step u_{k+1} = u_k − K(u_k)⁻¹ R(u_k). Near the solution a correct
@@ -39,15 +39,15 @@
 //! start at (or within round-off of) equilibrium must converge. Run with
 //! `--nocapture` to see the residual histories.
 
-use laryngoscopy::block::{Block, BlockSpec};
-use laryngoscopy::linsolve::Factorization;
-use laryngoscopy::material::{MooneyRivlin, VolumetricKind};
-use laryngoscopy::mesh::{Point, StructuredBlock};
-use laryngoscopy::problem::{
+use laryngoscopy::engine::block::{Block, BlockSpec};
+use laryngoscopy::engine::linsolve::Factorization;
+use laryngoscopy::engine::material::{MooneyRivlin, VolumetricKind};
+use laryngoscopy::engine::mesh::{Point, StructuredBlock};
+use laryngoscopy::engine::problem::{
     Anchor, BodyForce, Curve, Dirichlet, Problem, Spring, SpringKind, SurfaceLoad, SurfaceLoadKind,
 };
-use laryngoscopy::rigid::RigidBody;
-use laryngoscopy::solver::{IncrementReport, Solver, SolverSettings};
+use laryngoscopy::engine::rigid::RigidBody;
+use laryngoscopy::engine::solver::{IncrementReport, Solver, SolverSettings};
 use nalgebra::Vector3;
 use std::sync::Arc;
 

@@ -2,7 +2,7 @@
 //! numeric factorisation into preallocated storage and the solve all reuse
 //! buffers made when the solver was built (counted with a global allocator).
 
-use laryngoscopy::block::{Block, BlockSpec};
+use laryngoscopy::engine::block::{Block, BlockSpec};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 

@@ -36,16 +36,17 @@
 //!
 //! Run with `--nocapture` to print the measured errors.
 
-use laryngoscopy::element::{
-    gauss_point_cauchy, gauss_points, reference_jacobian, ElementGeometry, Formulation,
-};
-use laryngoscopy::material::tensor::cauchy_from_pk2;
-use laryngoscopy::material::{
+use laryngoscopy::engine::element::{gauss_point_cauchy, ElementGeometry, Formulation};
+use laryngoscopy::engine::material::tensor::cauchy_from_pk2;
+use laryngoscopy::engine::material::{
     full_response, LinearElastic, Material, MooneyRivlin, TimeStep, VolumetricKind,
 };
-use laryngoscopy::mesh::{Mesh, Point, HEX_FACES, HEX_NODE_COORDS};
-use laryngoscopy::problem::{Curve, Dirichlet, Problem};
-use laryngoscopy::solver::{Solver, SolverSettings};
+use laryngoscopy::engine::mesh::{Mesh, Point};
+use laryngoscopy::engine::problem::{Curve, Dirichlet, Problem};
+use laryngoscopy::engine::reference_cell::{
+    gauss_points, reference_jacobian, HEX_FACES, HEX_NODE_COORDS,
+};
+use laryngoscopy::engine::solver::{Solver, SolverSettings};
 use nalgebra::{Matrix3, Rotation3, Unit, Vector3};
 use std::sync::Arc;
 

@@ -3,11 +3,11 @@
 //! they must reach the equilibria of full Newton within the tolerances, with
 //! fewer factorisations, and a restored model must continue bit for bit.
 
-use laryngoscopy::anatomy::Patient;
-use laryngoscopy::block::{Block, BlockSpec};
-use laryngoscopy::loading::paper_curve;
+use laryngoscopy::engine::block::{Block, BlockSpec};
+use laryngoscopy::engine::solver::SolverSettings;
+use laryngoscopy::model::anatomy::Patient;
+use laryngoscopy::model::loading::paper_curve;
 use laryngoscopy::model::{LinearisedStepping, MaterialKind, Model, ModelParameters, Outputs};
-use laryngoscopy::solver::SolverSettings;
 
 fn block_run(settings: SolverSettings) -> (Vec<f64>, usize) {
     let mut b = Block::new(BlockSpec {

@@ -1,4 +1,4 @@
-//! The view of the vocal cords (`laryngoscopy::view`) on geometry computed by
+//! The view of the vocal cords (`laryngoscopy::model::view`) on geometry computed by
 //! hand.
 //!
 //! Unless stated otherwise: incisor point I = (0, 0), posterior commissure
@@ -9,7 +9,7 @@
 //! v = 0.118 z / x = D tan θ.
 
 use laryngoscopy::error::Error;
-use laryngoscopy::view::{
+use laryngoscopy::model::view::{
     line_of_sight, paper_view_from_angle, Cords, Obstacle, ObstacleKind, View, DEFAULT_CORD_LENGTH,
 };
 use nalgebra::{Rotation2, Vector2};

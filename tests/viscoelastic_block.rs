@@ -18,12 +18,14 @@
 //!
 //! Run with `--nocapture` to print the measured errors and orders.
 
-use laryngoscopy::block::{Block, BlockSpec};
-use laryngoscopy::element::gauss_point_cauchy;
-use laryngoscopy::material::{Material, MooneyRivlin, SimoViscoelastic, TimeStep, VolumetricKind};
-use laryngoscopy::mesh::{Mesh, StructuredBlock};
-use laryngoscopy::problem::{Curve, Dirichlet, Problem, SurfaceLoad, SurfaceLoadKind};
-use laryngoscopy::solver::{Solver, SolverSettings};
+use laryngoscopy::engine::block::{Block, BlockSpec};
+use laryngoscopy::engine::element::gauss_point_cauchy;
+use laryngoscopy::engine::material::{
+    Material, MooneyRivlin, SimoViscoelastic, TimeStep, VolumetricKind,
+};
+use laryngoscopy::engine::mesh::{Mesh, StructuredBlock};
+use laryngoscopy::engine::problem::{Curve, Dirichlet, Problem, SurfaceLoad, SurfaceLoadKind};
+use laryngoscopy::engine::solver::{Solver, SolverSettings};
 use nalgebra::{Matrix3, Vector3};
 use std::sync::Arc;
 

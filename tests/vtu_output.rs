@@ -1,9 +1,9 @@
-//! ParaView output (`laryngoscopy::vtu`): the `.vtu` and `.pvd` files are
+//! ParaView output (`laryngoscopy::engine::vtu`): the `.vtu` and `.pvd` files are
 //! parsed back with a tiny hand-rolled reader (no XML crate in the
 //! dependencies) and checked for counts, connectivity, offsets, types and
 //! exact round-tripping of the numbers; bad input writes nothing.
 
-use laryngoscopy::vtu::{write_pvd, write_unstructured_grid, Cell, DataArray};
+use laryngoscopy::engine::vtu::{write_pvd, write_unstructured_grid, Cell, DataArray};
 use laryngoscopy::Error;
 use std::path::{Path, PathBuf};
 

@@ -5,7 +5,7 @@
 //!
 //! # Model Exchange
 //! The continuous states are the values of the `q[z].c` variables
-//! ([`crate::model_exchange`]); the instance's time is set by `fmi2SetTime`.
+//! ([`crate::model::exchange`]); the instance's time is set by `fmi2SetTime`.
 //! Outputs, derivatives and directional derivatives come from the
 //! equilibrium at the current (time, states, blade load), solved on demand
 //! and cached on that key (an importer's `fmi2GetReal` after
@@ -16,15 +16,15 @@
 //! No `unsafe` here: the C layer ([`crate::fmi2::shell`]) converts pointers
 //! to slices and strings and calls these methods.
 
-use crate::anatomy::Patient;
 use crate::error::{check_range, Error, Result};
 use crate::fmi2::model_description::GUID;
 use crate::fmi2::variables::{
     by_value_reference, BaseType, Causality, Value, Variable, VariableId, SCALAR_VARIABLES,
     VARIABLES,
 };
+use crate::model::anatomy::Patient;
+use crate::model::exchange::{state_count, STATE_NOMINAL};
 use crate::model::{MaterialKind, Model, ModelParameters, Outputs, Snapshot};
-use crate::model_exchange::{state_count, STATE_NOMINAL};
 use std::path::PathBuf;
 
 /// The interface an instance was created for.
@@ -483,10 +483,9 @@ impl Instance {
         if self.interface != Interface::ModelExchange {
             return Ok(());
         }
-        let model = self
-            .model
-            .as_ref()
-            .ok_or_else(|| Error::Definition("no model: initialisation has not finished".into()))?;
+        let model = self.model.as_ref().ok_or_else(|| {
+            Error::NotInitialised("no model: initialisation has not finished".into())
+        })?;
         // elastic materials: the states are inert and do not enter the key
         // (a difference-quotient Jacobian costs no solve)
         let x = if model.has_active_states() {
@@ -501,10 +500,9 @@ impl Instance {
                 return Ok(());
             }
         }
-        let model = self
-            .model
-            .as_mut()
-            .ok_or_else(|| Error::Definition("no model: initialisation has not finished".into()))?;
+        let model = self.model.as_mut().ok_or_else(|| {
+            Error::NotInitialised("no model: initialisation has not finished".into())
+        })?;
         self.me_key = None;
         let states = if x.is_empty() {
             vec![0.0; state_count()]
@@ -520,10 +518,9 @@ impl Instance {
     /// load); zeros for the elastic materials.
     pub fn derivatives(&mut self) -> Result<Vec<f64>> {
         self.ensure_equilibrium()?;
-        let model = self
-            .model
-            .as_ref()
-            .ok_or_else(|| Error::Definition("no model: initialisation has not finished".into()))?;
+        let model = self.model.as_ref().ok_or_else(|| {
+            Error::NotInitialised("no model: initialisation has not finished".into())
+        })?;
         Ok(model.me_derivatives())
     }
 
@@ -562,7 +559,7 @@ impl Instance {
     /// The blade force applied at the end of a step to `t_end`.
     fn force_at(&self, t_end: f64) -> f64 {
         if self.boolean(VariableId::UseBuiltinLoadCurve) {
-            self.real(VariableId::PeakForce) * crate::loading::paper_shape(t_end)
+            self.real(VariableId::PeakForce) * crate::model::loading::paper_shape(t_end)
         } else {
             self.real(VariableId::BladeForce)
         }
@@ -597,10 +594,9 @@ impl Instance {
             }
         }
         let force = self.force_at(t_end);
-        let model = self
-            .model
-            .as_mut()
-            .ok_or_else(|| Error::Definition("no model: initialisation has not finished".into()))?;
+        let model = self.model.as_mut().ok_or_else(|| {
+            Error::NotInitialised("no model: initialisation has not finished".into())
+        })?;
         model.step(t_end - self.offset, force)?;
         self.time = t_end;
         Ok(())
@@ -616,10 +612,9 @@ impl Instance {
         if self.model.is_some() {
             self.ensure_equilibrium()?;
         }
-        let model = self
-            .model
-            .as_mut()
-            .ok_or_else(|| Error::Definition("no model: initialisation has not finished".into()))?;
+        let model = self.model.as_mut().ok_or_else(|| {
+            Error::NotInitialised("no model: initialisation has not finished".into())
+        })?;
         let d = model.output_derivatives()?;
         unknowns
             .iter()
@@ -972,7 +967,7 @@ mod tests {
             let t = f64::from(k);
             fmu.do_step(t, 1.0).unwrap();
             let o = *lib
-                .step(t + 1.0, 35.0 * crate::loading::paper_shape(t + 1.0))
+                .step(t + 1.0, 35.0 * crate::model::loading::paper_shape(t + 1.0))
                 .unwrap();
             assert_eq!(fmu.model.as_ref().unwrap().outputs(), &o, "t = {}", t + 1.0);
             if k == 10 {

@@ -23,7 +23,7 @@
 //!   (the equilibrium is solved at the current states), so the states are
 //!   listed too, also `dependent`.
 //! * `<Derivatives>`: one `<Unknown>` per state derivative (`der(q[z].c)`,
-//!   see [`crate::model_exchange`]), in index order, without a
+//!   see [`crate::model::exchange`]), in index order, without a
 //!   `dependencies` attribute: each depends on all the states and the input
 //!   through the finite-element equilibrium.
 //! * `<InitialUnknowns>`: exactly the set the standard requires, in index
@@ -59,7 +59,7 @@ pub const GUID: &str = "{fb923bab-78cd-4073-bf07-1758e39f66f1}";
 pub const GUID_INTERFACE_FINGERPRINT: u64 = 0xb090_9621_b23c_5b3b;
 
 /// Whether `<ModelExchange>` is declared: true, Model Exchange is
-/// implemented in the same FMU (see [`crate::model_exchange`]).
+/// implemented in the same FMU (see [`crate::model::exchange`]).
 pub const SUPPORTS_MODEL_EXCHANGE: bool = true;
 
 /// [`GUID`], as a function.
@@ -301,7 +301,7 @@ pub struct DefaultExperiment {
 /// The paper's 17-s manoeuvre (peak at 11 s), in 1-s communication steps.
 pub const DEFAULT_EXPERIMENT: DefaultExperiment = DefaultExperiment {
     start_time: 0.0,
-    stop_time: crate::loading::DURATION,
+    stop_time: crate::model::loading::DURATION,
     step_size: 1.0,
 };
 

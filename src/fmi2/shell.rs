@@ -10,7 +10,7 @@
 //!
 //! Both interfaces are implemented: `fmi2Instantiate` with
 //! `fmi2ModelExchange` creates a Model Exchange instance (continuous
-//! states: [`crate::model_exchange`]); a function of the other interface
+//! states: [`crate::model::exchange`]); a function of the other interface
 //! is an illegal call in its state machine (fmi2Error, logged). Model
 //! Exchange has no event indicators and never asks for an event.
 //!
@@ -294,7 +294,7 @@ fn call(
 
 fn unsupported(c: fmi2Component, function: &str) -> fmi2Status {
     call(c, function, ANY_BUT_FATAL, |_| {
-        Err(Error::Definition(format!(
+        Err(Error::Unsupported(format!(
             "{function} is not supported by this FMU"
         )))
     })
@@ -1284,7 +1284,7 @@ pub extern "C" fn fmi2GetDerivatives(
     nx: usize,
 ) -> fmi2Status {
     call(c, "fmi2GetDerivatives", EV | CT | T | E, |comp| {
-        let n = crate::model_exchange::state_count();
+        let n = crate::model::exchange::state_count();
         if nx != n {
             return Err(Error::invalid("nx", nx, format!("{n} states")));
         }
@@ -1320,7 +1320,7 @@ pub extern "C" fn fmi2GetContinuousStates(
     nx: usize,
 ) -> fmi2Status {
     call(c, "fmi2GetContinuousStates", ANY_BUT_FATAL, |comp| {
-        let n = crate::model_exchange::state_count();
+        let n = crate::model::exchange::state_count();
         if nx != n {
             return Err(Error::invalid("nx", nx, format!("{n} states")));
         }
@@ -1332,7 +1332,7 @@ pub extern "C" fn fmi2GetContinuousStates(
 }
 
 /// `fmi2GetNominalsOfContinuousStates` (Model Exchange): a stress scale,
-/// [`crate::model_exchange::STATE_NOMINAL`] Pa, for every state.
+/// [`crate::model::exchange::STATE_NOMINAL`] Pa, for every state.
 #[no_mangle]
 pub extern "C" fn fmi2GetNominalsOfContinuousStates(
     c: fmi2Component,
@@ -1344,7 +1344,7 @@ pub extern "C" fn fmi2GetNominalsOfContinuousStates(
         "fmi2GetNominalsOfContinuousStates",
         ANY_BUT_FATAL,
         |comp| {
-            let n = crate::model_exchange::state_count();
+            let n = crate::model::exchange::state_count();
             if nx != n {
                 return Err(Error::invalid("nx", nx, format!("{n} states")));
             }

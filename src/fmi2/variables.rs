@@ -18,11 +18,11 @@
 //! | 5000–8999 | `local` state derivatives (Model Exchange)  |
 //!
 //! The states and their derivatives are two *families* of generated rows
-//! (one per state, [`crate::model_exchange::state_count`] of each): the
+//! (one per state, [`crate::model::exchange::state_count`] of each): the
 //! value reference of member k is [`VariableId::ContinuousState`] + k
 //! (resp. [`VariableId::StateDerivative`] + k), named `q[z].c` and
 //! `der(q[z].c)` for zone z and Voigt component c (`xx`, `yy`, `zz`, `xy`,
-//! `yz`, `xz`); see [`crate::model_exchange`] for what they are.
+//! `yz`, `xz`); see [`crate::model::exchange`] for what they are.
 //!
 //! The value reference of each variable is the discriminant of its
 //! [`VariableId`] (`VariableId::Stiffness as u32 == 201`), written once,
@@ -58,8 +58,8 @@
 //!   `local`, `continuous`, `initial="calculated"`, no `start`, with the
 //!   `derivative` attribute naming the state's index.
 
+use crate::model::exchange::{state_count, COMPONENTS, COMPONENT_NAMES, STATE_NOMINAL};
 use crate::model::MaterialKind;
-use crate::model_exchange::{state_count, COMPONENTS, COMPONENT_NAMES, STATE_NOMINAL};
 use std::fmt::Write as _;
 use std::sync::LazyLock;
 
@@ -838,7 +838,7 @@ pub const SCALAR_VARIABLES: &[Variable] = &[
 ];
 
 /// Start of `max_increment_halvings`: the solver's default
-/// ([`crate::solver::SolverSettings::max_cuts`]).
+/// ([`crate::engine::solver::SolverSettings::max_cuts`]).
 pub const MAX_INCREMENT_HALVINGS_START: i32 = 12;
 
 /// Description of every continuous state.

@@ -28,8 +28,8 @@
 //! measured mean impulse of 324 N s (mean force 20 N over 16.3 s): the real
 //! curve is somewhat fuller than this model.
 
+use crate::engine::problem::Curve;
 use crate::error::{check_range, Error, Result};
-use crate::problem::Curve;
 use std::f64::consts::PI;
 use std::path::Path;
 

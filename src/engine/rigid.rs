@@ -11,8 +11,8 @@
 //! and the second derivatives insert a second [**a**_i]× in the same way.
 //! These give the exact Newton tangent of anything attached to the body.
 
+use crate::engine::mesh::Point;
 use crate::error::{Error, Result};
-use crate::mesh::Point;
 use nalgebra::{Matrix3, Rotation3, Unit, Vector3};
 
 /// At most three rotation angles per body.

@@ -67,7 +67,7 @@
 //!
 //! # Example
 //! ```
-//! use laryngoscopy::view::{line_of_sight, Cords, Obstacle, ObstacleKind};
+//! use laryngoscopy::model::view::{line_of_sight, Cords, Obstacle, ObstacleKind};
 //! use nalgebra::Vector2;
 //!
 //! // I at the origin, P 11.8 cm away, cords perpendicular (L = 1.80 cm).

@@ -7,7 +7,7 @@
 //!
 //! * 5 material configurations ([`PAPER_MATERIALS`]): linear, Mooney-Rivlin,
 //!   viscoelastic τ = 1, 11, 111 s;
-//! * 8 peak forces ([`crate::loading::PAPER_PEAK_FORCES_N`], 20–52 N);
+//! * 8 peak forces ([`laryngoscopy::model::loading::PAPER_PEAK_FORCES_N`], 20–52 N);
 //! * 2 cases ([`StudyCase`]): easy, and the 1.5 cm prosthesis;
 //! * 10 stiffnesses ([`paper_stiffnesses_pa`]): 1e6, 2e6, …, 1e7 dyn/cm²
 //!   = 1e5 … 1e6 Pa,
@@ -26,10 +26,10 @@
 //! println!("{} runs, {} failed, {:.1} s", report.results.len(), report.failures(), report.wall_s);
 //! ```
 
-use crate::anatomy::Patient;
-use crate::error::{Error, Result};
-use crate::loading::{paper_curve, DURATION, PAPER_PEAK_FORCES_N, PEAK_TIME};
-use crate::model::{MaterialKind, Model, ModelParameters, Outputs};
+use laryngoscopy::error::{Error, Result};
+use laryngoscopy::model::anatomy::Patient;
+use laryngoscopy::model::loading::{paper_curve, DURATION, PAPER_PEAK_FORCES_N, PEAK_TIME};
+use laryngoscopy::model::{MaterialKind, Model, ModelParameters, Outputs};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
 use std::time::Instant;
@@ -177,11 +177,6 @@ impl StudyGrid {
             * self.stiffnesses_pa.len()
     }
 
-    /// Whether the grid is empty.
-    pub fn is_empty(&self) -> bool {
-        self.len() == 0
-    }
-
     /// All runs, row-major (material, force, case, stiffness).
     pub fn runs(&self) -> Vec<StudyRun> {
         let mut v = Vec::with_capacity(self.len());
@@ -293,12 +288,7 @@ pub struct StudyResult {
     pub error: Option<String>,
 }
 
-impl StudyResult {
-    /// The view at the view time, m.
-    pub fn view_m(&self) -> Option<f64> {
-        self.at_view_time.map(|o| o.view_m)
-    }
-}
+impl StudyResult {}
 
 /// Results of a study.
 #[derive(Debug, Clone, PartialEq)]

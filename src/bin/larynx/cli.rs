@@ -1,10 +1,10 @@
 //! The `larynx` command line. Units: SI (Pa, m, N, s) unless a flag says
 //! otherwise. Errors are mapped once to exit codes ([`exit_code`]).
 
-use crate::block::{Block, BlockRow, BlockSpec};
-use crate::element::Formulation;
-use crate::error::{Error, Result};
 use clap::{Parser, Subcommand, ValueEnum};
+use laryngoscopy::engine::block::{Block, BlockRow, BlockSpec};
+use laryngoscopy::engine::element::Formulation;
+use laryngoscopy::error::{Error, Result};
 use std::io::Write;
 use std::path::PathBuf;
 
@@ -12,8 +12,6 @@ use std::path::PathBuf;
 pub mod exit {
     /// Success.
     pub const OK: i32 = 0;
-    /// Internal or unexpected error.
-    pub const INTERNAL: i32 = 1;
     /// Bad command-line argument or parameter (clap also uses 2).
     pub const USAGE: i32 = 2;
     /// The nonlinear solver did not converge.
@@ -25,7 +23,11 @@ pub mod exit {
 /// Maps a library error to the CLI exit code.
 pub fn exit_code(e: &Error) -> i32 {
     match e {
-        Error::InvalidParameter { .. } | Error::Definition(_) | Error::Mesh(_) => exit::USAGE,
+        Error::InvalidParameter { .. }
+        | Error::Definition(_)
+        | Error::Mesh(_)
+        | Error::NotInitialised(_)
+        | Error::Unsupported(_) => exit::USAGE,
         Error::NoConvergence { .. } | Error::LinearSolver(_) => exit::NO_CONVERGENCE,
         Error::Io { .. } => exit::IO,
     }
@@ -370,7 +372,7 @@ pub struct StudyArgs {
 
 /// Validated block specification and the output times.
 pub fn block_plan(a: &BlockArgs) -> Result<(BlockSpec, Vec<f64>)> {
-    use crate::error::check_range;
+    use laryngoscopy::error::check_range;
     check_range(
         "--youngs-modulus",
         a.youngs_modulus,
@@ -510,7 +512,7 @@ pub fn run(cli: Cli) -> Result<()> {
             Ok(())
         }
         Command::Patient => {
-            println!("{}", crate::anatomy::Patient::default_json());
+            println!("{}", laryngoscopy::model::anatomy::Patient::default_json());
             Ok(())
         }
     }
@@ -543,13 +545,13 @@ pub fn main_with_args(args: impl IntoIterator<Item = std::ffi::OsString>) -> i32
 pub fn simulate_plan(
     a: &SimulateArgs,
 ) -> Result<(
-    crate::anatomy::Patient,
-    crate::model::ModelParameters,
-    crate::problem::Curve,
+    laryngoscopy::model::anatomy::Patient,
+    laryngoscopy::model::ModelParameters,
+    laryngoscopy::engine::problem::Curve,
     Vec<f64>,
 )> {
-    use crate::error::check_range;
-    use crate::model::{MaterialKind, ModelParameters};
+    use laryngoscopy::error::check_range;
+    use laryngoscopy::model::{MaterialKind, ModelParameters};
     let stiffness_pa = match a.stiffness_unit {
         StiffnessUnit::DynPerCm2 => {
             check_range("--stiffness", a.stiffness, 0.0, 1e10, (true, false))?;
@@ -579,8 +581,8 @@ pub fn simulate_plan(
         return Err(Error::invalid("--refine", a.refine, "an integer in [1, 6]"));
     }
     let patient = match &a.patient {
-        Some(p) => crate::anatomy::Patient::from_file(p)?,
-        None => crate::anatomy::Patient::default(),
+        Some(p) => laryngoscopy::model::anatomy::Patient::from_file(p)?,
+        None => laryngoscopy::model::anatomy::Patient::default(),
     };
     let params = ModelParameters {
         material: match a.material {
@@ -601,23 +603,26 @@ pub fn simulate_plan(
     };
     params.validate()?;
     let curve = match &a.load_curve {
-        None => crate::loading::paper_curve(a.peak_force, 20)?,
+        None => laryngoscopy::model::loading::paper_curve(a.peak_force, 20)?,
         Some(p) => {
-            let c = crate::loading::from_csv(p)?;
+            let c = laryngoscopy::model::loading::from_csv(p)?;
             if a.no_rescale {
                 c
             } else {
-                crate::loading::scaled(&c, a.peak_force)?
+                laryngoscopy::model::loading::scaled(&c, a.peak_force)?
             }
         }
     };
-    let end = curve.points.last().map_or(crate::loading::DURATION, |p| {
-        p.0.max(crate::loading::DURATION)
-    });
+    let end = curve
+        .points
+        .last()
+        .map_or(laryngoscopy::model::loading::DURATION, |p| {
+            p.0.max(laryngoscopy::model::loading::DURATION)
+        });
     let mut times: Vec<f64> = vec![];
     if a.paper_increments {
         times.extend(
-            crate::loading::VISCO_INCREMENT_TIMES
+            laryngoscopy::model::loading::VISCO_INCREMENT_TIMES
                 .iter()
                 .copied()
                 .filter(|&t| t > 0.0),
@@ -626,7 +631,7 @@ pub fn simulate_plan(
     let n = (end / a.dt).round() as usize;
     for k in 1..=n {
         let t = end * k as f64 / n as f64;
-        if !a.paper_increments || t > crate::loading::PEAK_TIME + 1e-9 {
+        if !a.paper_increments || t > laryngoscopy::model::loading::PEAK_TIME + 1e-9 {
             times.push(t);
         }
     }
@@ -643,7 +648,7 @@ fn io_err(path: &std::path::Path) -> impl FnOnce(std::io::Error) -> Error + '_ {
 /// `larynx simulate`: run, print, then write everything (nothing is written
 /// if the run fails).
 pub fn simulate(a: &SimulateArgs) -> Result<()> {
-    use crate::model::{write_frame_vtu, Model};
+    use laryngoscopy::model::{write_frame_vtu, Model};
     let (patient, params, curve, times) = simulate_plan(a)?;
     let title = format!(
         "{} case, {}, {:.3e} dyn/cm2, peak {} N",
@@ -652,9 +657,9 @@ pub fn simulate(a: &SimulateArgs) -> Result<()> {
             Case::Difficult => "difficult",
         },
         match params.material {
-            crate::model::MaterialKind::Linear => "linear".to_string(),
-            crate::model::MaterialKind::MooneyRivlin => "Mooney-Rivlin".to_string(),
-            crate::model::MaterialKind::Viscoelastic =>
+            laryngoscopy::model::MaterialKind::Linear => "linear".to_string(),
+            laryngoscopy::model::MaterialKind::MooneyRivlin => "Mooney-Rivlin".to_string(),
+            laryngoscopy::model::MaterialKind::Viscoelastic =>
                 format!("viscoelastic tau = {} s", params.relaxation_time_s),
         },
         params.stiffness_pa * 10.0,
@@ -676,7 +681,7 @@ pub fn simulate(a: &SimulateArgs) -> Result<()> {
         "vol",
         "iter"
     );
-    let print = |o: &crate::model::Outputs| {
+    let print = |o: &laryngoscopy::model::Outputs| {
         println!(
             "{:6.2} {:8.3} {:9.3}{} {:10.3} {:10.4} {:10.3} {:9.2} {:10.2} {:8.5} {:5}",
             o.time_s,
@@ -756,17 +761,20 @@ pub fn simulate(a: &SimulateArgs) -> Result<()> {
         }
         let p = stage.join("timeseries.csv");
         std::fs::write(&p, csv).map_err(io_err(&p))?;
-        crate::vtu::write_pvd(&stage.join("vtu").join("tongue.pvd"), &tongue_pvd)?;
-        let (lp, lq) = crate::model::larynx_shells(model.patient());
-        let cells: Vec<crate::vtu::Cell> = lq.into_iter().map(crate::vtu::Cell::Quad).collect();
-        crate::vtu::write_unstructured_grid(
+        laryngoscopy::engine::vtu::write_pvd(&stage.join("vtu").join("tongue.pvd"), &tongue_pvd)?;
+        let (lp, lq) = laryngoscopy::model::larynx_shells(model.patient());
+        let cells: Vec<laryngoscopy::engine::vtu::Cell> = lq
+            .into_iter()
+            .map(laryngoscopy::engine::vtu::Cell::Quad)
+            .collect();
+        laryngoscopy::engine::vtu::write_unstructured_grid(
             &stage.join("vtu").join("larynx.vtu"),
             &lp,
             &cells,
             &[],
             &[],
         )?;
-        crate::vtu::write_pvd(&stage.join("vtu").join("blade.pvd"), &blade_pvd)?;
+        laryngoscopy::engine::vtu::write_pvd(&stage.join("vtu").join("blade.pvd"), &blade_pvd)?;
         Ok(())
     };
     if let Err(e) = write() {
@@ -794,7 +802,7 @@ pub fn simulate(a: &SimulateArgs) -> Result<()> {
 }
 
 /// Draws the lateral views with scripts/plot_lateral.py (Python + matplotlib).
-fn figures(out: &std::path::Path, frames: &[crate::model::Frame]) {
+fn figures(out: &std::path::Path, frames: &[laryngoscopy::model::Frame]) {
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
     let script = root.join("scripts").join("plot_lateral.py");
     let venv = root.join(".venv").join("bin").join("python");
@@ -815,7 +823,7 @@ fn figures(out: &std::path::Path, frames: &[crate::model::Frame]) {
             .map_or(0, |x| x.0)
     };
     let json = |k: usize| out.join("frames").join(format!("frame_{k:04}.json"));
-    let peak = frame_at(crate::loading::PEAK_TIME);
+    let peak = frame_at(laryngoscopy::model::loading::PEAK_TIME);
     let runs = [
         vec![
             json(peak).into_os_string(),
@@ -876,7 +884,7 @@ pub fn study(a: &StudyArgs) -> Result<()> {
         settings.threads = a.threads;
     }
     if let Some(p) = &a.patient {
-        settings.patient = crate::anatomy::Patient::from_file(p)?;
+        settings.patient = laryngoscopy::model::anatomy::Patient::from_file(p)?;
     }
     let mut runs = every_nth(&StudyGrid::paper().runs(), a.stride, a.offset);
     if let Some(n) = a.runs {

@@ -158,8 +158,8 @@ impl Material for LinearElastic {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::engine::material::full_response;
     use crate::error::Error;
-    use crate::material::full_response;
 
     fn field_of(r: Result<LinearElastic>) -> String {
         match r {
@@ -200,7 +200,7 @@ mod tests {
         assert!((m.lame_lambda() - 2400.0).abs() < 1e-12 * 2400.0);
         assert_eq!(
             m.volumetric().kind,
-            crate::material::VolumetricKind::Quadratic
+            crate::engine::material::VolumetricKind::Quadratic
         );
     }
 

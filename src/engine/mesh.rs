@@ -6,35 +6,13 @@
 //! ζ = +1 face in the same order. Local faces are listed in [`HEX_FACES`] with
 //! their nodes ordered so that the right-hand rule gives the outward normal.
 
+use crate::engine::reference_cell::{gauss_points, reference_jacobian, HEX_FACES};
 use crate::error::{Error, Result};
 use nalgebra::Vector3;
 use std::collections::BTreeMap;
 
 /// A point or vector in 3-D.
 pub type Point = Vector3<f64>;
-
-/// Isoparametric coordinates (ξ, η, ζ) of the eight nodes.
-pub const HEX_NODE_COORDS: [[f64; 3]; 8] = [
-    [-1.0, -1.0, -1.0],
-    [1.0, -1.0, -1.0],
-    [1.0, 1.0, -1.0],
-    [-1.0, 1.0, -1.0],
-    [-1.0, -1.0, 1.0],
-    [1.0, -1.0, 1.0],
-    [1.0, 1.0, 1.0],
-    [-1.0, 1.0, 1.0],
-];
-
-/// Local faces: `[ξ=−1, ξ=+1, η=−1, η=+1, ζ=−1, ζ=+1]`, nodes ordered
-/// counter-clockwise seen from outside (outward right-hand normal).
-pub const HEX_FACES: [[usize; 4]; 6] = [
-    [0, 4, 7, 3],
-    [1, 2, 6, 5],
-    [0, 1, 5, 4],
-    [3, 7, 6, 2],
-    [0, 3, 2, 1],
-    [4, 5, 6, 7],
-];
 
 /// One face of one element.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
@@ -145,8 +123,8 @@ impl Mesh {
                 return Err(Error::Mesh(format!("element {e} references a node ≥ {n}")));
             }
             let x = conn.map(|i| self.nodes[i]);
-            for (g, xi) in crate::element::gauss_points().iter().enumerate() {
-                let j = crate::element::reference_jacobian(&x, *xi).determinant();
+            for (g, xi) in gauss_points().iter().enumerate() {
+                let j = reference_jacobian(&x, *xi).determinant();
                 if !(j > 0.0) {
                     return Err(Error::Mesh(format!(
                         "element {e} has a non-positive Jacobian ({j:e}) at its Gauss point {g}"

@@ -16,7 +16,7 @@
 //! file behind (an existing file stays as it was).
 //!
 //! Hexahedra use the VTK_HEXAHEDRON node order, which is also the order of
-//! [`crate::mesh`]: nodes 0-3 the bottom face counter-clockwise, 4-7 the top
+//! [`crate::engine::mesh`]: nodes 0-3 the bottom face counter-clockwise, 4-7 the top
 //! face in the same order.
 
 use crate::error::{Error, Result};

@@ -4,7 +4,7 @@
 //! * Assembly goes into a fixed compressed-column pattern through precomputed
 //!   element → slot maps; nothing is allocated inside the Newton loop.
 //! * The symbolic factorisation is computed once when the solver is built;
-//!   every iteration refactorises numerically ([`crate::linsolve`]).
+//!   every iteration refactorises numerically ([`crate::engine::linsolve`]).
 //! * Convergence: the residual test
 //!   ‖R_free‖ ≤ `residual_tolerance` · F_ref, F_ref = max(‖f_int‖, ‖f_ext‖)
 //!   (all dofs, reactions included; not less than 1e-3 of the largest F_ref
@@ -22,12 +22,12 @@
 //!   converged state and retries with half the increment, up to `max_cuts`
 //!   times.
 
-use crate::element::{hex8_kernel, ElementGeometry, ElementOutput, KernelError, Want};
+use crate::engine::element::{hex8_kernel, ElementGeometry, ElementOutput, KernelError, Want};
+use crate::engine::linsolve::{FactorCopy, Factorization, SparseSolver, Symmetry};
+use crate::engine::material::TimeStep;
+use crate::engine::problem::{Configuration, LocalContribution, Problem, SurfaceLoadKind};
+use crate::engine::reference_cell::HEX_NODE_COORDS;
 use crate::error::{Error, Result};
-use crate::linsolve::{FactorCopy, Factorization, SparseSolver, Symmetry};
-use crate::material::TimeStep;
-use crate::mesh::HEX_NODE_COORDS;
-use crate::problem::{Configuration, LocalContribution, Problem, SurfaceLoadKind};
 use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 
@@ -938,7 +938,7 @@ impl Solver {
             }
         }
         // Surface loads (2×2 Gauss on each quad face)
-        let gp = crate::element::GAUSS_2;
+        let gp = crate::engine::reference_cell::GAUSS_2;
         for (li, l) in p.surface_loads.iter().enumerate() {
             let s = l.curve.eval(t);
             for (fi, &face) in l.faces.iter().enumerate() {
@@ -1357,14 +1357,14 @@ impl Solver {
     /// Position of a point given by reference coordinates inside element `e`
     /// (isoparametric ξ), displaced: interpolates the displacement.
     pub fn interpolate_displacement(&self, e: usize, xi: [f64; 3]) -> Vector3<f64> {
-        let n = crate::element::shape(xi);
+        let n = crate::engine::reference_cell::shape(xi);
         let conn = self.problem.mesh.elements[e];
         (0..8).map(|a| self.displacement(conn[a]) * n[a]).sum()
     }
 
     /// Reference coordinates of the nodes of element e (for callers that
     /// locate points).
-    pub fn element_reference_nodes(&self, e: usize) -> [crate::mesh::Point; 8] {
+    pub fn element_reference_nodes(&self, e: usize) -> [crate::engine::mesh::Point; 8] {
         self.problem.mesh.elements[e].map(|i| self.problem.mesh.nodes[i])
     }
 }

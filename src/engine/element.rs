@@ -21,54 +21,10 @@
 //! * [`Formulation::Displacement`] — the plain (locking) displacement element,
 //!   with U(J) at every Gauss point; kept for comparison.
 
-use crate::material::{tensor, Kinematics, Material, TimeStep};
-use crate::mesh::{Point, HEX_NODE_COORDS};
+use crate::engine::material::{tensor, Kinematics, Material, TimeStep};
+use crate::engine::mesh::Point;
+use crate::engine::reference_cell::{gauss_points, reference_jacobian, shape_derivatives, N_GAUSS};
 use nalgebra::{Matrix3, Vector6};
-
-/// Gauss abscissa 1/√3 of the 2-point rule.
-pub const GAUSS_2: f64 = 0.577_350_269_189_625_8;
-
-/// Number of quadrature points of the 2×2×2 rule.
-pub const N_GAUSS: usize = 8;
-
-/// The 2×2×2 Gauss points (weights all 1), ordered like the nodes.
-pub fn gauss_points() -> [[f64; 3]; N_GAUSS] {
-    HEX_NODE_COORDS.map(|c| c.map(|v| v * GAUSS_2))
-}
-
-/// Trilinear shape functions N_a(ξ) = ⅛(1 + ξ_a ξ)(1 + η_a η)(1 + ζ_a ζ).
-pub fn shape(xi: [f64; 3]) -> [f64; 8] {
-    HEX_NODE_COORDS
-        .map(|c| 0.125 * (1.0 + c[0] * xi[0]) * (1.0 + c[1] * xi[1]) * (1.0 + c[2] * xi[2]))
-}
-
-/// Derivatives ∂N_a/∂ξ_j.
-pub fn shape_derivatives(xi: [f64; 3]) -> [[f64; 3]; 8] {
-    HEX_NODE_COORDS.map(|c| {
-        let a = 1.0 + c[0] * xi[0];
-        let b = 1.0 + c[1] * xi[1];
-        let d = 1.0 + c[2] * xi[2];
-        [
-            0.125 * c[0] * b * d,
-            0.125 * c[1] * a * d,
-            0.125 * c[2] * a * b,
-        ]
-    })
-}
-
-/// Jacobian J_ij = ∂x_i/∂ξ_j of the isoparametric map at ξ.
-pub fn reference_jacobian(x: &[Point; 8], xi: [f64; 3]) -> Matrix3<f64> {
-    let dn = shape_derivatives(xi);
-    let mut j = Matrix3::zeros();
-    for a in 0..8 {
-        for r in 0..3 {
-            for c in 0..3 {
-                j[(r, c)] += x[a][r] * dn[a][c];
-            }
-        }
-    }
-    j
-}
 
 /// Which element technology to use.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]

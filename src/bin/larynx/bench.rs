@@ -17,9 +17,9 @@
 //! repetitions measured side by side in one run (the machines are shared and
 //! noisy); never used as pass/fail tests.
 
-use crate::block::{Block, BlockSpec};
-use crate::error::{Error, Result};
-use crate::solver::IterationTiming;
+use laryngoscopy::engine::block::{Block, BlockSpec};
+use laryngoscopy::engine::solver::IterationTiming;
+use laryngoscopy::error::{Error, Result};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -294,8 +294,8 @@ pub const RUN_TARGET_S: f64 = 0.020;
 /// One whole 17-s laryngoscopy (easy case, 3e5 Pa, 35 N, 17 one-second
 /// steps, 280 bricks) for each of the paper's five material configurations.
 pub fn laryngoscopy_runs(repeats: usize) -> Result<Vec<RunRow>> {
-    use crate::model::{Model, ModelParameters};
-    let curve = crate::loading::paper_curve(35.0, 20)?;
+    use laryngoscopy::model::{Model, ModelParameters};
+    let curve = laryngoscopy::model::loading::paper_curve(35.0, 20)?;
     let times: Vec<f64> = (1..=17).map(f64::from).collect();
     let mut rows = vec![];
     for m in crate::study::PAPER_MATERIALS {
@@ -309,7 +309,10 @@ pub fn laryngoscopy_runs(repeats: usize) -> Result<Vec<RunRow>> {
         let mut assemblies = (0, 0);
         for _ in 0..repeats.max(1) {
             let t = Instant::now();
-            let mut model = Model::new(crate::anatomy::Patient::default(), params.clone())?;
+            let mut model = Model::new(
+                laryngoscopy::model::anatomy::Patient::default(),
+                params.clone(),
+            )?;
             let out = model.run(&curve, &times)?;
             walls.push(t.elapsed().as_secs_f64());
             iters = out.iter().map(|o| o.newton_iterations).sum();
@@ -320,7 +323,7 @@ pub fn laryngoscopy_runs(repeats: usize) -> Result<Vec<RunRow>> {
         }
         let row = RunRow {
             label: m.label,
-            has_target: m.kind == crate::model::MaterialKind::MooneyRivlin,
+            has_target: m.kind == laryngoscopy::model::MaterialKind::MooneyRivlin,
             min_s: walls.iter().copied().fold(f64::INFINITY, f64::min),
             wall_s: median(walls),
             iterations: iters,
@@ -394,7 +397,7 @@ pub struct HapticVariant {
 
 /// The rows of table 2.
 pub fn haptic_variants() -> Vec<HapticVariant> {
-    use crate::fmi2::variables::VariableId;
+    use laryngoscopy::fmi2::variables::VariableId;
     let input_driven = (VariableId::UseBuiltinLoadCurve.value_reference(), false);
     vec![
         HapticVariant {
@@ -442,7 +445,7 @@ pub struct HapticRow {
 mod fmu {
     //! In-process calls of the exported fmi2 functions.
     #![allow(non_snake_case)]
-    use crate::fmi2::shell::*;
+    use laryngoscopy::fmi2::shell::*;
     use std::ffi::{c_char, c_void};
 
     /// The importer's logger. Messages are not needed here (failures are
@@ -500,9 +503,9 @@ mod fmu {
 /// then `steps` timed 1-ms steps with the blade force rising 5 N/s (5 mN
 /// per step, the steepest rise of the paper's 35 N curve).
 pub fn fmu_haptic(variant: &HapticVariant, steps: usize) -> Result<HapticRow> {
-    use crate::fmi2::model_description::GUID;
-    use crate::fmi2::shell::*;
-    use crate::fmi2::variables::VariableId;
+    use laryngoscopy::fmi2::model_description::GUID;
+    use laryngoscopy::fmi2::shell::*;
+    use laryngoscopy::fmi2::variables::VariableId;
     let fail = |what: &str, s: i32| Error::Definition(format!("{what} returned status {s}"));
     let cb = fmu::callbacks();
     let guid = std::ffi::CString::new(GUID).expect("GUID has no NUL");
@@ -628,13 +631,13 @@ pub fn fmu_haptic(variant: &HapticVariant, steps: usize) -> Result<HapticRow> {
     })
 }
 
-/// The same load sequence as [`fmu_haptic`] through [`crate::model::Model::step`]
+/// The same load sequence as [`fmu_haptic`] through [`laryngoscopy::model::Model::step`]
 /// directly (no FMU shell): median and 99th percentile of the step, and the
 /// median of the view construction alone (`Model::view`, timed apart).
 pub fn model_haptic(steps: usize) -> Result<(f64, f64, f64)> {
-    use crate::model::{Model, ModelParameters};
+    use laryngoscopy::model::{Model, ModelParameters};
     let mut model = Model::new(
-        crate::anatomy::Patient::default(),
+        laryngoscopy::model::anatomy::Patient::default(),
         ModelParameters::default(),
     )?;
     let f0 = 20.0;
@@ -954,14 +957,14 @@ impl ScalingRun {
 /// The laryngoscopy (Mooney-Rivlin, easy, 35 N) at a refinement, the first
 /// `steps` one-second steps.
 pub fn scaling_run(refinement: usize, steps: usize) -> Result<ScalingRun> {
-    use crate::model::{Model, ModelParameters};
-    let curve = crate::loading::paper_curve(35.0, 20)?;
+    use laryngoscopy::model::{Model, ModelParameters};
+    let curve = laryngoscopy::model::loading::paper_curve(35.0, 20)?;
     let params = ModelParameters {
         mesh_refinement: refinement,
         ..ModelParameters::default()
     };
     let t0 = Instant::now();
-    let mut model = Model::new(crate::anatomy::Patient::default(), params)?;
+    let mut model = Model::new(laryngoscopy::model::anatomy::Patient::default(), params)?;
     let setup_s = t0.elapsed().as_secs_f64();
     let mut steps_s = 0.0;
     let mut view_s = 0.0;
@@ -1254,11 +1257,11 @@ pub fn reference_row(py: &Path, case: ReferenceCase, repeats: usize) -> Result<R
     let spec = BlockSpec {
         c01_ratio: case.c01_ratio,
         follower: case.follower,
-        solver: crate::solver::SolverSettings::quasi_newton(),
+        solver: laryngoscopy::engine::solver::SolverSettings::quasi_newton(),
         ..BlockSpec::default()
     };
     let newton_spec = BlockSpec {
-        solver: crate::solver::SolverSettings::default(),
+        solver: laryngoscopy::engine::solver::SolverSettings::default(),
         ..spec.clone()
     };
     let mut times = vec![];
@@ -1267,10 +1270,10 @@ pub fn reference_row(py: &Path, case: ReferenceCase, repeats: usize) -> Result<R
     let mut newton_rows = vec![];
     for _ in 0..repeats.max(1) {
         let t = Instant::now();
-        rows = crate::block::solve_elastic(spec.clone(), 10)?;
+        rows = laryngoscopy::engine::block::solve_elastic(spec.clone(), 10)?;
         times.push(t.elapsed().as_secs_f64());
         let t = Instant::now();
-        newton_rows = crate::block::solve_elastic(newton_spec.clone(), 10)?;
+        newton_rows = laryngoscopy::engine::block::solve_elastic(newton_spec.clone(), 10)?;
         newton_times.push(t.elapsed().as_secs_f64());
     }
     let last = rows.last().expect("10 steps");
@@ -1572,8 +1575,6 @@ pub struct FlopRow {
     pub assembly_flops: f64,
     /// Factorisation flops Σ c_j².
     pub factor_flops: f64,
-    /// Entries of L (Σ c_j).
-    pub factor_entries: usize,
     /// Storage of the reconstructed symbolic factor (cross-check with the solver's).
     pub storage: usize,
 }
@@ -1587,12 +1588,11 @@ pub fn flop_rows(rows: &[IterationRow]) -> Result<Vec<FlopRow>> {
                 follower: false,
                 ..BlockSpec::default()
             })?;
-            let (ff, entries, storage) = block_factor_counts(&block)?;
+            let (ff, _entries, storage) = block_factor_counts(&block)?;
             Ok(FlopRow {
                 iteration: *r,
                 assembly_flops: (r.elements * hex8_flops()) as f64,
                 factor_flops: ff,
-                factor_entries: entries,
                 storage,
             })
         })
@@ -2000,19 +2000,6 @@ fn write_section(out: &Path, name: &str, body: &str) -> Result<()> {
     std::fs::write(out, replace_section(&doc, name, body)).map_err(|source| Error::Io {
         path: out.to_path_buf(),
         source,
-    })
-}
-
-/// The former entry point: every table with the given refinement and repetitions.
-pub fn run(out: &Path, max_refine: usize, repeats: usize) -> Result<()> {
-    run_with(&BenchOptions {
-        out: out.to_path_buf(),
-        max_refine,
-        repeats,
-        command: format!(
-            "cargo run --release -- bench --max-refine {max_refine} --repeats {repeats}"
-        ),
-        ..BenchOptions::default()
     })
 }
 

@@ -345,7 +345,7 @@ impl SimoViscoelastic {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::material::{full_response, VolumetricKind};
+    use crate::engine::material::{full_response, VolumetricKind};
 
     fn elastic() -> MooneyRivlin {
         MooneyRivlin::from_young(6000.0, 0.49, 0.5, VolumetricKind::Quadratic).unwrap()
@@ -531,7 +531,7 @@ mod tests {
         let f = sample_f();
         let c = f.transpose() * f;
         for (t, r) in run(&m, 0.5, 6, |_| f) {
-            let s = crate::material::tensor::from_voigt_stress(&r.stress);
+            let s = crate::engine::material::tensor::from_voigt_stress(&r.stress);
             assert!(
                 c.dot(&s).abs() < 1e-12 * r.stress.norm() * c.norm(),
                 "t = {t}"

@@ -1,6 +1,6 @@
 //! Voigt-notation helpers for symmetric second- and fourth-order tensors.
 //!
-//! Order `[11, 22, 33, 12, 23, 13]`; see the conventions in [`crate::material`].
+//! Order `[11, 22, 33, 12, 23, 13]`; see the conventions in [`crate::engine::material`].
 
 use nalgebra::{Matrix3, Matrix6, Vector6};
 

@@ -1,12 +1,12 @@
 //! The definition of a boundary-value problem: mesh, materials, constraints,
 //! loads, springs and rigid bodies. A [`Problem`] is plain data; the
-//! [`crate::solver::Solver`] turns it into a fixed sparsity pattern and solves it.
+//! [`crate::engine::solver::Solver`] turns it into a fixed sparsity pattern and solves it.
 
-use crate::element::Formulation;
+use crate::engine::element::Formulation;
+use crate::engine::material::Material;
+use crate::engine::mesh::{Face, Mesh, Point};
+use crate::engine::rigid::{PointKinematics, RigidBody, MAX_BODY_DOFS};
 use crate::error::{Error, Result};
-use crate::material::Material;
-use crate::mesh::{Face, Mesh, Point};
-use crate::rigid::{PointKinematics, RigidBody, MAX_BODY_DOFS};
 use nalgebra::{Matrix3, Vector3};
 use std::sync::Arc;
 

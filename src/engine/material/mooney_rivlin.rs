@@ -48,7 +48,7 @@
 //! which is what is implemented: a few outer products of 6-vectors, no 6×6
 //! matrix products and no heap allocation. (A ⊙ A)_{ijkl} =
 //! ½ (A_ik A_jl + A_il A_jk) ([`tensor::odot`]) and 𝕀 = I ⊙ I
-//! ([`tensor::sym_identity`]) in the Voigt convention of [`crate::material`].
+//! ([`tensor::sym_identity`]) in the Voigt convention of [`crate::engine::material`].
 
 use nalgebra::{Matrix3, Matrix6, Vector6};
 use serde::{Deserialize, Serialize};
@@ -349,7 +349,7 @@ impl Material for MooneyRivlin {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::material::tensor::{from_voigt_stress, to_voigt_strain};
+    use crate::engine::material::tensor::{from_voigt_stress, to_voigt_strain};
     use nalgebra::Rotation3;
 
     /// The Newton J^{-2/3} agrees with `cbrt` to a few ulps over its range

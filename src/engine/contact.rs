@@ -18,8 +18,8 @@
 //! * [`PlaneContact`]: nodes against a fixed plane (the bony limit of the
 //!   mandible).
 
-use crate::mesh::Point;
-use crate::problem::{Anchor, Configuration, Interaction, LocalContribution};
+use crate::engine::mesh::Point;
+use crate::engine::problem::{Anchor, Configuration, Interaction, LocalContribution};
 use nalgebra::{Matrix3, Vector3};
 
 /// Which side of the arc surface is admissible.
@@ -232,8 +232,8 @@ impl Interaction for PlaneContact {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::mesh::StructuredBlock;
-    use crate::rigid::RigidBody;
+    use crate::engine::mesh::StructuredBlock;
+    use crate::engine::rigid::RigidBody;
 
     /// Central differences of energy → force and force → tangent for a node
     /// penetrating the arc from inside, and for a ground point from outside.

@@ -3,7 +3,7 @@
 //! equilibrium.
 //!
 //! # The states
-//! The viscoelastic material ([`crate::material::SimoViscoelastic`]) stores
+//! The viscoelastic material ([`crate::engine::material::SimoViscoelastic`]) stores
 //! per Gauss point **H**ᵢ (6 Voigt components per Prony term), then **S**₀,
 //! the last instantaneous isochoric PK2 stress, with
 //! **S**_iso = g∞ **S**₀ + Σ gᵢ **H**ᵢ and, over a step,
@@ -123,7 +123,7 @@ impl Model {
         let base = self.patient().tongue.elements;
         let r = self.parameters().mesh_refinement;
         let n = base.map(|c| c * r);
-        let gps = crate::element::gauss_points();
+        let gps = crate::engine::reference_cell::gauss_points();
         let mut out = Vec::with_capacity(n[0] * n[1] * n[2] * gps.len());
         let zone = |i: usize, xi: f64, n: usize, z: usize| {
             let f = (i as f64 + 0.5 * (1.0 + xi)) / n as f64;
@@ -322,7 +322,7 @@ impl Model {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::anatomy::Patient;
+    use crate::model::anatomy::Patient;
     use crate::model::ModelParameters;
 
     fn visco() -> ModelParameters {
@@ -394,7 +394,9 @@ mod tests {
             let mut v = vec![cs.outputs().view_m];
             for k in 1..=17 * sub {
                 let t = k as f64 / sub as f64;
-                let o = cs.step(t, 35.0 * crate::loading::paper_shape(t)).unwrap();
+                let o = cs
+                    .step(t, 35.0 * crate::model::loading::paper_shape(t))
+                    .unwrap();
                 if k % sub == 0 {
                     v.push(o.view_m);
                 }
@@ -418,7 +420,7 @@ mod tests {
             let mut x = vec![0.0; n];
             let dt = 0.1;
             let mut views = vec![m.outputs().view_m];
-            let f = |t: f64| 35.0 * crate::loading::paper_shape(t);
+            let f = |t: f64| 35.0 * crate::model::loading::paper_shape(t);
             let mut t = 0.0;
             for k in 1..=170 {
                 m.me_equilibrium_with(t, &x, f(t), zones).unwrap();

@@ -7,12 +7,12 @@
 //! E/(3(1−2ν))) and U(J) = κ/2 (J − 1)². The output is the vertical
 //! displacement of the centre of the top face.
 
-use crate::element::Formulation;
+use crate::engine::element::Formulation;
+use crate::engine::material::{Material, MooneyRivlin, SimoViscoelastic, VolumetricKind};
+use crate::engine::mesh::StructuredBlock;
+use crate::engine::problem::{Curve, Dirichlet, Problem, SurfaceLoad, SurfaceLoadKind};
+use crate::engine::solver::{Solver, SolverSettings};
 use crate::error::{check_range, Error, Result};
-use crate::material::{Material, MooneyRivlin, SimoViscoelastic, VolumetricKind};
-use crate::mesh::StructuredBlock;
-use crate::problem::{Curve, Dirichlet, Problem, SurfaceLoad, SurfaceLoadKind};
-use crate::solver::{Solver, SolverSettings};
 use std::sync::Arc;
 
 /// Parameters of the tongue-block benchmark (SI units).

@@ -1,0 +1,81 @@
+//! The reference cell of the trilinear hexahedron: the cube [−1, 1]³ with
+//! its eight nodes and six faces, the trilinear shape functions, the 2×2×2
+//! Gauss rule, and the bilinear shape functions of a face.
+//!
+//! Node ordering follows VTK_HEXAHEDRON (and most FE codes): nodes 0-3 are
+//! the ζ = −1 face counter-clockwise seen from +ζ, nodes 4-7 the ζ = +1 face
+//! in the same order. The local faces of [`HEX_FACES`] are ordered so that
+//! the right-hand rule gives the outward normal.
+//!
+//! [`crate::engine::mesh`] and [`crate::engine::element`] both build on this
+//! module (and not on each other).
+
+use nalgebra::{Matrix3, Vector3};
+
+/// Isoparametric coordinates (ξ, η, ζ) of the eight nodes.
+pub const HEX_NODE_COORDS: [[f64; 3]; 8] = [
+    [-1.0, -1.0, -1.0],
+    [1.0, -1.0, -1.0],
+    [1.0, 1.0, -1.0],
+    [-1.0, 1.0, -1.0],
+    [-1.0, -1.0, 1.0],
+    [1.0, -1.0, 1.0],
+    [1.0, 1.0, 1.0],
+    [-1.0, 1.0, 1.0],
+];
+
+/// Local faces: `[ξ=−1, ξ=+1, η=−1, η=+1, ζ=−1, ζ=+1]`, nodes ordered
+/// counter-clockwise seen from outside (outward right-hand normal).
+pub const HEX_FACES: [[usize; 4]; 6] = [
+    [0, 4, 7, 3],
+    [1, 2, 6, 5],
+    [0, 1, 5, 4],
+    [3, 7, 6, 2],
+    [0, 3, 2, 1],
+    [4, 5, 6, 7],
+];
+
+/// Gauss abscissa 1/√3 of the 2-point rule.
+pub const GAUSS_2: f64 = 0.577_350_269_189_625_8;
+
+/// Number of quadrature points of the 2×2×2 rule.
+pub const N_GAUSS: usize = 8;
+
+/// The 2×2×2 Gauss points (weights all 1), ordered like the nodes.
+pub fn gauss_points() -> [[f64; 3]; N_GAUSS] {
+    HEX_NODE_COORDS.map(|c| c.map(|v| v * GAUSS_2))
+}
+
+/// Trilinear shape functions N_a(ξ) = ⅛(1 + ξ_a ξ)(1 + η_a η)(1 + ζ_a ζ).
+pub fn shape(xi: [f64; 3]) -> [f64; 8] {
+    HEX_NODE_COORDS
+        .map(|c| 0.125 * (1.0 + c[0] * xi[0]) * (1.0 + c[1] * xi[1]) * (1.0 + c[2] * xi[2]))
+}
+
+/// Derivatives ∂N_a/∂ξ_j.
+pub fn shape_derivatives(xi: [f64; 3]) -> [[f64; 3]; 8] {
+    HEX_NODE_COORDS.map(|c| {
+        let a = 1.0 + c[0] * xi[0];
+        let b = 1.0 + c[1] * xi[1];
+        let d = 1.0 + c[2] * xi[2];
+        [
+            0.125 * c[0] * b * d,
+            0.125 * c[1] * a * d,
+            0.125 * c[2] * a * b,
+        ]
+    })
+}
+
+/// Jacobian J_ij = ∂x_i/∂ξ_j of the isoparametric map at ξ.
+pub fn reference_jacobian(x: &[Vector3<f64>; 8], xi: [f64; 3]) -> Matrix3<f64> {
+    let dn = shape_derivatives(xi);
+    let mut j = Matrix3::zeros();
+    for a in 0..8 {
+        for r in 0..3 {
+            for c in 0..3 {
+                j[(r, c)] += x[a][r] * dn[a][c];
+            }
+        }
+    }
+    j
+}

@@ -1,0 +1,255 @@
+//! Building the model: the tongue mesh, the boundary conditions of the
+//! paper's §3, the blade, its loads and contacts.
+
+use super::*;
+use crate::engine::contact::{ArcContact, PlaneContact, Side};
+use crate::engine::element::Formulation;
+use crate::engine::mesh::{Point, StructuredBlock};
+use crate::engine::problem::{Anchor, BodyForce, Curve, Dirichlet, Problem, Spring, SpringKind};
+use crate::engine::rigid::RigidBody;
+use crate::engine::solver::{Solver, SolverSettings};
+use crate::error::{Error, Result};
+use crate::model::anatomy::Patient;
+use nalgebra::Vector3;
+use std::sync::Arc;
+
+impl Model {
+    /// Builds the model for a patient and parameters, at t = 0 unloaded.
+    pub fn new(patient: Patient, params: ModelParameters) -> Result<Self> {
+        patient.validate()?;
+        params.validate()?;
+        let t = &patient.tongue;
+        let r = params.mesh_refinement;
+        let n = t.elements.map(|c| c * r);
+        let grid = Grid { n };
+        let (phi0, phi1) = (t.dorsum_start_deg, patient.dorsum_end_deg());
+        let pt = patient.clone();
+        let width = t.width_m;
+        let mesh = StructuredBlock::mapped(n, move |p| {
+            let phi = phi0 + (phi1 - phi0) * p.x;
+            let d = pt.arc_point(phi, pt.tongue.dorsum_radius_m);
+            let (ba, bp) = (pt.tongue.base_anterior_m, pt.tongue.base_posterior_m);
+            let b = [ba[0] + (bp[0] - ba[0]) * p.x, ba[1] + (bp[1] - ba[1]) * p.x];
+            Point::new(
+                d[0] + (b[0] - d[0]) * p.z,
+                (p.y - 0.5) * width,
+                d[1] + (b[1] - d[1]) * p.z,
+            )
+        })
+        .build()
+        .map_err(|e| {
+            Error::invalid(
+                "tongue geometry",
+                e,
+                "a tongue block with positive Jacobians",
+            )
+        })?;
+        let material = params.material()?;
+        let mut problem = Problem::new(mesh, material);
+        problem.formulation = Formulation::MeanDilatation;
+        let frac = |a: usize, b: usize| a as f64 / b as f64;
+        let eps = 1e-9;
+        // Tongue-mandible attachment.
+        let mut fixed = vec![];
+        for k in 0..=n[2] {
+            for j in 0..=n[1] {
+                if frac(k, n[2]) >= 1.0 - t.front_attached_fraction - eps {
+                    fixed.push(grid.id(0, j, k));
+                }
+            }
+            for i in 0..=n[0] {
+                if frac(i, n[0]) <= t.lateral_attached_length_fraction + eps
+                    && frac(k, n[2]) >= 1.0 - t.lateral_attached_depth_fraction - eps
+                {
+                    fixed.push(grid.id(i, 0, k));
+                    fixed.push(grid.id(i, n[1], k));
+                }
+            }
+        }
+        fixed.sort_unstable();
+        fixed.dedup();
+        problem.dirichlet.push(Dirichlet::fixed(&fixed, &[0, 1, 2]));
+        // Ligament from the condyles to the posterior lateral dorsum.
+        let lig = &patient.ligament;
+        for (j, side) in [(0, -1.0), (n[1], 1.0)] {
+            let nodes: Vec<usize> = (0..=n[0])
+                .filter(|&i| frac(i, n[0]) >= lig.attach_from_fraction - eps)
+                .map(|i| grid.id(i, j, 0))
+                .collect();
+            let condyle = Point::new(lig.condyle_m[0], side * lig.condyle_m[1], lig.condyle_m[2]);
+            for &node in &nodes {
+                if lig.stiffness_n_per_m > 0.0 {
+                    problem.add(Spring {
+                        a: Anchor::Ground(condyle),
+                        b: Anchor::Node(node),
+                        stiffness: lig.stiffness_n_per_m / nodes.len() as f64,
+                        kind: SpringKind::Axial { rest_length: None },
+                    });
+                }
+            }
+        }
+        // Mandible floor below the base.
+        let base: Vec<usize> = (0..=n[0])
+            .flat_map(|i| (0..=n[1]).map(move |j| (i, j)))
+            .map(|(i, j)| grid.id(i, j, n[2]))
+            .collect();
+        let z_floor = base
+            .iter()
+            .map(|&b| problem.mesh.nodes[b].z)
+            .fold(f64::MIN, f64::max)
+            + patient.mandible.clearance_m;
+        for &b in &base {
+            problem.add(PlaneContact {
+                node: b,
+                point: Point::new(0.0, 0.0, z_floor),
+                normal: -Vector3::z(),
+                penalty: patient.mandible.penalty_n_per_m,
+            });
+        }
+        // The blade.
+        let bl = &patient.blade;
+        problem
+            .bodies
+            .push(RigidBody::new("blade", p3(bl.pivot_m), vec![Vector3::y()])?);
+        let centre = p3(t.dorsum_centre_m);
+        let range = (bl.start_deg.to_radians(), bl.end_deg.to_radians());
+        let mut contacts = vec![];
+        for i in 0..=n[0] {
+            for j in 0..=n[1] {
+                contacts.push(ArcContact {
+                    point: Anchor::Node(grid.id(i, j, 0)),
+                    body: 0,
+                    centre,
+                    radius: bl.radius_m,
+                    range,
+                    half_width: 0.5 * bl.width_m,
+                    side: Side::Inside,
+                    penalty: bl.contact_penalty_n_per_m / (r * r) as f64,
+                });
+            }
+        }
+        for c in &contacts {
+            problem.add(c.clone());
+        }
+        let incisor = patient.incisor_with_prosthesis(params.prosthesis_thickness_m);
+        problem.add(ArcContact {
+            point: Anchor::Ground(p3(incisor)),
+            body: 0,
+            centre,
+            radius: bl.radius_m + bl.thickness_m,
+            range,
+            half_width: f64::INFINITY,
+            side: Side::Outside,
+            penalty: bl.incisor_penalty_n_per_m,
+        });
+        // Seven low-stiffness axial springs from the blade edges to the tongue periphery.
+        for s in 0..bl.springs {
+            let f = (s as f64 + 0.5) / bl.springs as f64;
+            let i = ((f * n[0] as f64).round() as usize).min(n[0]);
+            let (j, y) = if s % 2 == 0 {
+                (0, -0.5 * bl.width_m)
+            } else {
+                (n[1], 0.5 * bl.width_m)
+            };
+            let node = grid.id(i, j, 0);
+            let phi = phi0 + (phi1 - phi0) * frac(i, n[0]);
+            let bp = patient.arc_point(phi, bl.radius_m);
+            if bl.spring_stiffness_n_per_m > 0.0 {
+                problem.add(Spring {
+                    a: Anchor::Body {
+                        body: 0,
+                        point: Point::new(bp[0], y, bp[1]),
+                    },
+                    b: Anchor::Node(node),
+                    stiffness: bl.spring_stiffness_n_per_m,
+                    kind: SpringKind::Axial { rest_length: None },
+                });
+            }
+        }
+        // Two follower face loads on the middle of the blade, normal to its face.
+        let mut load_ids = [0; 2];
+        let mut load_dirs = [Vector3::zeros(); 2];
+        let mut load_points = [Point::zeros(); 2];
+        for (k, &deg) in bl.load_points_deg.iter().enumerate() {
+            let q = p3(patient.arc_point(deg, bl.radius_m));
+            let dir = (centre - q).normalize();
+            load_ids[k] = problem.interactions.len();
+            load_dirs[k] = dir;
+            load_points[k] = q;
+            problem.add(BodyForce {
+                body: 0,
+                point: q,
+                force: dir * 0.5,
+                follower: true,
+                curve: Curve::constant(),
+            });
+        }
+        let blade_tip = p3(patient.arc_point(bl.end_deg, bl.radius_m));
+        let settings = SolverSettings {
+            residual_tolerance: 1e-8,
+            ..SolverSettings::quasi_newton()
+        };
+        let mut solver = Solver::new(problem, settings)?;
+        // zero load to start
+        Self::set_load(
+            &mut solver,
+            load_ids,
+            load_dirs,
+            load_points,
+            (0.0, 0.0),
+            (1.0, 0.0),
+        );
+        let state = State {
+            time: 0.0,
+            scales: solver.convergence_scales(),
+            step_start: 0.0,
+            force: 0.0,
+            u: solver.u.clone(),
+            history: solver.history().to_vec(),
+            linearisation: None,
+        };
+        let mut m = Self {
+            patient,
+            params,
+            solver,
+            state,
+            grid,
+            incisor,
+            load_ids,
+            load_dirs,
+            load_points,
+            contacts,
+            blade_tip,
+            outputs: Outputs::default(),
+            linearised: LinearisedStepping::default(),
+        };
+        m.outputs = m.compute_outputs(0, true)?;
+        Ok(m)
+    }
+
+    pub(super) fn set_load(
+        solver: &mut Solver,
+        ids: [usize; 2],
+        dirs: [Vector3<f64>; 2],
+        points: [Point; 2],
+        a: (f64, f64),
+        b: (f64, f64),
+    ) {
+        let curve = if b.0 > a.0 {
+            Curve { points: vec![a, b] }
+        } else {
+            Curve {
+                points: vec![(a.0, b.1)],
+            }
+        };
+        for k in 0..2 {
+            solver.problem.interactions[ids[k]] = Arc::new(BodyForce {
+                body: 0,
+                point: points[k],
+                force: dirs[k] * 0.5,
+                follower: true,
+                curve: curve.clone(),
+            });
+        }
+    }
+}
