@@ -1,0 +1,91 @@
+//! The shared object that ships inside the FMU (`liblaryngoscopy.so`, the
+//! cdylib of this build) holds the library's layers only: no command line
+//! (clap), no benchmark harness, no figures (plotters), no packaging (zip,
+//! csv), no Python environments; and it stays no larger than it was before
+//! the tools moved out of the library (4,672,992 bytes, issue 9).
+//!
+//! Read with `nm --demangle` (binutils, which the Rust toolchain's linker
+//! needs anyway). The release profile keeps the symbol table (`strip =
+//! "debuginfo"`), so every function that was linked in is named there.
+
+use std::path::PathBuf;
+use std::process::Command;
+
+/// Size of the cdylib before the restructuring, bytes.
+const SIZE_BEFORE_RESTRUCTURING: u64 = 4_672_992;
+
+fn shared_object() -> PathBuf {
+    let lib = PathBuf::from(env!("CARGO_BIN_EXE_larynx")).with_file_name("liblaryngoscopy.so");
+    assert!(
+        lib.is_file(),
+        "{} is missing: the cdylib is built with the library",
+        lib.display()
+    );
+    lib
+}
+
+fn symbols() -> String {
+    let out = Command::new("nm")
+        .arg("--demangle")
+        .arg(shared_object())
+        .output()
+        .expect("nm (binutils) runs");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+#[test]
+fn the_fmu_library_holds_no_tool_code() {
+    let symbols = symbols();
+    // the library's own layers are there
+    for layer in [
+        "laryngoscopy::engine::",
+        "laryngoscopy::model::",
+        "laryngoscopy::fmi2::",
+    ] {
+        assert!(symbols.contains(layer), "no symbol of {layer}");
+    }
+    // the tools' crates and modules are not
+    for tool in [
+        "clap::",
+        "clap_builder::",
+        "plotters::",
+        "csv::",
+        "zip::",
+        "quick_xml::",
+        "larynx::",
+    ] {
+        let hits: Vec<&str> = symbols
+            .lines()
+            .filter(|l| l.contains(tool))
+            .take(3)
+            .collect();
+        assert!(hits.is_empty(), "{tool} in the FMU's library: {hits:?}");
+    }
+    let bytes = std::fs::read(shared_object()).unwrap();
+    for text in [
+        "pip install",
+        "virtualenv",
+        "requirements-bench",
+        "matplotlib",
+    ] {
+        assert!(
+            !bytes.windows(text.len()).any(|w| w == text.as_bytes()),
+            "`{text}` in the FMU's library"
+        );
+    }
+}
+
+#[test]
+fn the_fmu_library_is_no_larger_than_before_the_tools_moved_out() {
+    let size = std::fs::metadata(shared_object()).unwrap().len();
+    eprintln!("liblaryngoscopy.so: {size} bytes");
+    assert!(
+        size <= SIZE_BEFORE_RESTRUCTURING,
+        "{size} bytes > {SIZE_BEFORE_RESTRUCTURING}"
+    );
+}
