@@ -1,0 +1,634 @@
+//! Drawing primitives on a plotters bitmap: pixel-space lines (solid,
+//! dashed, dash-dot), filled polygons, markers, text with the embedded font,
+//! and a small matplotlib-like axes helper (nice ticks, grid, frame, labels,
+//! legends).
+
+use std::path::Path;
+
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
+use plotters::style::FontTransform;
+
+use super::FigureError;
+
+/// Pixels per typographic point (the Python figures' 130 dpi).
+pub(crate) const PX_PER_PT: f64 = 130.0 / 72.0;
+
+/// Size in pixels (ab_glyph scale: ascent to descent) of a font of `pt`
+/// points, so that the em is `pt` points at 130 dpi as in matplotlib.
+pub(crate) fn font_px(pt: f64) -> f64 {
+    pt * PX_PER_PT * 1.16
+}
+
+/// A line width given in points, in pixels.
+pub(crate) fn lw(pt: f64) -> f64 {
+    (pt * PX_PER_PT).max(1.0)
+}
+
+pub(crate) type P = (f64, f64);
+
+pub(crate) fn rgb(hex: u32) -> RGBColor {
+    RGBColor((hex >> 16) as u8, (hex >> 8) as u8, hex as u8)
+}
+
+pub(crate) fn rgba(hex: u32, alpha: f64) -> RGBAColor {
+    rgb(hex).mix(alpha)
+}
+
+pub(crate) fn opaque(c: RGBColor) -> RGBAColor {
+    c.mix(1.0)
+}
+
+fn draw_err<E: std::fmt::Display>(e: E) -> FigureError {
+    FigureError::Draw(e.to_string())
+}
+
+/// Line pattern; dash lengths scale with the line width as in matplotlib.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) enum Dash {
+    Solid,
+    Dashed,
+    DashDot,
+}
+
+impl Dash {
+    fn pattern(self, width: f64) -> Option<Vec<f64>> {
+        let w = width.max(1.2);
+        match self {
+            Dash::Solid => None,
+            Dash::Dashed => Some(vec![3.7 * w, 1.6 * w]),
+            Dash::DashDot => Some(vec![6.4 * w, 1.6 * w, 1.0 * w, 1.6 * w]),
+        }
+    }
+}
+
+/// Marker shapes of the figures.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) enum Marker {
+    Circle,
+    Square,
+    TriangleDown,
+}
+
+/// Splits a polyline into its "on" pieces for a dash `pattern` (on, off, ...).
+pub(crate) fn dash_split(pts: &[P], pattern: &[f64]) -> Vec<Vec<P>> {
+    let mut out = vec![];
+    if pts.len() < 2 || pattern.is_empty() {
+        return out;
+    }
+    let mut k = 0;
+    let mut left = pattern[0];
+    let mut on = true;
+    let mut cur = vec![pts[0]];
+    for w in pts.windows(2) {
+        let (a, b) = (w[0], w[1]);
+        let len = ((b.0 - a.0).powi(2) + (b.1 - a.1).powi(2)).sqrt();
+        let mut t0 = 0.0;
+        while len - t0 > left {
+            t0 += left;
+            let s = t0 / len;
+            let p = (a.0 + s * (b.0 - a.0), a.1 + s * (b.1 - a.1));
+            if on {
+                cur.push(p);
+                out.push(std::mem::take(&mut cur));
+            } else {
+                cur = vec![p];
+            }
+            on = !on;
+            k = (k + 1) % pattern.len();
+            left = pattern[k];
+        }
+        left -= len - t0;
+        if on {
+            cur.push(b);
+        }
+    }
+    if on && cur.len() > 1 {
+        out.push(cur);
+    }
+    out
+}
+
+fn ipt(p: P) -> (i32, i32) {
+    (p.0.round() as i32, p.1.round() as i32)
+}
+
+/// A white bitmap of `w` × `h` pixels that is written to `path` by `finish`.
+pub(crate) struct Canvas<'a> {
+    pub area: DrawingArea<BitMapBackend<'a>, Shift>,
+    pub w: u32,
+    pub h: u32,
+}
+
+impl<'a> Canvas<'a> {
+    pub fn new(path: &'a Path, w: u32, h: u32) -> Result<Self, FigureError> {
+        super::ensure_font()?;
+        match path.extension().and_then(|e| e.to_str()) {
+            Some(e) if e.eq_ignore_ascii_case("png") => {}
+            _ => {
+                return Err(FigureError::Output {
+                    path: path.to_path_buf(),
+                    reason: "the figure file must end in .png".into(),
+                })
+            }
+        }
+        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(dir).map_err(|e| FigureError::Output {
+                path: path.to_path_buf(),
+                reason: e.to_string(),
+            })?;
+        }
+        let area = BitMapBackend::new(path, (w, h)).into_drawing_area();
+        area.fill(&WHITE).map_err(draw_err)?;
+        Ok(Canvas { area, w, h })
+    }
+
+    /// Encodes and writes the PNG.
+    pub fn finish(self) -> Result<(), FigureError> {
+        self.area.present().map_err(draw_err)
+    }
+
+    pub fn polyline(&self, pts: &[P], color: RGBAColor, width: f64, dash: Dash) -> Result<(), FigureError> {
+        if pts.len() < 2 {
+            return Ok(());
+        }
+        match dash.pattern(width) {
+            None => self.solid(pts, color, width),
+            Some(pat) => {
+                for piece in dash_split(pts, &pat) {
+                    self.solid(&piece, color, width)?;
+                }
+                Ok(())
+            }
+        }
+    }
+
+    fn solid(&self, pts: &[P], color: RGBAColor, width: f64) -> Result<(), FigureError> {
+        let w = width.round().max(1.0) as u32;
+        let v: Vec<(i32, i32)> = pts.iter().map(|&p| ipt(p)).collect();
+        self.area
+            .draw(&PathElement::new(v, color.stroke_width(w)))
+            .map_err(draw_err)
+    }
+
+    pub fn disc(&self, c: P, r: f64, color: RGBAColor) -> Result<(), FigureError> {
+        let n = ((r * 4.0).ceil() as usize).clamp(8, 64);
+        let pts: Vec<P> = (0..n)
+            .map(|k| {
+                let a = 2.0 * std::f64::consts::PI * k as f64 / n as f64;
+                (c.0 + r * a.cos(), c.1 + r * a.sin())
+            })
+            .collect();
+        self.fill(&pts, color)
+    }
+
+    pub fn fill(&self, pts: &[P], color: RGBAColor) -> Result<(), FigureError> {
+        if pts.len() < 3 {
+            return Ok(());
+        }
+        let v: Vec<(i32, i32)> = pts.iter().map(|&p| ipt(p)).collect();
+        self.area
+            .draw(&Polygon::new(v, color.filled()))
+            .map_err(draw_err)
+    }
+
+    pub fn closed_outline(&self, pts: &[P], color: RGBAColor, width: f64, dash: Dash) -> Result<(), FigureError> {
+        let mut v = pts.to_vec();
+        if let Some(&p) = pts.first() {
+            v.push(p);
+        }
+        self.polyline(&v, color, width, dash)
+    }
+
+    pub fn rect(&self, a: P, b: P, fill: Option<RGBAColor>, edge: Option<(RGBAColor, f64)>) -> Result<(), FigureError> {
+        let pts = [a, (b.0, a.1), b, (a.0, b.1)];
+        if let Some(f) = fill {
+            self.area
+                .draw(&Rectangle::new([ipt(a), ipt(b)], f.filled()))
+                .map_err(draw_err)?;
+        }
+        if let Some((c, w)) = edge {
+            self.closed_outline(&pts, c, w, Dash::Solid)?;
+        }
+        Ok(())
+    }
+
+    /// A rectangle with rounded corners (radius `r`), filled and outlined.
+    pub fn round_rect(&self, a: P, b: P, r: f64, fill: RGBAColor, edge: RGBAColor) -> Result<(), FigureError> {
+        let mut pts = vec![];
+        let corners = [
+            ((b.0 - r, a.1 + r), -90.0f64),
+            ((b.0 - r, b.1 - r), 0.0),
+            ((a.0 + r, b.1 - r), 90.0),
+            ((a.0 + r, a.1 + r), 180.0),
+        ];
+        for (c, start) in corners {
+            for k in 0..=6 {
+                let t = (start + 15.0 * k as f64).to_radians();
+                pts.push((c.0 + r * t.cos(), c.1 + r * t.sin()));
+            }
+        }
+        self.fill(&pts, fill)?;
+        self.closed_outline(&pts, edge, 1.0, Dash::Solid)
+    }
+
+    /// A marker of `size` pixels centred on `c`.
+    pub fn marker(&self, kind: Marker, c: P, size: f64, face: RGBAColor, edge: RGBAColor) -> Result<(), FigureError> {
+        let h = 0.5 * size;
+        let pts: Vec<P> = match kind {
+            Marker::Circle => {
+                self.disc(c, h, edge)?;
+                return self.disc(c, (h - lw(1.0)).max(1.0), face);
+            }
+            Marker::Square => vec![(c.0 - h, c.1 - h), (c.0 + h, c.1 - h), (c.0 + h, c.1 + h), (c.0 - h, c.1 + h)],
+            Marker::TriangleDown => vec![(c.0 - h, c.1 - h), (c.0 + h, c.1 - h), (c.0, c.1 + h)],
+        };
+        self.fill(&pts, face)?;
+        self.closed_outline(&pts, edge, 1.0, Dash::Solid)
+    }
+
+    fn style(&self, size: f64, color: RGBAColor, h: HPos, v: VPos, rotate: bool) -> TextStyle<'static> {
+        let font = FontDesc::new(FontFamily::SansSerif, size, FontStyle::Normal);
+        let font = if rotate {
+            font.transform(FontTransform::Rotate270)
+        } else {
+            font
+        };
+        TextStyle {
+            font,
+            color: color.to_backend_color(),
+            pos: Pos::new(h, v),
+        }
+    }
+
+    /// Width and height in pixels of `text` at font size `size`.
+    pub fn text_size(&self, text: &str, size: f64) -> (f64, f64) {
+        let st = self.style(size, opaque(BLACK), HPos::Left, VPos::Top, false);
+        self.area
+            .estimate_text_size(text, &st)
+            .map(|(w, h)| (w as f64, h as f64))
+            .unwrap_or((0.6 * size * text.chars().count() as f64, size))
+    }
+
+    /// Text anchored at `p` (h: left/centre/right, v: top/centre/bottom);
+    /// `rotate`: reads bottom to top (for y-axis labels).
+    #[allow(clippy::too_many_arguments)]
+    pub fn text(&self, text: &str, p: P, size: f64, color: RGBAColor, h: HPos, v: VPos, rotate: bool) -> Result<(), FigureError> {
+        if text.is_empty() {
+            return Ok(());
+        }
+        let st = self.style(size, color, h, v, rotate);
+        self.area
+            .draw(&Text::new(text.to_string(), ipt(p), st))
+            .map_err(draw_err)
+    }
+
+    /// Sets one pixel (for image-like fills).
+    pub fn pixel(&self, x: i32, y: i32, color: RGBColor) -> Result<(), FigureError> {
+        self.area.draw_pixel((x, y), &color).map_err(draw_err)
+    }
+}
+
+/// "Nice" tick positions in [lo, hi] (steps 1, 2, 2.5, 5 × 10^k, at most
+/// `bins` intervals, as matplotlib's default locator) and the number of
+/// decimals their labels need.
+pub(crate) fn ticks(lo: f64, hi: f64, bins: usize) -> (Vec<f64>, usize) {
+    if !(hi > lo) || !lo.is_finite() || !hi.is_finite() {
+        return (vec![], 0);
+    }
+    let raw = (hi - lo) / bins.max(1) as f64;
+    let mag = 10f64.powf(raw.log10().floor());
+    let m = [1.0, 2.0, 2.5, 5.0, 10.0]
+        .into_iter()
+        .find(|m| m * mag >= raw * (1.0 - 1e-9))
+        .unwrap_or(10.0);
+    let step = m * mag;
+    let mut out = vec![];
+    let mut k = (lo / step - 1e-9).ceil();
+    while k * step <= hi + 1e-9 * step {
+        let v = k * step;
+        out.push(if v.abs() < 1e-12 * step { 0.0 } else { v });
+        k += 1.0;
+    }
+    let mut dec = 0;
+    while dec < 10 {
+        let s = step * 10f64.powi(dec as i32);
+        if (s - s.round()).abs() < 1e-6 * s.max(1.0) {
+            break;
+        }
+        dec += 1;
+    }
+    (out, dec)
+}
+
+/// A tick label as matplotlib writes it (a real minus sign).
+pub(crate) fn tick_label(v: f64, dec: usize) -> String {
+    let s = format!("{v:.dec$}");
+    if let Some(r) = s.strip_prefix('-') {
+        if r.chars().all(|c| c == '0' || c == '.') {
+            return r.to_string();
+        }
+        format!("\u{2212}{r}")
+    } else {
+        s
+    }
+}
+
+/// A number as Python's `{:g}` for the values of the figures (times in s).
+pub(crate) fn fmt_g(v: f64) -> String {
+    if v == v.round() && v.abs() < 1e15 {
+        format!("{}", v as i64)
+    } else {
+        let s = format!("{v:.6}");
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    }
+}
+
+/// Data limits with matplotlib's 5 % margins.
+pub(crate) fn auto_range(values: impl IntoIterator<Item = f64>) -> (f64, f64) {
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for v in values.into_iter().filter(|v| v.is_finite()) {
+        lo = lo.min(v);
+        hi = hi.max(v);
+    }
+    if !lo.is_finite() {
+        return (0.0, 1.0);
+    }
+    if hi - lo < 1e-12 * (1.0 + lo.abs()) {
+        let d = if lo == 0.0 { 1.0 } else { 0.05 * lo.abs() };
+        return (lo - d, hi + d);
+    }
+    let m = 0.05 * (hi - lo);
+    (lo - m, hi + m)
+}
+
+/// A rectangle of the figure in pixels with data ranges: maps data to pixels
+/// and draws the grid, frame, ticks and labels.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Axes {
+    pub x0: f64,
+    pub y0: f64,
+    pub w: f64,
+    pub h: f64,
+    pub xr: (f64, f64),
+    pub yr: (f64, f64),
+    /// Font sizes relative to the 130-dpi lateral figures.
+    pub font: f64,
+}
+
+pub(crate) const TICK_PT: f64 = 10.0;
+const TICK_LEN: f64 = 6.0;
+
+impl Axes {
+    pub fn px(&self, p: P) -> P {
+        (
+            self.x0 + (p.0 - self.xr.0) / (self.xr.1 - self.xr.0) * self.w,
+            self.y0 + self.h - (p.1 - self.yr.0) / (self.yr.1 - self.yr.0) * self.h,
+        )
+    }
+
+    /// Data coordinates of a pixel position.
+    pub fn data(&self, q: P) -> P {
+        (
+            self.xr.0 + (q.0 - self.x0) / self.w * (self.xr.1 - self.xr.0),
+            self.yr.0 + (self.y0 + self.h - q.1) / self.h * (self.yr.1 - self.yr.0),
+        )
+    }
+
+    pub fn pxs(&self, pts: &[P]) -> Vec<P> {
+        pts.iter().map(|&p| self.px(p)).collect()
+    }
+
+    fn bins(len: f64) -> usize {
+        ((len / 60.0) as usize).clamp(3, 9)
+    }
+
+    pub fn xticks(&self) -> (Vec<f64>, usize) {
+        ticks(self.xr.0, self.xr.1, Self::bins(self.w))
+    }
+
+    pub fn yticks(&self) -> (Vec<f64>, usize) {
+        ticks(self.yr.0, self.yr.1, Self::bins(self.h))
+    }
+
+    /// Light grid lines at the ticks.
+    pub fn grid(&self, c: &Canvas, alpha: f64) -> Result<(), FigureError> {
+        let col = BLACK.mix(alpha * 0.6);
+        for x in self.xticks().0 {
+            let (px, _) = self.px((x, 0.0));
+            c.polyline(&[(px, self.y0), (px, self.y0 + self.h)], col, 1.0, Dash::Solid)?;
+        }
+        for y in self.yticks().0 {
+            let (_, py) = self.px((0.0, y));
+            c.polyline(&[(self.x0, py), (self.x0 + self.w, py)], col, 1.0, Dash::Solid)?;
+        }
+        Ok(())
+    }
+
+    /// A horizontal line across the axes at data `y`.
+    pub fn hline(&self, c: &Canvas, y: f64, color: RGBAColor, width: f64, dash: Dash) -> Result<(), FigureError> {
+        let (_, py) = self.px((0.0, y));
+        c.polyline(&[(self.x0, py), (self.x0 + self.w, py)], color, width, dash)
+    }
+
+    /// The frame, the ticks and their labels (bottom and left).
+    pub fn frame(&self, c: &Canvas) -> Result<(), FigureError> {
+        let fs = font_px(TICK_PT * self.font);
+        let k = opaque(BLACK);
+        let (xt, xd) = self.xticks();
+        for x in xt {
+            let (px, _) = self.px((x, 0.0));
+            let yb = self.y0 + self.h;
+            c.polyline(&[(px, yb), (px, yb + TICK_LEN)], k, 1.0, Dash::Solid)?;
+            c.text(&tick_label(x, xd), (px, yb + TICK_LEN + 3.0), fs, k, HPos::Center, VPos::Top, false)?;
+        }
+        let (yt, yd) = self.yticks();
+        for y in yt {
+            let (_, py) = self.px((0.0, y));
+            c.polyline(&[(self.x0 - TICK_LEN, py), (self.x0, py)], k, 1.0, Dash::Solid)?;
+            c.text(&tick_label(y, yd), (self.x0 - TICK_LEN - 4.0, py), fs, k, HPos::Right, VPos::Center, false)?;
+        }
+        self.border(c)
+    }
+
+    pub fn border(&self, c: &Canvas) -> Result<(), FigureError> {
+        let (a, b) = ((self.x0, self.y0), (self.x0 + self.w, self.y0 + self.h));
+        c.rect(a, b, None, Some((opaque(BLACK), 1.0)))
+    }
+
+    /// Ticks and labels of a second y axis on the right, range `yr`.
+    pub fn right_axis(&self, c: &Canvas, yr: (f64, f64), label: &str) -> Result<(), FigureError> {
+        let fs = font_px(TICK_PT * self.font);
+        let k = opaque(BLACK);
+        let (yt, yd) = ticks(yr.0, yr.1, Self::bins(self.h));
+        let xr = self.x0 + self.w;
+        let mut widest: f64 = 0.0;
+        for y in yt {
+            let py = self.y0 + self.h - (y - yr.0) / (yr.1 - yr.0) * self.h;
+            c.polyline(&[(xr, py), (xr + TICK_LEN, py)], k, 1.0, Dash::Solid)?;
+            let s = tick_label(y, yd);
+            widest = widest.max(c.text_size(&s, fs).0);
+            c.text(&s, (xr + TICK_LEN + 4.0, py), fs, k, HPos::Left, VPos::Center, false)?;
+        }
+        let x = xr + TICK_LEN + 4.0 + widest + 10.0;
+        c.text(label, (x, self.y0 + 0.5 * self.h), fs, k, HPos::Left, VPos::Center, true)
+    }
+
+    /// The label below the x tick labels.
+    pub fn xlabel(&self, c: &Canvas, text: &str) -> Result<(), FigureError> {
+        let fs = font_px(TICK_PT * self.font);
+        let y = self.y0 + self.h + TICK_LEN + 3.0 + fs + 6.0;
+        c.text(text, (self.x0 + 0.5 * self.w, y), fs, opaque(BLACK), HPos::Center, VPos::Top, false)
+    }
+
+    /// The label left of the y tick labels (rotated).
+    pub fn ylabel(&self, c: &Canvas, text: &str) -> Result<(), FigureError> {
+        let fs = font_px(TICK_PT * self.font);
+        let (yt, yd) = self.yticks();
+        let widest = yt
+            .iter()
+            .map(|&y| c.text_size(&tick_label(y, yd), fs).0)
+            .fold(0.0, f64::max);
+        let x = self.x0 - TICK_LEN - 4.0 - widest - 8.0 - 0.9 * fs;
+        c.text(text, (x, self.y0 + 0.5 * self.h), fs, opaque(BLACK), HPos::Left, VPos::Center, true)
+    }
+
+    /// Title lines centred above the axes (the last line just above).
+    pub fn title(&self, c: &Canvas, lines: &[&str], pt: f64) -> Result<(), FigureError> {
+        let fs = font_px(pt * self.font);
+        let lh = 1.2 * fs;
+        let n = lines.len() as f64;
+        for (i, l) in lines.iter().enumerate() {
+            let y = self.y0 - 8.0 - (n - 1.0 - i as f64) * lh;
+            c.text(l, (self.x0 + 0.5 * self.w, y), fs, opaque(BLACK), HPos::Center, VPos::Bottom, false)?;
+        }
+        Ok(())
+    }
+}
+
+/// What a legend entry shows beside its label.
+#[derive(Clone, Debug)]
+pub(crate) enum Handle {
+    Patch { face: RGBAColor, edge: RGBAColor },
+    Line { color: RGBAColor, width: f64, dash: Dash },
+    Mark { kind: Marker, size: f64, face: RGBAColor, edge: RGBAColor },
+    LineMark { color: RGBAColor, width: f64, size: f64 },
+}
+
+const HANDLE_W: f64 = 36.0;
+
+fn draw_handle(c: &Canvas, h: &Handle, x: f64, y: f64) -> Result<(), FigureError> {
+    match *h {
+        Handle::Patch { face, edge } => c.rect(
+            (x, y - 6.0),
+            (x + HANDLE_W, y + 6.0),
+            Some(face),
+            Some((edge, 1.5)),
+        ),
+        Handle::Line { color, width, dash } => c.polyline(&[(x, y), (x + HANDLE_W, y)], color, width, dash),
+        Handle::Mark { kind, size, face, edge } => c.marker(kind, (x + 0.5 * HANDLE_W, y), size, face, edge),
+        Handle::LineMark { color, width, size } => {
+            c.polyline(&[(x, y), (x + HANDLE_W, y)], color, width, Dash::Solid)?;
+            c.marker(Marker::Circle, (x + 0.5 * HANDLE_W, y), size, color, color)
+        }
+    }
+}
+
+/// Row height of a legend at font `pt`.
+pub(crate) fn legend_row_h(pt: f64) -> f64 {
+    1.45 * font_px(pt)
+}
+
+/// Size of a legend laid out in `ncol` columns (filled column by column).
+pub(crate) fn legend_size(c: &Canvas, entries: &[(Handle, String)], ncol: usize, pt: f64) -> (f64, f64, Vec<f64>) {
+    let fs = font_px(pt);
+    let ncol = ncol.clamp(1, entries.len().max(1));
+    let nrow = entries.len().div_ceil(ncol);
+    let mut widths = vec![0.0f64; ncol];
+    for (i, (_, l)) in entries.iter().enumerate() {
+        let col = i / nrow.max(1);
+        widths[col] = widths[col].max(HANDLE_W + 8.0 + c.text_size(l, fs).0);
+    }
+    let gap = 2.0 * fs;
+    let w = widths.iter().sum::<f64>() + gap * (ncol.saturating_sub(1)) as f64;
+    (w, nrow as f64 * legend_row_h(pt), widths)
+}
+
+/// Draws a legend with its top-left corner at `at`; `boxed`: a white box
+/// with a grey edge behind it (matplotlib's in-axes legend).
+pub(crate) fn legend(c: &Canvas, entries: &[(Handle, String)], ncol: usize, pt: f64, at: P, boxed: bool) -> Result<(), FigureError> {
+    if entries.is_empty() {
+        return Ok(());
+    }
+    let fs = font_px(pt);
+    let ncol = ncol.clamp(1, entries.len());
+    let nrow = entries.len().div_ceil(ncol);
+    let (w, h, widths) = legend_size(c, entries, ncol, pt);
+    let rh = legend_row_h(pt);
+    if boxed {
+        c.round_rect(
+            (at.0 - 6.0, at.1 - 4.0),
+            (at.0 + w + 6.0, at.1 + h + 4.0),
+            4.0,
+            WHITE.mix(0.8),
+            rgba(0xcccccc, 1.0),
+        )?;
+    }
+    let gap = 2.0 * fs;
+    let mut x = at.0;
+    for (col, cw) in widths.iter().enumerate() {
+        for row in 0..nrow {
+            let i = col * nrow + row;
+            let Some((hd, label)) = entries.get(i) else { break };
+            let y = at.1 + (row as f64 + 0.5) * rh;
+            draw_handle(c, hd, x, y)?;
+            c.text(label, (x + HANDLE_W + 8.0, y), fs, opaque(BLACK), HPos::Left, VPos::Center, false)?;
+        }
+        x += cw + gap;
+    }
+    Ok(())
+}
+
+/// The viridis colour map (matplotlib's, sampled at k/16, linear in between).
+pub(crate) fn viridis(t: f64) -> RGBColor {
+    const V: [(u8, u8, u8); 17] = [
+        (68, 1, 84),
+        (72, 24, 106),
+        (71, 45, 123),
+        (66, 64, 134),
+        (59, 82, 139),
+        (51, 99, 141),
+        (44, 114, 142),
+        (38, 130, 142),
+        (33, 145, 140),
+        (31, 160, 136),
+        (40, 174, 128),
+        (63, 188, 115),
+        (94, 201, 98),
+        (132, 212, 75),
+        (173, 220, 48),
+        (216, 226, 25),
+        (253, 231, 37),
+    ];
+    let t = if t.is_finite() { t.clamp(0.0, 1.0) } else { 0.0 };
+    let s = t * 16.0;
+    let k = (s.floor() as usize).min(15);
+    let f = s - k as f64;
+    let (a, b) = (V[k], V[k + 1]);
+    let mix = |x: u8, y: u8| (x as f64 + f * (y as f64 - x as f64)).round() as u8;
+    RGBColor(mix(a.0, b.0), mix(a.1, b.1), mix(a.2, b.2))
+}
+
+/// Even-odd point-in-polygon test.
+pub(crate) fn inside(poly: &[P], q: P) -> bool {
+    let mut c = false;
+    let n = poly.len();
+    for i in 0..n {
+        let (a, b) = (poly[i], poly[(i + n - 1) % n]);
+        if (a.1 > q.1) != (b.1 > q.1) && q.0 < (b.0 - a.0) * (q.1 - a.1) / (b.1 - a.1) + a.0 {
+            c = !c;
+        }
+    }
+    c
+}

@@ -1,0 +1,87 @@
+//! The PNG figures of `larynx`, drawn in Rust with plotters' bitmap backend
+//! and an embedded font (DejaVu Sans): no Python, no system fonts.
+//!
+//! * [`lateral_png`], [`lateral_sequence_png`]: the lateral (mid-sagittal)
+//!   view of one frame document (`model::Frame::lateral`) or of several side
+//!   by side (formerly `scripts/plot_lateral.py`);
+//! * [`views_png`]: the view of the cords against time and against force of
+//!   several `larynx simulate` runs (formerly `scripts/plot_views.py`);
+//! * [`block_png`]: the tongue-block benchmark curves (formerly
+//!   `scripts/plot_block.py`).
+//!
+//! [`lateral_cli`], [`views_cli`] and [`block_cli`] take the same arguments
+//! as the Python scripts' command lines did.
+
+mod canvas;
+mod curves;
+mod lateral;
+#[cfg(test)]
+mod tests;
+
+use std::path::{Path, PathBuf};
+
+pub use curves::{
+    block_cli, block_png, read_block_dir, read_views, views_cli, views_png, BlockCurves, BlockRun,
+    BlockSummary, ViewRun, ViewSummary, BLOCK_FILES,
+};
+pub use lateral::{
+    lateral_cli, lateral_panels_png, lateral_png, lateral_sequence_png, LateralFrame,
+};
+
+/// What went wrong while reading the data of a figure or drawing it.
+#[derive(Debug, thiserror::Error)]
+pub enum FigureError {
+    /// The frame document is not a JSON object.
+    #[error("the lateral frame document is not a JSON object")]
+    NotAnObject,
+    /// A required entry of a document is missing.
+    #[error("`{field}` is missing: {reason}")]
+    MissingField { field: String, reason: String },
+    /// An entry of a document has the wrong type, shape or value.
+    #[error("`{field}` is invalid: {reason}")]
+    InvalidField { field: String, reason: String },
+    /// The document has none of the geometric entries: nothing to draw.
+    #[error("nothing to draw: the document has none of {0}")]
+    NothingToDraw(String),
+    /// No frame (or no run) was given.
+    #[error("no {0} to draw")]
+    Empty(&'static str),
+    /// A data file could not be read.
+    #[error("{path}: {reason}")]
+    Read { path: PathBuf, reason: String },
+    /// A column is missing from a CSV file.
+    #[error("{path}: column `{column}` is missing")]
+    MissingColumn { path: PathBuf, column: String },
+    /// The figure file could not be written.
+    #[error("{path}: {reason}")]
+    Output { path: PathBuf, reason: String },
+    /// The font could not be loaded or plotters failed to draw.
+    #[error("drawing failed: {0}")]
+    Draw(String),
+}
+
+/// Registers the embedded DejaVu Sans as plotters' "sans-serif" (once).
+pub(crate) fn ensure_font() -> Result<(), FigureError> {
+    use std::sync::OnceLock;
+    static DONE: OnceLock<bool> = OnceLock::new();
+    let ok = *DONE.get_or_init(|| {
+        plotters::style::register_font(
+            "sans-serif",
+            plotters::style::FontStyle::Normal,
+            dejavu::sans::regular(),
+        )
+        .is_ok()
+    });
+    if ok {
+        Ok(())
+    } else {
+        Err(FigureError::Draw("the embedded font could not be loaded".into()))
+    }
+}
+
+pub(crate) fn read_err(path: &Path, e: impl std::fmt::Display) -> FigureError {
+    FigureError::Read {
+        path: path.to_path_buf(),
+        reason: e.to_string(),
+    }
+}
