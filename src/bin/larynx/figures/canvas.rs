@@ -1,14 +1,14 @@
-//! Drawing primitives on a plotters bitmap: pixel-space lines (solid,
-//! dashed, dash-dot), filled polygons, markers, text with the embedded font,
-//! and a small matplotlib-like axes helper (nice ticks, grid, frame, labels,
-//! legends).
+//! Drawing primitives on a plotters bitmap: anti-aliased pixel-space lines
+//! (solid, dashed, dash-dot), filled polygons, markers, text rasterised with
+//! ab_glyph from the embedded font (plotters' own ab_glyph text drops the
+//! glyphs' side bearings), and a small matplotlib-like axes helper (nice
+//! ticks, grid, frame, labels, legends).
 
 use std::path::Path;
 
 use plotters::coord::Shift;
 use plotters::prelude::*;
-use plotters::style::text_anchor::{HPos, Pos, VPos};
-use plotters::style::FontTransform;
+pub(crate) use plotters::style::text_anchor::{HPos, VPos};
 
 use super::FigureError;
 
@@ -110,6 +110,30 @@ pub(crate) fn dash_split(pts: &[P], pattern: &[f64]) -> Vec<Vec<P>> {
     out
 }
 
+/// Glyphs of `text` on a baseline at y = 0 from x = 0 (with kerning), the
+/// advance width, ascent and descent (negative).
+fn layout(f: &ab_glyph::FontRef<'static>, text: &str, size: f64) -> (Vec<ab_glyph::Glyph>, f64, f64, f64) {
+    use ab_glyph::{Font, ScaleFont};
+    let sf = f.as_scaled(size as f32);
+    let mut x = 0f32;
+    let mut prev = None;
+    let mut glyphs = vec![];
+    for ch in text.chars() {
+        let id = sf.glyph_id(ch);
+        if let Some(p) = prev {
+            x += sf.kern(p, id);
+        }
+        glyphs.push(id.with_scale_and_position(size as f32, ab_glyph::point(x, 0.0)));
+        x += sf.h_advance(id);
+        prev = Some(id);
+    }
+    (glyphs, x as f64, sf.ascent() as f64, sf.descent() as f64)
+}
+
+fn l2_len(a: P, b: P) -> f64 {
+    (b.0 - a.0).hypot(b.1 - a.1)
+}
+
 fn ipt(p: P) -> (i32, i32) {
     (p.0.round() as i32, p.1.round() as i32)
 }
@@ -123,7 +147,7 @@ pub(crate) struct Canvas<'a> {
 
 impl<'a> Canvas<'a> {
     pub fn new(path: &'a Path, w: u32, h: u32) -> Result<Self, FigureError> {
-        super::ensure_font()?;
+        super::font()?;
         match path.extension().and_then(|e| e.to_str()) {
             Some(e) if e.eq_ignore_ascii_case("png") => {}
             _ => {
@@ -154,33 +178,110 @@ impl<'a> Canvas<'a> {
             return Ok(());
         }
         match dash.pattern(width) {
-            None => self.solid(pts, color, width),
+            None => self.solid(pts, color, width, false),
             Some(pat) => {
                 for piece in dash_split(pts, &pat) {
-                    self.solid(&piece, color, width)?;
+                    self.solid(&piece, color, width, true)?;
                 }
                 Ok(())
             }
         }
     }
 
-    fn solid(&self, pts: &[P], color: RGBAColor, width: f64) -> Result<(), FigureError> {
-        let w = width.round().max(1.0) as u32;
-        let v: Vec<(i32, i32)> = pts.iter().map(|&p| ipt(p)).collect();
-        self.area
-            .draw(&PathElement::new(v, color.stroke_width(w)))
-            .map_err(draw_err)
+    /// A solid polyline with butt (square, not extended) ends.
+    pub fn polyline_butt(&self, pts: &[P], color: RGBAColor, width: f64) -> Result<(), FigureError> {
+        if pts.len() < 2 {
+            return Ok(());
+        }
+        self.solid(pts, color, width, true)
     }
 
+    /// An anti-aliased polyline of `width` pixels (round joins; round caps,
+    /// or butt caps if `butt`): the coverage of each pixel is that of its
+    /// nearest segment.
+    fn solid(&self, pts: &[P], color: RGBAColor, width: f64, butt: bool) -> Result<(), FigureError> {
+        let hw = 0.5 * width.max(1.0);
+        let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
+        for p in pts {
+            x0 = x0.min(p.0);
+            x1 = x1.max(p.0);
+            y0 = y0.min(p.1);
+            y1 = y1.max(p.1);
+        }
+        let (xa, ya) = (((x0 - hw - 1.0).floor() as i64).max(0), ((y0 - hw - 1.0).floor() as i64).max(0));
+        let (xb, yb) = (
+            ((x1 + hw + 1.0).ceil() as i64).min(self.w as i64 - 1),
+            ((y1 + hw + 1.0).ceil() as i64).min(self.h as i64 - 1),
+        );
+        if xb < xa || yb < ya {
+            return Ok(());
+        }
+        let gw = (xb - xa + 1) as usize;
+        let mut cov = vec![0f32; gw * (yb - ya + 1) as usize];
+        let nseg = pts.len() - 1;
+        for (i, s) in pts.windows(2).enumerate() {
+            let (a, b) = (s[0], s[1]);
+            let len = l2_len(a, b);
+            let (dx, dy) = (b.0 - a.0, b.1 - a.1);
+            let l2 = dx * dx + dy * dy;
+            let sx0 = ((a.0.min(b.0) - hw - 1.0).floor() as i64).max(xa);
+            let sx1 = ((a.0.max(b.0) + hw + 1.0).ceil() as i64).min(xb);
+            let sy0 = ((a.1.min(b.1) - hw - 1.0).floor() as i64).max(ya);
+            let sy1 = ((a.1.max(b.1) + hw + 1.0).ceil() as i64).min(yb);
+            for y in sy0..=sy1 {
+                for x in sx0..=sx1 {
+                    let q = (x as f64 + 0.5, y as f64 + 0.5);
+                    let tu = if l2 > 0.0 { ((q.0 - a.0) * dx + (q.1 - a.1) * dy) / l2 } else { 0.0 };
+                    let over = if tu < 0.0 && i == 0 {
+                        -tu * len
+                    } else if tu > 1.0 && i == nseg - 1 {
+                        (tu - 1.0) * len
+                    } else {
+                        0.0
+                    };
+                    let c = if butt && over > 0.0 {
+                        // distance to the infinite line, cut at the end
+                        let d = (q.0 - a.0 - tu * dx).hypot(q.1 - a.1 - tu * dy);
+                        (hw + 0.5 - d).clamp(0.0, 1.0).min((0.5 - over).clamp(0.0, 1.0)) as f32
+                    } else {
+                        let t = tu.clamp(0.0, 1.0);
+                        let d = (q.0 - a.0 - t * dx).hypot(q.1 - a.1 - t * dy);
+                        (hw + 0.5 - d).clamp(0.0, 1.0) as f32
+                    };
+                    let k = (y - ya) as usize * gw + (x - xa) as usize;
+                    if c > cov[k] {
+                        cov[k] = c;
+                    }
+                }
+            }
+        }
+        for (k, &c) in cov.iter().enumerate() {
+            if c > 0.0 {
+                let (x, y) = (xa + (k % gw) as i64, ya + (k / gw) as i64);
+                self.blend(x as i32, y as i32, color, c as f64)?;
+            }
+        }
+        Ok(())
+    }
+
+    fn blend(&self, x: i32, y: i32, color: RGBAColor, coverage: f64) -> Result<(), FigureError> {
+        self.area.draw_pixel((x, y), &color.mix(coverage)).map_err(draw_err)
+    }
+
+    /// An anti-aliased filled disc.
     pub fn disc(&self, c: P, r: f64, color: RGBAColor) -> Result<(), FigureError> {
-        let n = ((r * 4.0).ceil() as usize).clamp(8, 64);
-        let pts: Vec<P> = (0..n)
-            .map(|k| {
-                let a = 2.0 * std::f64::consts::PI * k as f64 / n as f64;
-                (c.0 + r * a.cos(), c.1 + r * a.sin())
-            })
-            .collect();
-        self.fill(&pts, color)
+        let (xa, xb) = ((c.0 - r - 1.0).floor() as i32, (c.0 + r + 1.0).ceil() as i32);
+        let (ya, yb) = ((c.1 - r - 1.0).floor() as i32, (c.1 + r + 1.0).ceil() as i32);
+        for y in ya.max(0)..=yb.min(self.h as i32 - 1) {
+            for x in xa.max(0)..=xb.min(self.w as i32 - 1) {
+                let d = (x as f64 + 0.5 - c.0).hypot(y as f64 + 0.5 - c.1);
+                let cov = (r + 0.5 - d).clamp(0.0, 1.0);
+                if cov > 0.0 {
+                    self.blend(x, y, color, cov)?;
+                }
+            }
+        }
+        Ok(())
     }
 
     pub fn fill(&self, pts: &[P], color: RGBAColor) -> Result<(), FigureError> {
@@ -238,8 +339,11 @@ impl<'a> Canvas<'a> {
         let h = 0.5 * size;
         let pts: Vec<P> = match kind {
             Marker::Circle => {
-                self.disc(c, h, edge)?;
-                return self.disc(c, (h - lw(1.0)).max(1.0), face);
+                // matplotlib: `size` is the face's diameter, the 1-pt edge
+                // centred on its boundary
+                let ew = lw(1.0);
+                self.disc(c, h + 0.5 * ew, edge)?;
+                return self.disc(c, (h - 0.5 * ew).max(0.5), face);
             }
             Marker::Square => vec![(c.0 - h, c.1 - h), (c.0 + h, c.1 - h), (c.0 + h, c.1 + h), (c.0 - h, c.1 + h)],
             Marker::TriangleDown => vec![(c.0 - h, c.1 - h), (c.0 + h, c.1 - h), (c.0, c.1 + h)],
@@ -248,40 +352,55 @@ impl<'a> Canvas<'a> {
         self.closed_outline(&pts, edge, 1.0, Dash::Solid)
     }
 
-    fn style(&self, size: f64, color: RGBAColor, h: HPos, v: VPos, rotate: bool) -> TextStyle<'static> {
-        let font = FontDesc::new(FontFamily::SansSerif, size, FontStyle::Normal);
-        let font = if rotate {
-            font.transform(FontTransform::Rotate270)
-        } else {
-            font
-        };
-        TextStyle {
-            font,
-            color: color.to_backend_color(),
-            pos: Pos::new(h, v),
+    /// Width and height (ascent to descent) in pixels of `text` at font
+    /// size `size` (ab_glyph's pixel scale).
+    pub fn text_size(&self, text: &str, size: f64) -> (f64, f64) {
+        match super::font() {
+            Ok(f) => {
+                let (_, w, asc, desc) = layout(f, text, size);
+                (w, asc - desc)
+            }
+            Err(_) => (0.6 * size * text.chars().count() as f64, size),
         }
     }
 
-    /// Width and height in pixels of `text` at font size `size`.
-    pub fn text_size(&self, text: &str, size: f64) -> (f64, f64) {
-        let st = self.style(size, opaque(BLACK), HPos::Left, VPos::Top, false);
-        self.area
-            .estimate_text_size(text, &st)
-            .map(|(w, h)| (w as f64, h as f64))
-            .unwrap_or((0.6 * size * text.chars().count() as f64, size))
-    }
-
-    /// Text anchored at `p` (h: left/centre/right, v: top/centre/bottom);
-    /// `rotate`: reads bottom to top (for y-axis labels).
+    /// Anti-aliased text anchored at `p` (h: left/centre/right, v:
+    /// top/centre/bottom of the ascent-descent box, in the text's own
+    /// direction); `rotate`: reads bottom to top (for y-axis labels).
     #[allow(clippy::too_many_arguments)]
     pub fn text(&self, text: &str, p: P, size: f64, color: RGBAColor, h: HPos, v: VPos, rotate: bool) -> Result<(), FigureError> {
+        use ab_glyph::Font;
         if text.is_empty() {
             return Ok(());
         }
-        let st = self.style(size, color, h, v, rotate);
-        self.area
-            .draw(&Text::new(text.to_string(), ipt(p), st))
-            .map_err(draw_err)
+        let f = super::font()?;
+        let (glyphs, w, asc, desc) = layout(f, text, size);
+        let dx = match h {
+            HPos::Left => 0.0,
+            HPos::Center => -0.5 * w,
+            HPos::Right => -w,
+        };
+        let base = match v {
+            VPos::Top => asc,
+            VPos::Center => 0.5 * (asc + desc),
+            VPos::Bottom => desc,
+        };
+        let mut res = Ok(());
+        for g in glyphs {
+            if let Some(o) = f.outline_glyph(g) {
+                let b = o.px_bounds();
+                o.draw(|gx, gy, cov| {
+                    if cov <= 0.0 || res.is_err() {
+                        return;
+                    }
+                    let tx = b.min.x as f64 + gx as f64 + dx;
+                    let ty = b.min.y as f64 + gy as f64 + base;
+                    let (x, y) = if rotate { (p.0 + ty, p.1 - tx) } else { (p.0 + tx, p.1 + ty) };
+                    res = self.blend(x.floor() as i32, y.floor() as i32, color, cov.min(1.0) as f64);
+                });
+            }
+        }
+        res
     }
 
     /// Sets one pixel (for image-like fills).
@@ -378,6 +497,11 @@ pub(crate) struct Axes {
 }
 
 pub(crate) const TICK_PT: f64 = 10.0;
+
+/// The centre of the pixel that holds `v` (crisp 1-px axis-parallel lines).
+fn snap(v: f64) -> f64 {
+    v.floor() + 0.5
+}
 const TICK_LEN: f64 = 6.0;
 
 impl Axes {
@@ -400,27 +524,30 @@ impl Axes {
         pts.iter().map(|&p| self.px(p)).collect()
     }
 
-    fn bins(len: f64) -> usize {
-        ((len / 60.0) as usize).clamp(3, 9)
+    /// matplotlib's tick space: the axis length over 3 (x) or 2 (y) tick
+    /// label font sizes, at most 9 intervals.
+    fn bins(&self, len: f64, per: f64) -> usize {
+        let pt = len / (PX_PER_PT * self.font);
+        ((pt / (TICK_PT * per)) as usize).clamp(2, 9)
     }
 
     pub fn xticks(&self) -> (Vec<f64>, usize) {
-        ticks(self.xr.0, self.xr.1, Self::bins(self.w))
+        ticks(self.xr.0, self.xr.1, self.bins(self.w, 3.0))
     }
 
     pub fn yticks(&self) -> (Vec<f64>, usize) {
-        ticks(self.yr.0, self.yr.1, Self::bins(self.h))
+        ticks(self.yr.0, self.yr.1, self.bins(self.h, 2.0))
     }
 
     /// Light grid lines at the ticks.
     pub fn grid(&self, c: &Canvas, alpha: f64) -> Result<(), FigureError> {
         let col = BLACK.mix(alpha * 0.6);
         for x in self.xticks().0 {
-            let (px, _) = self.px((x, 0.0));
+            let px = snap(self.px((x, 0.0)).0);
             c.polyline(&[(px, self.y0), (px, self.y0 + self.h)], col, 1.0, Dash::Solid)?;
         }
         for y in self.yticks().0 {
-            let (_, py) = self.px((0.0, y));
+            let py = snap(self.px((0.0, y)).1);
             c.polyline(&[(self.x0, py), (self.x0 + self.w, py)], col, 1.0, Dash::Solid)?;
         }
         Ok(())
@@ -428,7 +555,8 @@ impl Axes {
 
     /// A horizontal line across the axes at data `y`.
     pub fn hline(&self, c: &Canvas, y: f64, color: RGBAColor, width: f64, dash: Dash) -> Result<(), FigureError> {
-        let (_, py) = self.px((0.0, y));
+        let py = self.px((0.0, y)).1;
+        let py = if width <= 1.5 { snap(py) } else { py };
         c.polyline(&[(self.x0, py), (self.x0 + self.w, py)], color, width, dash)
     }
 
@@ -438,22 +566,23 @@ impl Axes {
         let k = opaque(BLACK);
         let (xt, xd) = self.xticks();
         for x in xt {
-            let (px, _) = self.px((x, 0.0));
-            let yb = self.y0 + self.h;
+            let px = snap(self.px((x, 0.0)).0);
+            let yb = snap(self.y0 + self.h);
             c.polyline(&[(px, yb), (px, yb + TICK_LEN)], k, 1.0, Dash::Solid)?;
             c.text(&tick_label(x, xd), (px, yb + TICK_LEN + 3.0), fs, k, HPos::Center, VPos::Top, false)?;
         }
         let (yt, yd) = self.yticks();
         for y in yt {
-            let (_, py) = self.px((0.0, y));
-            c.polyline(&[(self.x0 - TICK_LEN, py), (self.x0, py)], k, 1.0, Dash::Solid)?;
+            let py = snap(self.px((0.0, y)).1);
+            let x0 = snap(self.x0);
+            c.polyline(&[(x0 - TICK_LEN, py), (x0, py)], k, 1.0, Dash::Solid)?;
             c.text(&tick_label(y, yd), (self.x0 - TICK_LEN - 4.0, py), fs, k, HPos::Right, VPos::Center, false)?;
         }
         self.border(c)
     }
 
     pub fn border(&self, c: &Canvas) -> Result<(), FigureError> {
-        let (a, b) = ((self.x0, self.y0), (self.x0 + self.w, self.y0 + self.h));
+        let (a, b) = ((snap(self.x0), snap(self.y0)), (snap(self.x0 + self.w), snap(self.y0 + self.h)));
         c.rect(a, b, None, Some((opaque(BLACK), 1.0)))
     }
 
@@ -461,18 +590,19 @@ impl Axes {
     pub fn right_axis(&self, c: &Canvas, yr: (f64, f64), label: &str) -> Result<(), FigureError> {
         let fs = font_px(TICK_PT * self.font);
         let k = opaque(BLACK);
-        let (yt, yd) = ticks(yr.0, yr.1, Self::bins(self.h));
+        let (yt, yd) = ticks(yr.0, yr.1, self.bins(self.h, 2.0));
         let xr = self.x0 + self.w;
         let mut widest: f64 = 0.0;
         for y in yt {
-            let py = self.y0 + self.h - (y - yr.0) / (yr.1 - yr.0) * self.h;
+            let py = snap(self.y0 + self.h - (y - yr.0) / (yr.1 - yr.0) * self.h);
+            let xr = snap(xr);
             c.polyline(&[(xr, py), (xr + TICK_LEN, py)], k, 1.0, Dash::Solid)?;
             let s = tick_label(y, yd);
             widest = widest.max(c.text_size(&s, fs).0);
             c.text(&s, (xr + TICK_LEN + 4.0, py), fs, k, HPos::Left, VPos::Center, false)?;
         }
-        let x = xr + TICK_LEN + 4.0 + widest + 10.0;
-        c.text(label, (x, self.y0 + 0.5 * self.h), fs, k, HPos::Left, VPos::Center, true)
+        let x = xr + TICK_LEN + 4.0 + widest + 8.0 + 0.5 * fs;
+        c.text(label, (x, self.y0 + 0.5 * self.h), fs, k, HPos::Center, VPos::Center, true)
     }
 
     /// The label below the x tick labels.
@@ -490,8 +620,8 @@ impl Axes {
             .iter()
             .map(|&y| c.text_size(&tick_label(y, yd), fs).0)
             .fold(0.0, f64::max);
-        let x = self.x0 - TICK_LEN - 4.0 - widest - 8.0 - 0.9 * fs;
-        c.text(text, (x, self.y0 + 0.5 * self.h), fs, opaque(BLACK), HPos::Left, VPos::Center, true)
+        let x = self.x0 - TICK_LEN - 4.0 - widest - 6.0 - 0.5 * fs;
+        c.text(text, (x, self.y0 + 0.5 * self.h), fs, opaque(BLACK), HPos::Center, VPos::Center, true)
     }
 
     /// Title lines centred above the axes (the last line just above).
@@ -526,10 +656,11 @@ fn draw_handle(c: &Canvas, h: &Handle, x: f64, y: f64) -> Result<(), FigureError
             Some(face),
             Some((edge, 1.5)),
         ),
+        Handle::Line { color, width, dash: Dash::Solid } => c.polyline_butt(&[(x, y), (x + HANDLE_W, y)], color, width),
         Handle::Line { color, width, dash } => c.polyline(&[(x, y), (x + HANDLE_W, y)], color, width, dash),
         Handle::Mark { kind, size, face, edge } => c.marker(kind, (x + 0.5 * HANDLE_W, y), size, face, edge),
         Handle::LineMark { color, width, size } => {
-            c.polyline(&[(x, y), (x + HANDLE_W, y)], color, width, Dash::Solid)?;
+            c.polyline_butt(&[(x, y), (x + HANDLE_W, y)], color, width)?;
             c.marker(Marker::Circle, (x + 0.5 * HANDLE_W, y), size, color, color)
         }
     }

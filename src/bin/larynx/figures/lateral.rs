@@ -721,9 +721,9 @@ fn draw_frame(c: &Canvas, ax: &Axes, fr: &LateralFrame, zsign: f64, stress_hi: O
         }
     }
     if let Some(cd) = &fr.cords {
-        c.polyline(&xys(cd), opaque(rgb(C_CORDS)), lw(4.0), Dash::Solid)?;
+        c.polyline_butt(&xys(cd), opaque(rgb(C_CORDS)), lw(4.0))?;
         if let Some((a, b)) = fr.seen_cords() {
-            c.polyline(&[xy(&a), xy(&b)], opaque(rgb(C_SEEN)), lw(2.0), Dash::Solid)?;
+            c.polyline_butt(&[xy(&a), xy(&b)], opaque(rgb(C_SEEN)), lw(2.0))?;
         }
     }
     if let Some(p) = &fr.incisor {

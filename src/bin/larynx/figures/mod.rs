@@ -55,28 +55,18 @@ pub enum FigureError {
     /// The figure file could not be written.
     #[error("{path}: {reason}")]
     Output { path: PathBuf, reason: String },
-    /// The font could not be loaded or plotters failed to draw.
+    /// The embedded font could not be loaded or plotters failed to draw.
     #[error("drawing failed: {0}")]
     Draw(String),
 }
 
-/// Registers the embedded DejaVu Sans as plotters' "sans-serif" (once).
-pub(crate) fn ensure_font() -> Result<(), FigureError> {
+/// The embedded DejaVu Sans, parsed once.
+pub(crate) fn font() -> Result<&'static ab_glyph::FontRef<'static>, FigureError> {
     use std::sync::OnceLock;
-    static DONE: OnceLock<bool> = OnceLock::new();
-    let ok = *DONE.get_or_init(|| {
-        plotters::style::register_font(
-            "sans-serif",
-            plotters::style::FontStyle::Normal,
-            dejavu::sans::regular(),
-        )
-        .is_ok()
-    });
-    if ok {
-        Ok(())
-    } else {
-        Err(FigureError::Draw("the embedded font could not be loaded".into()))
-    }
+    static FONT: OnceLock<Option<ab_glyph::FontRef<'static>>> = OnceLock::new();
+    FONT.get_or_init(|| ab_glyph::FontRef::try_from_slice(dejavu::sans::regular()).ok())
+        .as_ref()
+        .ok_or_else(|| FigureError::Draw("the embedded font could not be loaded".into()))
 }
 
 pub(crate) fn read_err(path: &Path, e: impl std::fmt::Display) -> FigureError {
