@@ -46,19 +46,19 @@ fn draw_err<E: std::fmt::Display>(e: E) -> FigureError {
 
 /// Line pattern; dash lengths scale with the line width as in matplotlib.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub(crate) enum Dash {
+pub(crate) enum LineStyle {
     Solid,
     Dashed,
     DashDot,
 }
 
-impl Dash {
+impl LineStyle {
     fn pattern(self, width: f64) -> Option<Vec<f64>> {
         let w = width.max(1.2);
         match self {
-            Dash::Solid => None,
-            Dash::Dashed => Some(vec![3.7 * w, 1.6 * w]),
-            Dash::DashDot => Some(vec![6.4 * w, 1.6 * w, 1.0 * w, 1.6 * w]),
+            LineStyle::Solid => None,
+            LineStyle::Dashed => Some(vec![3.7 * w, 1.6 * w]),
+            LineStyle::DashDot => Some(vec![6.4 * w, 1.6 * w, 1.0 * w, 1.6 * w]),
         }
     }
 }
@@ -112,7 +112,11 @@ pub(crate) fn dash_split(pts: &[P], pattern: &[f64]) -> Vec<Vec<P>> {
 
 /// Glyphs of `text` on a baseline at y = 0 from x = 0 (with kerning), the
 /// advance width, ascent and descent (negative).
-fn layout(f: &ab_glyph::FontRef<'static>, text: &str, size: f64) -> (Vec<ab_glyph::Glyph>, f64, f64, f64) {
+fn layout(
+    f: &ab_glyph::FontRef<'static>,
+    text: &str,
+    size: f64,
+) -> (Vec<ab_glyph::Glyph>, f64, f64, f64) {
     use ab_glyph::{Font, ScaleFont};
     let sf = f.as_scaled(size as f32);
     let mut x = 0f32;
@@ -173,7 +177,13 @@ impl<'a> Canvas<'a> {
         self.area.present().map_err(draw_err)
     }
 
-    pub fn polyline(&self, pts: &[P], color: RGBAColor, width: f64, dash: Dash) -> Result<(), FigureError> {
+    pub fn polyline(
+        &self,
+        pts: &[P],
+        color: RGBAColor,
+        width: f64,
+        dash: LineStyle,
+    ) -> Result<(), FigureError> {
         if pts.len() < 2 {
             return Ok(());
         }
@@ -189,7 +199,12 @@ impl<'a> Canvas<'a> {
     }
 
     /// A solid polyline with butt (square, not extended) ends.
-    pub fn polyline_butt(&self, pts: &[P], color: RGBAColor, width: f64) -> Result<(), FigureError> {
+    pub fn polyline_butt(
+        &self,
+        pts: &[P],
+        color: RGBAColor,
+        width: f64,
+    ) -> Result<(), FigureError> {
         if pts.len() < 2 {
             return Ok(());
         }
@@ -199,16 +214,30 @@ impl<'a> Canvas<'a> {
     /// An anti-aliased polyline of `width` pixels (round joins; round caps,
     /// or butt caps if `butt`): the coverage of each pixel is that of its
     /// nearest segment.
-    fn solid(&self, pts: &[P], color: RGBAColor, width: f64, butt: bool) -> Result<(), FigureError> {
+    fn solid(
+        &self,
+        pts: &[P],
+        color: RGBAColor,
+        width: f64,
+        butt: bool,
+    ) -> Result<(), FigureError> {
         let hw = 0.5 * width.max(1.0);
-        let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
+        let (mut x0, mut x1, mut y0, mut y1) = (
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+        );
         for p in pts {
             x0 = x0.min(p.0);
             x1 = x1.max(p.0);
             y0 = y0.min(p.1);
             y1 = y1.max(p.1);
         }
-        let (xa, ya) = (((x0 - hw - 1.0).floor() as i64).max(0), ((y0 - hw - 1.0).floor() as i64).max(0));
+        let (xa, ya) = (
+            ((x0 - hw - 1.0).floor() as i64).max(0),
+            ((y0 - hw - 1.0).floor() as i64).max(0),
+        );
         let (xb, yb) = (
             ((x1 + hw + 1.0).ceil() as i64).min(self.w as i64 - 1),
             ((y1 + hw + 1.0).ceil() as i64).min(self.h as i64 - 1),
@@ -231,7 +260,11 @@ impl<'a> Canvas<'a> {
             for y in sy0..=sy1 {
                 for x in sx0..=sx1 {
                     let q = (x as f64 + 0.5, y as f64 + 0.5);
-                    let tu = if l2 > 0.0 { ((q.0 - a.0) * dx + (q.1 - a.1) * dy) / l2 } else { 0.0 };
+                    let tu = if l2 > 0.0 {
+                        ((q.0 - a.0) * dx + (q.1 - a.1) * dy) / l2
+                    } else {
+                        0.0
+                    };
                     let over = if tu < 0.0 && i == 0 {
                         -tu * len
                     } else if tu > 1.0 && i == nseg - 1 {
@@ -242,7 +275,9 @@ impl<'a> Canvas<'a> {
                     let c = if butt && over > 0.0 {
                         // distance to the infinite line, cut at the end
                         let d = (q.0 - a.0 - tu * dx).hypot(q.1 - a.1 - tu * dy);
-                        (hw + 0.5 - d).clamp(0.0, 1.0).min((0.5 - over).clamp(0.0, 1.0)) as f32
+                        (hw + 0.5 - d)
+                            .clamp(0.0, 1.0)
+                            .min((0.5 - over).clamp(0.0, 1.0)) as f32
                     } else {
                         let t = tu.clamp(0.0, 1.0);
                         let d = (q.0 - a.0 - t * dx).hypot(q.1 - a.1 - t * dy);
@@ -265,13 +300,21 @@ impl<'a> Canvas<'a> {
     }
 
     fn blend(&self, x: i32, y: i32, color: RGBAColor, coverage: f64) -> Result<(), FigureError> {
-        self.area.draw_pixel((x, y), &color.mix(coverage)).map_err(draw_err)
+        self.area
+            .draw_pixel((x, y), &color.mix(coverage))
+            .map_err(draw_err)
     }
 
     /// An anti-aliased filled disc.
     pub fn disc(&self, c: P, r: f64, color: RGBAColor) -> Result<(), FigureError> {
-        let (xa, xb) = ((c.0 - r - 1.0).floor() as i32, (c.0 + r + 1.0).ceil() as i32);
-        let (ya, yb) = ((c.1 - r - 1.0).floor() as i32, (c.1 + r + 1.0).ceil() as i32);
+        let (xa, xb) = (
+            (c.0 - r - 1.0).floor() as i32,
+            (c.0 + r + 1.0).ceil() as i32,
+        );
+        let (ya, yb) = (
+            (c.1 - r - 1.0).floor() as i32,
+            (c.1 + r + 1.0).ceil() as i32,
+        );
         for y in ya.max(0)..=yb.min(self.h as i32 - 1) {
             for x in xa.max(0)..=xb.min(self.w as i32 - 1) {
                 let d = (x as f64 + 0.5 - c.0).hypot(y as f64 + 0.5 - c.1);
@@ -294,7 +337,13 @@ impl<'a> Canvas<'a> {
             .map_err(draw_err)
     }
 
-    pub fn closed_outline(&self, pts: &[P], color: RGBAColor, width: f64, dash: Dash) -> Result<(), FigureError> {
+    pub fn closed_outline(
+        &self,
+        pts: &[P],
+        color: RGBAColor,
+        width: f64,
+        dash: LineStyle,
+    ) -> Result<(), FigureError> {
         let mut v = pts.to_vec();
         if let Some(&p) = pts.first() {
             v.push(p);
@@ -302,7 +351,13 @@ impl<'a> Canvas<'a> {
         self.polyline(&v, color, width, dash)
     }
 
-    pub fn rect(&self, a: P, b: P, fill: Option<RGBAColor>, edge: Option<(RGBAColor, f64)>) -> Result<(), FigureError> {
+    pub fn rect(
+        &self,
+        a: P,
+        b: P,
+        fill: Option<RGBAColor>,
+        edge: Option<(RGBAColor, f64)>,
+    ) -> Result<(), FigureError> {
         let pts = [a, (b.0, a.1), b, (a.0, b.1)];
         if let Some(f) = fill {
             self.area
@@ -310,13 +365,20 @@ impl<'a> Canvas<'a> {
                 .map_err(draw_err)?;
         }
         if let Some((c, w)) = edge {
-            self.closed_outline(&pts, c, w, Dash::Solid)?;
+            self.closed_outline(&pts, c, w, LineStyle::Solid)?;
         }
         Ok(())
     }
 
     /// A rectangle with rounded corners (radius `r`), filled and outlined.
-    pub fn round_rect(&self, a: P, b: P, r: f64, fill: RGBAColor, edge: RGBAColor) -> Result<(), FigureError> {
+    pub fn round_rect(
+        &self,
+        a: P,
+        b: P,
+        r: f64,
+        fill: RGBAColor,
+        edge: RGBAColor,
+    ) -> Result<(), FigureError> {
         let mut pts = vec![];
         let corners = [
             ((b.0 - r, a.1 + r), -90.0f64),
@@ -331,11 +393,18 @@ impl<'a> Canvas<'a> {
             }
         }
         self.fill(&pts, fill)?;
-        self.closed_outline(&pts, edge, 1.0, Dash::Solid)
+        self.closed_outline(&pts, edge, 1.0, LineStyle::Solid)
     }
 
     /// A marker of `size` pixels centred on `c`.
-    pub fn marker(&self, kind: Marker, c: P, size: f64, face: RGBAColor, edge: RGBAColor) -> Result<(), FigureError> {
+    pub fn marker(
+        &self,
+        kind: Marker,
+        c: P,
+        size: f64,
+        face: RGBAColor,
+        edge: RGBAColor,
+    ) -> Result<(), FigureError> {
         let h = 0.5 * size;
         let pts: Vec<P> = match kind {
             Marker::Circle => {
@@ -345,11 +414,16 @@ impl<'a> Canvas<'a> {
                 self.disc(c, h + 0.5 * ew, edge)?;
                 return self.disc(c, (h - 0.5 * ew).max(0.5), face);
             }
-            Marker::Square => vec![(c.0 - h, c.1 - h), (c.0 + h, c.1 - h), (c.0 + h, c.1 + h), (c.0 - h, c.1 + h)],
+            Marker::Square => vec![
+                (c.0 - h, c.1 - h),
+                (c.0 + h, c.1 - h),
+                (c.0 + h, c.1 + h),
+                (c.0 - h, c.1 + h),
+            ],
             Marker::TriangleDown => vec![(c.0 - h, c.1 - h), (c.0 + h, c.1 - h), (c.0, c.1 + h)],
         };
         self.fill(&pts, face)?;
-        self.closed_outline(&pts, edge, 1.0, Dash::Solid)
+        self.closed_outline(&pts, edge, 1.0, LineStyle::Solid)
     }
 
     /// Width and height (ascent to descent) in pixels of `text` at font
@@ -368,7 +442,16 @@ impl<'a> Canvas<'a> {
     /// top/centre/bottom of the ascent-descent box, in the text's own
     /// direction); `rotate`: reads bottom to top (for y-axis labels).
     #[allow(clippy::too_many_arguments)]
-    pub fn text(&self, text: &str, p: P, size: f64, color: RGBAColor, h: HPos, v: VPos, rotate: bool) -> Result<(), FigureError> {
+    pub fn text(
+        &self,
+        text: &str,
+        p: P,
+        size: f64,
+        color: RGBAColor,
+        h: HPos,
+        v: VPos,
+        rotate: bool,
+    ) -> Result<(), FigureError> {
         use ab_glyph::Font;
         if text.is_empty() {
             return Ok(());
@@ -395,8 +478,17 @@ impl<'a> Canvas<'a> {
                     }
                     let tx = b.min.x as f64 + gx as f64 + dx;
                     let ty = b.min.y as f64 + gy as f64 + base;
-                    let (x, y) = if rotate { (p.0 + ty, p.1 - tx) } else { (p.0 + tx, p.1 + ty) };
-                    res = self.blend(x.floor() as i32, y.floor() as i32, color, cov.min(1.0) as f64);
+                    let (x, y) = if rotate {
+                        (p.0 + ty, p.1 - tx)
+                    } else {
+                        (p.0 + tx, p.1 + ty)
+                    };
+                    res = self.blend(
+                        x.floor() as i32,
+                        y.floor() as i32,
+                        color,
+                        cov.min(1.0) as f64,
+                    );
                 });
             }
         }
@@ -413,7 +505,10 @@ impl<'a> Canvas<'a> {
 /// `bins` intervals, as matplotlib's default locator) and the number of
 /// decimals their labels need.
 pub(crate) fn ticks(lo: f64, hi: f64, bins: usize) -> (Vec<f64>, usize) {
-    if !(hi > lo) || !lo.is_finite() || !hi.is_finite() {
+    if hi.partial_cmp(&lo) != Some(std::cmp::Ordering::Greater)
+        || !lo.is_finite()
+        || !hi.is_finite()
+    {
         return (vec![], 0);
     }
     let raw = (hi - lo) / bins.max(1) as f64;
@@ -539,22 +634,39 @@ impl Axes {
         ticks(self.yr.0, self.yr.1, self.bins(self.h, 2.0))
     }
 
-    /// Light grid lines at the ticks.
+    /// Grid lines at the ticks (matplotlib's grey #b0b0b0 at `alpha`).
     pub fn grid(&self, c: &Canvas, alpha: f64) -> Result<(), FigureError> {
-        let col = BLACK.mix(alpha * 0.6);
+        let col = rgba(0xb0b0b0, alpha);
         for x in self.xticks().0 {
             let px = snap(self.px((x, 0.0)).0);
-            c.polyline(&[(px, self.y0), (px, self.y0 + self.h)], col, 1.0, Dash::Solid)?;
+            c.polyline(
+                &[(px, self.y0), (px, self.y0 + self.h)],
+                col,
+                1.0,
+                LineStyle::Solid,
+            )?;
         }
         for y in self.yticks().0 {
             let py = snap(self.px((0.0, y)).1);
-            c.polyline(&[(self.x0, py), (self.x0 + self.w, py)], col, 1.0, Dash::Solid)?;
+            c.polyline(
+                &[(self.x0, py), (self.x0 + self.w, py)],
+                col,
+                1.0,
+                LineStyle::Solid,
+            )?;
         }
         Ok(())
     }
 
     /// A horizontal line across the axes at data `y`.
-    pub fn hline(&self, c: &Canvas, y: f64, color: RGBAColor, width: f64, dash: Dash) -> Result<(), FigureError> {
+    pub fn hline(
+        &self,
+        c: &Canvas,
+        y: f64,
+        color: RGBAColor,
+        width: f64,
+        dash: LineStyle,
+    ) -> Result<(), FigureError> {
         let py = self.px((0.0, y)).1;
         let py = if width <= 1.5 { snap(py) } else { py };
         c.polyline(&[(self.x0, py), (self.x0 + self.w, py)], color, width, dash)
@@ -568,21 +680,40 @@ impl Axes {
         for x in xt {
             let px = snap(self.px((x, 0.0)).0);
             let yb = snap(self.y0 + self.h);
-            c.polyline(&[(px, yb), (px, yb + TICK_LEN)], k, 1.0, Dash::Solid)?;
-            c.text(&tick_label(x, xd), (px, yb + TICK_LEN + 3.0), fs, k, HPos::Center, VPos::Top, false)?;
+            c.polyline(&[(px, yb), (px, yb + TICK_LEN)], k, 1.0, LineStyle::Solid)?;
+            c.text(
+                &tick_label(x, xd),
+                (px, yb + TICK_LEN + 3.0),
+                fs,
+                k,
+                HPos::Center,
+                VPos::Top,
+                false,
+            )?;
         }
         let (yt, yd) = self.yticks();
         for y in yt {
             let py = snap(self.px((0.0, y)).1);
             let x0 = snap(self.x0);
-            c.polyline(&[(x0 - TICK_LEN, py), (x0, py)], k, 1.0, Dash::Solid)?;
-            c.text(&tick_label(y, yd), (self.x0 - TICK_LEN - 4.0, py), fs, k, HPos::Right, VPos::Center, false)?;
+            c.polyline(&[(x0 - TICK_LEN, py), (x0, py)], k, 1.0, LineStyle::Solid)?;
+            c.text(
+                &tick_label(y, yd),
+                (self.x0 - TICK_LEN - 4.0, py),
+                fs,
+                k,
+                HPos::Right,
+                VPos::Center,
+                false,
+            )?;
         }
         self.border(c)
     }
 
     pub fn border(&self, c: &Canvas) -> Result<(), FigureError> {
-        let (a, b) = ((snap(self.x0), snap(self.y0)), (snap(self.x0 + self.w), snap(self.y0 + self.h)));
+        let (a, b) = (
+            (snap(self.x0), snap(self.y0)),
+            (snap(self.x0 + self.w), snap(self.y0 + self.h)),
+        );
         c.rect(a, b, None, Some((opaque(BLACK), 1.0)))
     }
 
@@ -596,20 +727,44 @@ impl Axes {
         for y in yt {
             let py = snap(self.y0 + self.h - (y - yr.0) / (yr.1 - yr.0) * self.h);
             let xr = snap(xr);
-            c.polyline(&[(xr, py), (xr + TICK_LEN, py)], k, 1.0, Dash::Solid)?;
+            c.polyline(&[(xr, py), (xr + TICK_LEN, py)], k, 1.0, LineStyle::Solid)?;
             let s = tick_label(y, yd);
             widest = widest.max(c.text_size(&s, fs).0);
-            c.text(&s, (xr + TICK_LEN + 4.0, py), fs, k, HPos::Left, VPos::Center, false)?;
+            c.text(
+                &s,
+                (xr + TICK_LEN + 4.0, py),
+                fs,
+                k,
+                HPos::Left,
+                VPos::Center,
+                false,
+            )?;
         }
         let x = xr + TICK_LEN + 4.0 + widest + 8.0 + 0.5 * fs;
-        c.text(label, (x, self.y0 + 0.5 * self.h), fs, k, HPos::Center, VPos::Center, true)
+        c.text(
+            label,
+            (x, self.y0 + 0.5 * self.h),
+            fs,
+            k,
+            HPos::Center,
+            VPos::Center,
+            true,
+        )
     }
 
     /// The label below the x tick labels.
     pub fn xlabel(&self, c: &Canvas, text: &str) -> Result<(), FigureError> {
         let fs = font_px(TICK_PT * self.font);
         let y = self.y0 + self.h + TICK_LEN + 3.0 + fs + 6.0;
-        c.text(text, (self.x0 + 0.5 * self.w, y), fs, opaque(BLACK), HPos::Center, VPos::Top, false)
+        c.text(
+            text,
+            (self.x0 + 0.5 * self.w, y),
+            fs,
+            opaque(BLACK),
+            HPos::Center,
+            VPos::Top,
+            false,
+        )
     }
 
     /// The label left of the y tick labels (rotated).
@@ -621,7 +776,15 @@ impl Axes {
             .map(|&y| c.text_size(&tick_label(y, yd), fs).0)
             .fold(0.0, f64::max);
         let x = self.x0 - TICK_LEN - 4.0 - widest - 6.0 - 0.5 * fs;
-        c.text(text, (x, self.y0 + 0.5 * self.h), fs, opaque(BLACK), HPos::Center, VPos::Center, true)
+        c.text(
+            text,
+            (x, self.y0 + 0.5 * self.h),
+            fs,
+            opaque(BLACK),
+            HPos::Center,
+            VPos::Center,
+            true,
+        )
     }
 
     /// Title lines centred above the axes (the last line just above).
@@ -631,7 +794,15 @@ impl Axes {
         let n = lines.len() as f64;
         for (i, l) in lines.iter().enumerate() {
             let y = self.y0 - 8.0 - (n - 1.0 - i as f64) * lh;
-            c.text(l, (self.x0 + 0.5 * self.w, y), fs, opaque(BLACK), HPos::Center, VPos::Bottom, false)?;
+            c.text(
+                l,
+                (self.x0 + 0.5 * self.w, y),
+                fs,
+                opaque(BLACK),
+                HPos::Center,
+                VPos::Bottom,
+                false,
+            )?;
         }
         Ok(())
     }
@@ -640,10 +811,26 @@ impl Axes {
 /// What a legend entry shows beside its label.
 #[derive(Clone, Debug)]
 pub(crate) enum Handle {
-    Patch { face: RGBAColor, edge: RGBAColor },
-    Line { color: RGBAColor, width: f64, dash: Dash },
-    Mark { kind: Marker, size: f64, face: RGBAColor, edge: RGBAColor },
-    LineMark { color: RGBAColor, width: f64, size: f64 },
+    Patch {
+        face: RGBAColor,
+        edge: RGBAColor,
+    },
+    Line {
+        color: RGBAColor,
+        width: f64,
+        dash: LineStyle,
+    },
+    Mark {
+        kind: Marker,
+        size: f64,
+        face: RGBAColor,
+        edge: RGBAColor,
+    },
+    LineMark {
+        color: RGBAColor,
+        width: f64,
+        size: f64,
+    },
 }
 
 const HANDLE_W: f64 = 36.0;
@@ -656,9 +843,20 @@ fn draw_handle(c: &Canvas, h: &Handle, x: f64, y: f64) -> Result<(), FigureError
             Some(face),
             Some((edge, 1.5)),
         ),
-        Handle::Line { color, width, dash: Dash::Solid } => c.polyline_butt(&[(x, y), (x + HANDLE_W, y)], color, width),
-        Handle::Line { color, width, dash } => c.polyline(&[(x, y), (x + HANDLE_W, y)], color, width, dash),
-        Handle::Mark { kind, size, face, edge } => c.marker(kind, (x + 0.5 * HANDLE_W, y), size, face, edge),
+        Handle::Line {
+            color,
+            width,
+            dash: LineStyle::Solid,
+        } => c.polyline_butt(&[(x, y), (x + HANDLE_W, y)], color, width),
+        Handle::Line { color, width, dash } => {
+            c.polyline(&[(x, y), (x + HANDLE_W, y)], color, width, dash)
+        }
+        Handle::Mark {
+            kind,
+            size,
+            face,
+            edge,
+        } => c.marker(kind, (x + 0.5 * HANDLE_W, y), size, face, edge),
         Handle::LineMark { color, width, size } => {
             c.polyline_butt(&[(x, y), (x + HANDLE_W, y)], color, width)?;
             c.marker(Marker::Circle, (x + 0.5 * HANDLE_W, y), size, color, color)
@@ -672,7 +870,12 @@ pub(crate) fn legend_row_h(pt: f64) -> f64 {
 }
 
 /// Size of a legend laid out in `ncol` columns (filled column by column).
-pub(crate) fn legend_size(c: &Canvas, entries: &[(Handle, String)], ncol: usize, pt: f64) -> (f64, f64, Vec<f64>) {
+pub(crate) fn legend_size(
+    c: &Canvas,
+    entries: &[(Handle, String)],
+    ncol: usize,
+    pt: f64,
+) -> (f64, f64, Vec<f64>) {
     let fs = font_px(pt);
     let ncol = ncol.clamp(1, entries.len().max(1));
     let nrow = entries.len().div_ceil(ncol);
@@ -688,7 +891,14 @@ pub(crate) fn legend_size(c: &Canvas, entries: &[(Handle, String)], ncol: usize,
 
 /// Draws a legend with its top-left corner at `at`; `boxed`: a white box
 /// with a grey edge behind it (matplotlib's in-axes legend).
-pub(crate) fn legend(c: &Canvas, entries: &[(Handle, String)], ncol: usize, pt: f64, at: P, boxed: bool) -> Result<(), FigureError> {
+pub(crate) fn legend(
+    c: &Canvas,
+    entries: &[(Handle, String)],
+    ncol: usize,
+    pt: f64,
+    at: P,
+    boxed: bool,
+) -> Result<(), FigureError> {
     if entries.is_empty() {
         return Ok(());
     }
@@ -711,10 +921,20 @@ pub(crate) fn legend(c: &Canvas, entries: &[(Handle, String)], ncol: usize, pt: 
     for (col, cw) in widths.iter().enumerate() {
         for row in 0..nrow {
             let i = col * nrow + row;
-            let Some((hd, label)) = entries.get(i) else { break };
+            let Some((hd, label)) = entries.get(i) else {
+                break;
+            };
             let y = at.1 + (row as f64 + 0.5) * rh;
             draw_handle(c, hd, x, y)?;
-            c.text(label, (x + HANDLE_W + 8.0, y), fs, opaque(BLACK), HPos::Left, VPos::Center, false)?;
+            c.text(
+                label,
+                (x + HANDLE_W + 8.0, y),
+                fs,
+                opaque(BLACK),
+                HPos::Left,
+                VPos::Center,
+                false,
+            )?;
         }
         x += cw + gap;
     }
@@ -742,7 +962,11 @@ pub(crate) fn viridis(t: f64) -> RGBColor {
         (216, 226, 25),
         (253, 231, 37),
     ];
-    let t = if t.is_finite() { t.clamp(0.0, 1.0) } else { 0.0 };
+    let t = if t.is_finite() {
+        t.clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
     let s = t * 16.0;
     let k = (s.floor() as usize).min(15);
     let f = s - k as f64;

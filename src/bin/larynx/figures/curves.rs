@@ -9,14 +9,15 @@ use plotters::style::text_anchor::{HPos, VPos};
 use serde::Deserialize;
 
 use super::canvas::{
-    auto_range, font_px, legend, legend_size, lw, opaque, rgb, rgba, Axes, Canvas, Dash, Handle,
-    Marker, P,
+    auto_range, font_px, legend, legend_size, lw, opaque, rgb, rgba, Axes, Canvas, Handle,
+    LineStyle, Marker, P,
 };
 use super::{read_err, FigureError};
 
 /// matplotlib's default colour cycle (tab10).
 const TAB10: [u32; 10] = [
-    0x1f77b4, 0xff7f0e, 0x2ca02c, 0xd62728, 0x9467bd, 0x8c564b, 0xe377c2, 0x7f7f7f, 0xbcbd22, 0x17becf,
+    0x1f77b4, 0xff7f0e, 0x2ca02c, 0xd62728, 0x9467bd, 0x8c564b, 0xe377c2, 0x7f7f7f, 0xbcbd22,
+    0x17becf,
 ];
 
 /// These figures are 120 dpi (the lateral ones 130).
@@ -26,7 +27,10 @@ pub(crate) const CURVES_SIZE: (u32, u32) = (1320, 504);
 
 /// Reads the rows of a CSV file into `T` after checking that its header
 /// has the `columns`.
-fn read_csv<T: for<'de> Deserialize<'de>>(path: &Path, columns: &[&str]) -> Result<Vec<T>, FigureError> {
+fn read_csv<T: for<'de> Deserialize<'de>>(
+    path: &Path,
+    columns: &[&str],
+) -> Result<Vec<T>, FigureError> {
     let mut r = csv::Reader::from_path(path).map_err(|e| read_err(path, e))?;
     let headers = r.headers().map_err(|e| read_err(path, e))?.clone();
     for c in columns {
@@ -132,7 +136,11 @@ pub fn views_png(runs: &[ViewRun], path: &Path) -> Result<Vec<ViewSummary>, Figu
     for r in runs {
         check_lengths(
             &r.name,
-            &[("time_s", r.time_s.len()), ("view_m", r.view_m.len()), ("blade_force_n", r.blade_force_n.len())],
+            &[
+                ("time_s", r.time_s.len()),
+                ("view_m", r.view_m.len()),
+                ("blade_force_n", r.blade_force_n.len()),
+            ],
         )?;
     }
     let cm = |r: &ViewRun| -> Vec<f64> { r.view_m.iter().map(|v| 100.0 * v).collect() };
@@ -148,7 +156,10 @@ pub fn views_png(runs: &[ViewRun], path: &Path) -> Result<Vec<ViewSummary>, Figu
             }
         })
         .collect();
-    let series_a: Vec<Vec<P>> = runs.iter().map(|r| r.time_s.iter().copied().zip(cm(r)).collect()).collect();
+    let series_a: Vec<Vec<P>> = runs
+        .iter()
+        .map(|r| r.time_s.iter().copied().zip(cm(r)).collect())
+        .collect();
     let series_b: Vec<Vec<P>> = runs
         .iter()
         .map(|r| {
@@ -167,12 +178,26 @@ pub fn views_png(runs: &[ViewRun], path: &Path) -> Result<Vec<ViewSummary>, Figu
     let (w, h) = CURVES_SIZE;
     let c = Canvas::new(path, w, h)?;
     let [a, b] = two_panels(w, h, false);
-    let a = Axes { xr: auto_range(series_a.iter().flatten().map(|p| p.0)), yr, ..a };
-    let b = Axes { xr: auto_range(series_b.iter().flatten().map(|p| p.0)), yr, ..b };
+    let a = Axes {
+        xr: auto_range(series_a.iter().flatten().map(|p| p.0)),
+        yr,
+        ..a
+    };
+    let b = Axes {
+        xr: auto_range(series_b.iter().flatten().map(|p| p.0)),
+        yr,
+        ..b
+    };
     for (ax, series) in [(&a, &series_a), (&b, &series_b)] {
         ax.grid(&c, 0.3)?;
-        ax.hline(&c, 0.0, opaque(BLACK), lw(0.8) * FONT, Dash::Solid)?;
-        ax.hline(&c, 1.8, rgba(0x808080, 1.0), lw(0.8) * FONT, Dash::Dashed)?;
+        ax.hline(&c, 0.0, opaque(BLACK), lw(0.8) * FONT, LineStyle::Solid)?;
+        ax.hline(
+            &c,
+            1.8,
+            rgba(0x808080, 1.0),
+            lw(0.8) * FONT,
+            LineStyle::Dashed,
+        )?;
         for (i, s) in series.iter().enumerate() {
             line_with_markers(&c, ax, s, TAB10[i % 10])?;
         }
@@ -180,7 +205,15 @@ pub fn views_png(runs: &[ViewRun], path: &Path) -> Result<Vec<ViewSummary>, Figu
         ax.ylabel(&c, "view of the cords (cm)")?;
     }
     let fs8 = font_px(8.0 * FONT);
-    c.text("cords length 1.8 cm", a.px((0.2, 1.85)), fs8, rgba(0x808080, 1.0), HPos::Left, VPos::Bottom, false)?;
+    c.text(
+        "cords length 1.8 cm",
+        a.px((0.2, 1.85)),
+        fs8,
+        rgba(0x808080, 1.0),
+        HPos::Left,
+        VPos::Bottom,
+        false,
+    )?;
     a.xlabel(&c, "time (s)")?;
     b.xlabel(&c, "blade force (N), loading branch")?;
     a.title(&c, &["View against time"], 12.0)?;
@@ -191,7 +224,14 @@ pub fn views_png(runs: &[ViewRun], path: &Path) -> Result<Vec<ViewSummary>, Figu
         .map(|(i, r)| (line_mark_handle(TAB10[i % 10]), r.name.clone()))
         .collect();
     let (lw_, _, _) = legend_size(&c, &entries, 1, 8.0 * FONT);
-    legend(&c, &entries, 1, 8.0 * FONT, (a.x0 + a.w - lw_ - 12.0, a.y0 + 10.0), true)?;
+    legend(
+        &c,
+        &entries,
+        1,
+        8.0 * FONT,
+        (a.x0 + a.w - lw_ - 12.0, a.y0 + 10.0),
+        true,
+    )?;
     c.finish()?;
     Ok(summary)
 }
@@ -203,9 +243,15 @@ pub fn views_cli<S: AsRef<str>>(out: &Path, runs: &[S]) -> Result<PathBuf, Figur
     let data = read_views(out, runs)?;
     let png = out.join("views.png");
     let summary = views_png(&data, &png)?;
-    println!("{:28} {:>15} {:>9} {:>10}", "run", "best view (cm)", "at t (s)", "force (N)");
+    println!(
+        "{:28} {:>15} {:>9} {:>10}",
+        "run", "best view (cm)", "at t (s)", "force (N)"
+    );
     for s in &summary {
-        println!("{:28} {:15.3} {:9.1} {:10.1}", s.run, s.best_view_cm, s.at_time_s, s.force_n);
+        println!(
+            "{:28} {:15.3} {:9.1} {:10.1}",
+            s.run, s.best_view_cm, s.at_time_s, s.force_n
+        );
     }
     println!("figure: {}", png.display());
     Ok(png)
@@ -274,7 +320,10 @@ pub struct BlockSummary {
 pub const BLOCK_FILES: [(&str, &str); 3] = [
     ("neo-Hookean, follower", "neo_hookean_follower.csv"),
     ("neo-Hookean, dead", "neo_hookean_dead.csv"),
-    ("Mooney-Rivlin C01/C10=0.5, follower", "mooney_rivlin_follower.csv"),
+    (
+        "Mooney-Rivlin C01/C10=0.5, follower",
+        "mooney_rivlin_follower.csv",
+    ),
 ];
 
 /// Reads the block CSVs of `dir` ([`BLOCK_FILES`] and `viscoelastic.csv`).
@@ -284,7 +333,10 @@ pub fn read_block_dir(dir: &Path) -> Result<BlockCurves, FigureError> {
         .map(|(label, f)| BlockRun::read(&dir.join(f), label, false))
         .collect::<Result<Vec<_>, _>>()?;
     let viscoelastic = BlockRun::read(&dir.join("viscoelastic.csv"), "displacement", true)?;
-    Ok(BlockCurves { elastic, viscoelastic })
+    Ok(BlockCurves {
+        elastic,
+        viscoelastic,
+    })
 }
 
 /// Two panels: the elastic runs' top-centre displacement against the
@@ -293,20 +345,46 @@ pub fn read_block_dir(dir: &Path) -> Result<BlockCurves, FigureError> {
 pub fn block_png(curves: &BlockCurves, path: &Path) -> Result<BlockSummary, FigureError> {
     let v = &curves.viscoelastic;
     for r in curves.elastic.iter() {
-        check_lengths(&r.label, &[("pressure_pa", r.pressure_pa.len()), ("uz_top_centre_m", r.uz_top_centre_m.len())])?;
+        check_lengths(
+            &r.label,
+            &[
+                ("pressure_pa", r.pressure_pa.len()),
+                ("uz_top_centre_m", r.uz_top_centre_m.len()),
+            ],
+        )?;
     }
     check_lengths(
         "viscoelastic",
-        &[("time_s", v.time_s.len()), ("pressure_pa", v.pressure_pa.len()), ("uz_top_centre_m", v.uz_top_centre_m.len())],
+        &[
+            ("time_s", v.time_s.len()),
+            ("pressure_pa", v.pressure_pa.len()),
+            ("uz_top_centre_m", v.uz_top_centre_m.len()),
+        ],
     )?;
     let mm = |u: &[f64]| -> Vec<f64> { u.iter().map(|u| -u * 1e3).collect() };
     let elastic: Vec<Vec<P>> = curves
         .elastic
         .iter()
-        .map(|r| r.pressure_pa.iter().map(|p| p / 1e3).zip(mm(&r.uz_top_centre_m)).collect())
+        .map(|r| {
+            r.pressure_pa
+                .iter()
+                .map(|p| p / 1e3)
+                .zip(mm(&r.uz_top_centre_m))
+                .collect()
+        })
         .collect();
-    let disp: Vec<P> = v.time_s.iter().copied().zip(mm(&v.uz_top_centre_m)).collect();
-    let pres: Vec<P> = v.time_s.iter().copied().zip(v.pressure_pa.iter().map(|p| p / 1e3)).collect();
+    let disp: Vec<P> = v
+        .time_s
+        .iter()
+        .copied()
+        .zip(mm(&v.uz_top_centre_m))
+        .collect();
+    let pres: Vec<P> = v
+        .time_s
+        .iter()
+        .copied()
+        .zip(v.pressure_pa.iter().map(|p| p / 1e3))
+        .collect();
     let near = |t: f64| {
         (0..v.time_s.len())
             .min_by(|&a, &b| (v.time_s[a] - t).abs().total_cmp(&(v.time_s[b] - t).abs()))
@@ -317,7 +395,12 @@ pub fn block_png(curves: &BlockCurves, path: &Path) -> Result<BlockSummary, Figu
         elastic_final_mm: curves
             .elastic
             .iter()
-            .map(|r| (r.label.clone(), r.uz_top_centre_m.last().map_or(f64::NAN, |u| u * 1e3)))
+            .map(|r| {
+                (
+                    r.label.clone(),
+                    r.uz_top_centre_m.last().map_or(f64::NAN, |u| u * 1e3),
+                )
+            })
             .collect(),
         visco_ramp_end: (v.time_s[k11], v.uz_top_centre_m[k11] * 1e3),
         visco_end: (v.time_s[kend], v.uz_top_centre_m[kend] * 1e3),
@@ -351,18 +434,39 @@ pub fn block_png(curves: &BlockCurves, path: &Path) -> Result<BlockSummary, Figu
         .enumerate()
         .map(|(i, r)| (line_mark_handle(TAB10[i % 10]), r.label.clone()))
         .collect();
-    legend(&c, &entries, 1, 8.0 * FONT, (a.x0 + 12.0, a.y0 + 10.0), true)?;
+    legend(
+        &c,
+        &entries,
+        1,
+        8.0 * FONT,
+        (a.x0 + 12.0, a.y0 + 10.0),
+        true,
+    )?;
 
     b.grid(&c, 0.3)?;
     // the pressure on the right axis: map its range onto b's
     let b2 = Axes { yr: pr, ..b };
-    c.polyline(&b2.pxs(&pres), rgba(0x808080, 1.0), lw(1.5) * FONT, Dash::Dashed)?;
-    c.polyline(&b.pxs(&disp), opaque(rgb(TAB10[0])), lw(1.5) * FONT, Dash::Solid)?;
+    c.polyline(
+        &b2.pxs(&pres),
+        rgba(0x808080, 1.0),
+        lw(1.5) * FONT,
+        LineStyle::Dashed,
+    )?;
+    c.polyline(
+        &b.pxs(&disp),
+        opaque(rgb(TAB10[0])),
+        lw(1.5) * FONT,
+        LineStyle::Solid,
+    )?;
     b.frame(&c)?;
     b.right_axis(&c, pr, "pressure (kPa)")?;
     b.xlabel(&c, "time (s)")?;
     b.ylabel(&c, "downward displacement of top centre (mm)")?;
-    b.title(&c, &["Viscoelastic block: g\u{221e}=0.3, \u{3c4}=1, 11, 111 s"], 12.0)?;
+    b.title(
+        &c,
+        &["Viscoelastic block: g\u{221e}=0.3, \u{3c4}=1, 11, 111 s"],
+        12.0,
+    )?;
     c.finish()?;
     Ok(summary)
 }
@@ -398,21 +502,33 @@ fn two_panels(w: u32, h: u32, twin: bool) -> [Axes; 2] {
     let (w, h) = (w as f64, h as f64);
     let (left, gap, right, top, bottom) = (85.0, 105.0, if twin { 80.0 } else { 20.0 }, 40.0, 58.0);
     let pw = (w - left - gap - right) / 2.0;
-    let ax = |x0: f64| Axes { x0, y0: top, w: pw, h: h - top - bottom, xr: (0.0, 1.0), yr: (0.0, 1.0), font: FONT };
+    let ax = |x0: f64| Axes {
+        x0,
+        y0: top,
+        w: pw,
+        h: h - top - bottom,
+        xr: (0.0, 1.0),
+        yr: (0.0, 1.0),
+        font: FONT,
+    };
     [ax(left), ax(left + pw + gap)]
 }
 
 fn line_mark_handle(color: u32) -> Handle {
-    Handle::LineMark { color: opaque(rgb(color)), width: lw(1.5) * FONT, size: 5.5 }
+    Handle::LineMark {
+        color: opaque(rgb(color)),
+        width: lw(1.5) * FONT,
+        size: 4.5,
+    }
 }
 
 /// matplotlib's "o-" with ms = 3.
 fn line_with_markers(c: &Canvas, ax: &Axes, pts: &[P], color: u32) -> Result<(), FigureError> {
     let col = opaque(rgb(color));
     let p = ax.pxs(pts);
-    c.polyline(&p, col, lw(1.5) * FONT, Dash::Solid)?;
+    c.polyline(&p, col, lw(1.5) * FONT, LineStyle::Solid)?;
     for q in p {
-        c.marker(Marker::Circle, q, 5.5, col, col)?;
+        c.marker(Marker::Circle, q, 4.5, col, col)?;
     }
     Ok(())
 }

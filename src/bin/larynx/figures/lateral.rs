@@ -31,7 +31,8 @@ use serde::Deserialize;
 use serde_json::Value;
 
 use super::canvas::{
-    font_px, inside, legend, legend_row_h, legend_size, lw, opaque, rgb, rgba, viridis, Axes, Canvas, Dash, Handle, Marker, P, TICK_PT,
+    font_px, inside, legend, legend_row_h, legend_size, lw, opaque, rgb, rgba, viridis, Axes,
+    Canvas, Handle, LineStyle, Marker, P, TICK_PT,
 };
 use super::FigureError;
 
@@ -126,7 +127,9 @@ impl LateralFrame {
 
     fn check(&self) -> Result<(), FigureError> {
         let finite = |p: &Xz| p[0].is_finite() && p[1].is_finite();
-        let lists: [(&str, &Option<Vec<Xz>>, usize, Option<usize>); 8] = [
+        // (entry, value, minimum length, exact length)
+        type Entry<'a> = (&'a str, &'a Option<Vec<Xz>>, usize, Option<usize>);
+        let lists: [Entry; 8] = [
             ("tongue_undeformed", &self.tongue_undeformed, 3, None),
             ("tongue_deformed", &self.tongue_deformed, 3, None),
             ("larynx", &self.larynx, 3, None),
@@ -140,10 +143,19 @@ impl LateralFrame {
             if let Some(v) = v {
                 if let Some(n) = exact {
                     if v.len() != n {
-                        return Err(invalid(key, format!("must be exactly {n} [x, z] points, got {}", v.len())));
+                        return Err(invalid(
+                            key,
+                            format!("must be exactly {n} [x, z] points, got {}", v.len()),
+                        ));
                     }
                 } else if v.len() < min {
-                    return Err(invalid(key, format!("must be a list of at least {min} [x, z] pairs, got {}", v.len())));
+                    return Err(invalid(
+                        key,
+                        format!(
+                            "must be a list of at least {min} [x, z] pairs, got {}",
+                            v.len()
+                        ),
+                    ));
                 }
                 if !v.iter().all(finite) {
                     return Err(invalid(key, "has non-finite coordinates"));
@@ -178,13 +190,20 @@ impl LateralFrame {
                 Some(t) if t.len() != vm.len() => {
                     return Err(invalid(
                         "tongue_deformed_von_mises_pa",
-                        format!("has {} values, but `tongue_deformed` has {} points", vm.len(), t.len()),
+                        format!(
+                            "has {} values, but `tongue_deformed` has {} points",
+                            vm.len(),
+                            t.len()
+                        ),
                     ))
                 }
                 _ => {}
             }
             if !vm.iter().all(|v| v.is_finite()) {
-                return Err(invalid("tongue_deformed_von_mises_pa", "has non-finite values"));
+                return Err(invalid(
+                    "tongue_deformed_von_mises_pa",
+                    "has non-finite values",
+                ));
             }
         }
         if self.points().is_empty() {
@@ -248,7 +267,11 @@ impl LateralFrame {
         {
             v.extend_from_slice(l);
         }
-        v.extend([self.incisor, self.posterior_larynx, self.tangent_point].into_iter().flatten());
+        v.extend(
+            [self.incisor, self.posterior_larynx, self.tangent_point]
+                .into_iter()
+                .flatten(),
+        );
         if let Some((a, b)) = self.sight_line() {
             v.extend([a, b]);
         }
@@ -256,7 +279,9 @@ impl LateralFrame {
     }
 
     fn heading(&self) -> String {
-        self.time_s.map_or(String::new(), |t| format!("t = {} s", super::canvas::fmt_g(t)))
+        self.time_s.map_or(String::new(), |t| {
+            format!("t = {} s", super::canvas::fmt_g(t))
+        })
     }
 
     fn title(&self) -> &str {
@@ -287,7 +312,11 @@ impl LateralFrame {
     fn seen_cords(&self) -> Option<(Xz, Xz)> {
         let c = self.cords.as_ref()?;
         let len = (c[1][0] - c[0][0]).hypot(c[1][1] - c[0][1]);
-        let seen = if self.beyond() { len } else { self.view_m?.min(len) };
+        let seen = if self.beyond() {
+            len
+        } else {
+            self.view_m?.min(len)
+        };
         if seen > 0.0 && len > 0.0 {
             let u = [(c[1][0] - c[0][0]) / len, (c[1][1] - c[0][1]) / len];
             Some((c[0], [c[0][0] + seen * u[0], c[0][1] + seen * u[1]]))
@@ -313,7 +342,11 @@ pub fn lateral_sequence_png(docs: &[&Value], path: &Path) -> Result<(), FigureEr
 
 /// As [`lateral_sequence_png`]; `anterior_up`: mirror z if needed so that
 /// the patient's anterior (taken from the cords) is up.
-pub fn lateral_panels_png(docs: &[&Value], path: &Path, anterior_up: bool) -> Result<(), FigureError> {
+pub fn lateral_panels_png(
+    docs: &[&Value],
+    path: &Path,
+    anterior_up: bool,
+) -> Result<(), FigureError> {
     if docs.is_empty() {
         return Err(FigureError::Empty("frame"));
     }
@@ -342,7 +375,9 @@ pub fn lateral_cli<S: AsRef<str>>(args: &[S]) -> Result<PathBuf, FigureError> {
         reason: format!("{r} (usage: [--panels] [--anterior-up] FRAME.json... OUT.png)"),
     };
     let Some((out, inputs)) = files.split_last().filter(|(_, i)| !i.is_empty()) else {
-        return Err(usage("give at least one frame JSON file and the output image"));
+        return Err(usage(
+            "give at least one frame JSON file and the output image",
+        ));
     };
     if inputs.len() > 1 && !panels {
         return Err(usage("several frame files need --panels"));
@@ -364,7 +399,12 @@ pub fn lateral_cli<S: AsRef<str>>(args: &[S]) -> Result<PathBuf, FigureError> {
 
 /// Common limits (cm, z mirrored by `zsign`) of everything drawn, padded.
 fn bounds(frames: &[LateralFrame], zsign: f64) -> (f64, f64, f64, f64) {
-    let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
+    let (mut x0, mut x1, mut y0, mut y1) = (
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+    );
     for p in frames.iter().flat_map(|f| f.points()) {
         let (x, y) = (p[0] * CM, zsign * p[1] * CM);
         x0 = x0.min(x);
@@ -381,62 +421,135 @@ fn legend_entries(fr: &LateralFrame, stress: bool) -> Vec<(Handle, String)> {
     let mut add = |hd: Handle, l: &str| h.push((hd, l.to_string()));
     if fr.mandible.is_some() {
         add(
-            Handle::Patch { face: rgba(C_MANDIBLE, 0.4), edge: opaque(rgb(C_MANDIBLE)) },
+            Handle::Patch {
+                face: rgba(C_MANDIBLE, 0.4),
+                edge: opaque(rgb(C_MANDIBLE)),
+            },
             "mandible",
         );
     }
     if fr.larynx.is_some() {
-        add(Handle::Line { color: opaque(rgb(C_LARYNX)), width: lw(1.2), dash: Dash::Solid }, "larynx");
+        add(
+            Handle::Line {
+                color: opaque(rgb(C_LARYNX)),
+                width: lw(1.2),
+                dash: LineStyle::Solid,
+            },
+            "larynx",
+        );
     }
     if fr.tongue_deformed.is_some() {
         if stress && fr.tongue_deformed_von_mises_pa.is_some() {
             add(
-                Handle::Patch { face: opaque(viridis(0.6)), edge: opaque(BLACK) },
+                Handle::Patch {
+                    face: opaque(viridis(0.6)),
+                    edge: opaque(BLACK),
+                },
                 "tongue (deformed, von Mises)",
             );
         } else {
             add(
-                Handle::Patch { face: rgba(C_TONGUE, TONGUE_ALPHA), edge: opaque(rgb(C_TONGUE_EDGE)) },
+                Handle::Patch {
+                    face: rgba(C_TONGUE, TONGUE_ALPHA),
+                    edge: opaque(rgb(C_TONGUE_EDGE)),
+                },
                 "tongue (deformed)",
             );
         }
     }
     if fr.tongue_undeformed.is_some() {
         add(
-            Handle::Line { color: opaque(rgb(C_TONGUE_EDGE)), width: lw(1.1), dash: Dash::Dashed },
+            Handle::Line {
+                color: opaque(rgb(C_TONGUE_EDGE)),
+                width: lw(1.1),
+                dash: LineStyle::Dashed,
+            },
             "tongue (original)",
         );
     }
     if fr.blade_undeformed.is_some() {
-        add(Handle::Line { color: opaque(rgb(C_BLADE)), width: lw(1.0), dash: Dash::Dashed }, "blade (initial)");
+        add(
+            Handle::Line {
+                color: opaque(rgb(C_BLADE)),
+                width: lw(1.0),
+                dash: LineStyle::Dashed,
+            },
+            "blade (initial)",
+        );
     }
     if fr.blade.is_some() {
-        add(Handle::Line { color: opaque(rgb(C_BLADE)), width: lw(3.2), dash: Dash::Solid }, "blade");
+        add(
+            Handle::Line {
+                color: opaque(rgb(C_BLADE)),
+                width: lw(3.2),
+                dash: LineStyle::Solid,
+            },
+            "blade",
+        );
     }
     if fr.sight_line().is_some() {
-        add(Handle::Line { color: opaque(rgb(C_SIGHT)), width: lw(1.4), dash: Dash::DashDot }, "line of sight");
+        add(
+            Handle::Line {
+                color: opaque(rgb(C_SIGHT)),
+                width: lw(1.4),
+                dash: LineStyle::DashDot,
+            },
+            "line of sight",
+        );
         if fr.tangent_point.is_some() {
             add(
-                Handle::Mark { kind: Marker::Circle, size: 9.0, face: opaque(WHITE), edge: opaque(rgb(C_SIGHT)) },
+                Handle::Mark {
+                    kind: Marker::Circle,
+                    size: 9.0,
+                    face: opaque(WHITE),
+                    edge: opaque(rgb(C_SIGHT)),
+                },
                 "tangent point",
             );
         }
     }
     if fr.cords.is_some() {
-        add(Handle::Line { color: opaque(rgb(C_CORDS)), width: lw(4.0), dash: Dash::Solid }, "vocal cords");
+        add(
+            Handle::Line {
+                color: opaque(rgb(C_CORDS)),
+                width: lw(4.0),
+                dash: LineStyle::Solid,
+            },
+            "vocal cords",
+        );
         if fr.seen_cords().is_some() {
-            add(Handle::Line { color: opaque(rgb(C_SEEN)), width: lw(2.0), dash: Dash::Solid }, "cords seen");
+            add(
+                Handle::Line {
+                    color: opaque(rgb(C_SEEN)),
+                    width: lw(2.0),
+                    dash: LineStyle::Solid,
+                },
+                "cords seen",
+            );
         }
     }
     if fr.incisor.is_some() {
         add(
-            Handle::Mark { kind: Marker::TriangleDown, size: 14.0, face: opaque(BLACK), edge: opaque(BLACK) },
+            Handle::Mark {
+                kind: Marker::TriangleDown,
+                size: 14.0,
+                face: opaque(BLACK),
+                edge: opaque(BLACK),
+            },
             "upper incisor",
         );
     }
     if fr.posterior_larynx.is_some() {
         let c = opaque(rgb(C_LARYNX));
-        add(Handle::Mark { kind: Marker::Square, size: 11.0, face: c, edge: c }, "posterior larynx");
+        add(
+            Handle::Mark {
+                kind: Marker::Square,
+                size: 11.0,
+                face: c,
+                edge: c,
+            },
+            "posterior larynx",
+        );
     }
     h
 }
@@ -464,9 +577,13 @@ struct Plan<'a> {
 fn plan(frames: &[LateralFrame], anterior_up: bool) -> Result<Plan<'_>, FigureError> {
     let n = frames.len();
     let zsign = if anterior_up {
-        let signs: std::collections::BTreeSet<i32> = frames.iter().filter_map(|f| f.anterior_sign()).collect();
+        let signs: std::collections::BTreeSet<i32> =
+            frames.iter().filter_map(|f| f.anterior_sign()).collect();
         if signs.len() > 1 {
-            return Err(invalid("cords", "the frames disagree on the anterior direction"));
+            return Err(invalid(
+                "cords",
+                "the frames disagree on the anterior direction",
+            ));
         }
         if signs.contains(&-1) {
             -1.0
@@ -498,23 +615,37 @@ fn plan(frames: &[LateralFrame], anterior_up: bool) -> Result<Plan<'_>, FigureEr
     let ncol = if n == 1 { 4 } else { entries.len().min(6) };
 
     // one common title for several panels, else titles per panel
-    let titles: std::collections::BTreeSet<&str> =
-        frames.iter().map(|f| f.title()).filter(|t| !t.is_empty()).collect();
+    let titles: std::collections::BTreeSet<&str> = frames
+        .iter()
+        .map(|f| f.title())
+        .filter(|t| !t.is_empty())
+        .collect();
     let suptitle = (n > 1 && titles.len() == 1).then(|| *titles.iter().next().expect("one"));
     let panel_pt = if n > 1 && titles.len() > 1 { 9.0 } else { 11.0 };
     let panel_titles: Vec<Vec<String>> = frames
         .iter()
         .map(|f| {
             let with_title = n == 1 || titles.len() > 1;
-            [if with_title { f.title().to_string() } else { String::new() }, f.heading()]
-                .into_iter()
-                .filter(|s| !s.is_empty())
-                .collect()
+            [
+                if with_title {
+                    f.title().to_string()
+                } else {
+                    String::new()
+                },
+                f.heading(),
+            ]
+            .into_iter()
+            .filter(|s| !s.is_empty())
+            .collect()
         })
         .collect();
 
     let layout = {
-        let w = if n == 1 { 988.0 } else { (130.0 * (4.6 * n as f64 + 1.2)).round() };
+        let w = if n == 1 {
+            988.0
+        } else {
+            (130.0 * (4.6 * n as f64 + 1.2)).round()
+        };
         let left = 100.0;
         let gap = 75.0;
         let right = 30.0 + if stress_hi.is_some() { 130.0 } else { 0.0 };
@@ -535,19 +666,54 @@ fn plan(frames: &[LateralFrame], anterior_up: bool) -> Result<Plan<'_>, FigureEr
         let fs = font_px(TICK_PT);
         let axis_below = 6.0 + 3.0 + fs + 6.0 + fs + 18.0;
         let rows = entries.len().div_ceil(ncol.max(1)) as f64;
-        let legend_h = if entries.is_empty() { 0.0 } else { rows * legend_row_h(8.0) + 12.0 };
+        let legend_h = if entries.is_empty() {
+            0.0
+        } else {
+            rows * legend_row_h(8.0) + 12.0
+        };
         let h = top + ph + axis_below + legend_h;
         let panels = (0..n)
-            .map(|i| Axes { x0: left + i as f64 * (pw + gap), y0: top, w: pw, h: ph, xr, yr, font: 1.0 })
+            .map(|i| Axes {
+                x0: left + i as f64 * (pw + gap),
+                y0: top,
+                w: pw,
+                h: ph,
+                xr,
+                yr,
+                font: 1.0,
+            })
             .collect();
-        Layout { w: w as u32, h: h.round() as u32, panels, legend_top: top + ph + axis_below }
+        Layout {
+            w: w as u32,
+            h: h.round() as u32,
+            panels,
+            legend_top: top + ph + axis_below,
+        }
     };
-    Ok(Plan { zsign, stress_hi, entries, ncol, suptitle, panel_pt, panel_titles, layout })
+    Ok(Plan {
+        zsign,
+        stress_hi,
+        entries,
+        ncol,
+        suptitle,
+        panel_pt,
+        panel_titles,
+        layout,
+    })
 }
 
 fn draw(frames: &[LateralFrame], out: &Path, anterior_up: bool) -> Result<(), FigureError> {
     let n = frames.len();
-    let Plan { zsign, stress_hi, entries, ncol, suptitle, panel_pt, panel_titles, layout } = plan(frames, anterior_up)?;
+    let Plan {
+        zsign,
+        stress_hi,
+        entries,
+        ncol,
+        suptitle,
+        panel_pt,
+        panel_titles,
+        layout,
+    } = plan(frames, anterior_up)?;
     let c = Canvas::new(out, layout.w, layout.h)?;
     for (i, (ax, fr)) in layout.panels.iter().zip(frames).enumerate() {
         draw_frame(&c, ax, fr, zsign, stress_hi)?;
@@ -558,7 +724,11 @@ fn draw(frames: &[LateralFrame], out: &Path, anterior_up: bool) -> Result<(), Fi
                 Some(s) => format!(
                     "{} (cm)  \u{2191} {}",
                     if zsign > 0.0 { "z" } else { "\u{2212}z" },
-                    if s as f64 * zsign > 0.0 { "anterior" } else { "posterior" }
+                    if s as f64 * zsign > 0.0 {
+                        "anterior"
+                    } else {
+                        "posterior"
+                    }
                 ),
             };
             ax.ylabel(&c, &y)?;
@@ -569,7 +739,15 @@ fn draw(frames: &[LateralFrame], out: &Path, anterior_up: bool) -> Result<(), Fi
         ax.title(&c, &lines, panel_pt)?;
     }
     if let Some(t) = suptitle {
-        c.text(t, (0.5 * layout.w as f64, 14.0), font_px(12.0), opaque(BLACK), HPos::Center, VPos::Top, false)?;
+        c.text(
+            t,
+            (0.5 * layout.w as f64, 14.0),
+            font_px(12.0),
+            opaque(BLACK),
+            HPos::Center,
+            VPos::Top,
+            false,
+        )?;
     }
     if let Some(hi) = stress_hi {
         let last = layout.panels.last().expect("one panel");
@@ -577,7 +755,14 @@ fn draw(frames: &[LateralFrame], out: &Path, anterior_up: bool) -> Result<(), Fi
     }
     if !entries.is_empty() {
         let (w, _, _) = legend_size(&c, &entries, ncol, 8.0);
-        legend(&c, &entries, ncol, 8.0, (0.5 * (layout.w as f64 - w), layout.legend_top), false)?;
+        legend(
+            &c,
+            &entries,
+            ncol,
+            8.0,
+            (0.5 * (layout.w as f64 - w), layout.legend_top),
+            false,
+        )?;
     }
     c.finish()
 }
@@ -592,10 +777,28 @@ fn colorbar(c: &Canvas, last: &Axes, n: usize, hi: f64) -> Result<(), FigureErro
     for k in 0..bh.ceil() as i32 {
         let t = 1.0 - (k as f64 + 0.5) / bh;
         let col = opaque(viridis(t));
-        c.rect((x0, y0 + k as f64), (x0 + bw, y0 + k as f64 + 1.0), Some(col), None)?;
+        c.rect(
+            (x0, y0 + k as f64),
+            (x0 + bw, y0 + k as f64 + 1.0),
+            Some(col),
+            None,
+        )?;
     }
-    c.rect((x0, y0), (x0 + bw, y0 + bh), None, Some((opaque(BLACK), 1.0)))?;
-    let bar = Axes { x0, y0, w: bw, h: bh, xr: (0.0, 1.0), yr: (0.0, hi), font: 1.0 };
+    c.rect(
+        (x0, y0),
+        (x0 + bw, y0 + bh),
+        None,
+        Some((opaque(BLACK), 1.0)),
+    )?;
+    let bar = Axes {
+        x0,
+        y0,
+        w: bw,
+        h: bh,
+        xr: (0.0, 1.0),
+        yr: (0.0, hi),
+        font: 1.0,
+    };
     bar.right_axis(c, (0.0, hi), "von Mises stress (kPa)")?;
     Ok(())
 }
@@ -626,7 +829,12 @@ fn densify(poly: &[P], vals: &[f64], step: f64) -> (Vec<P>, Vec<f64>) {
 /// .vtu output).
 fn stress_fill(c: &Canvas, ax: &Axes, poly: &[P], kpa: &[f64], hi: f64) -> Result<(), FigureError> {
     let (bp, bv) = densify(poly, kpa, 2.0);
-    let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
+    let (mut x0, mut x1, mut y0, mut y1) = (
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+    );
     for p in poly {
         x0 = x0.min(p.0);
         x1 = x1.max(p.0);
@@ -634,8 +842,14 @@ fn stress_fill(c: &Canvas, ax: &Axes, poly: &[P], kpa: &[f64], hi: f64) -> Resul
         y1 = y1.max(p.1);
     }
     let clip = |a: f64, lo: f64, hi: f64| a.clamp(lo, hi) as i32;
-    let (xa, xb) = (clip(x0.floor(), ax.x0, ax.x0 + ax.w), clip(x1.ceil(), ax.x0, ax.x0 + ax.w));
-    let (ya, yb) = (clip(y0.floor(), ax.y0, ax.y0 + ax.h), clip(y1.ceil(), ax.y0, ax.y0 + ax.h));
+    let (xa, xb) = (
+        clip(x0.floor(), ax.x0, ax.x0 + ax.w),
+        clip(x1.ceil(), ax.x0, ax.x0 + ax.w),
+    );
+    let (ya, yb) = (
+        clip(y0.floor(), ax.y0, ax.y0 + ax.h),
+        clip(y1.ceil(), ax.y0, ax.y0 + ax.h),
+    );
     for y in ya..=yb {
         for x in xa..=xb {
             let q = (x as f64 + 0.5, y as f64 + 0.5);
@@ -655,7 +869,13 @@ fn stress_fill(c: &Canvas, ax: &Axes, poly: &[P], kpa: &[f64], hi: f64) -> Resul
     Ok(())
 }
 
-fn draw_frame(c: &Canvas, ax: &Axes, fr: &LateralFrame, zsign: f64, stress_hi: Option<f64>) -> Result<(), FigureError> {
+fn draw_frame(
+    c: &Canvas,
+    ax: &Axes,
+    fr: &LateralFrame,
+    zsign: f64,
+    stress_hi: Option<f64>,
+) -> Result<(), FigureError> {
     let xy = |p: &Xz| -> P { ax.px((p[0] * CM, zsign * p[1] * CM)) };
     let xys = |v: &[Xz]| -> Vec<P> { v.iter().map(xy).collect() };
 
@@ -664,12 +884,12 @@ fn draw_frame(c: &Canvas, ax: &Axes, fr: &LateralFrame, zsign: f64, stress_hi: O
     if let Some(m) = &fr.mandible {
         let p = xys(m);
         c.fill(&p, rgba(C_MANDIBLE, 0.25))?;
-        c.closed_outline(&p, opaque(rgb(C_MANDIBLE)), lw(1.2), Dash::Solid)?;
+        c.closed_outline(&p, opaque(rgb(C_MANDIBLE)), lw(1.2), LineStyle::Solid)?;
     }
     if let Some(l) = &fr.larynx {
         let p = xys(l);
         c.fill(&p, rgba(C_LARYNX, 0.12))?;
-        c.closed_outline(&p, opaque(rgb(C_LARYNX)), lw(1.2), Dash::Solid)?;
+        c.closed_outline(&p, opaque(rgb(C_LARYNX)), lw(1.2), LineStyle::Solid)?;
     }
     if let Some(t) = &fr.tongue_deformed {
         let p = xys(t);
@@ -681,23 +901,33 @@ fn draw_frame(c: &Canvas, ax: &Axes, fr: &LateralFrame, zsign: f64, stress_hi: O
                 let n = p.len();
                 for i in 0..n {
                     let v = 0.5 * (kpa[i] + kpa[(i + 1) % n]);
-                    c.polyline(&[p[i], p[(i + 1) % n]], opaque(viridis(v / hi)), lw(2.5), Dash::Solid)?;
+                    c.polyline(
+                        &[p[i], p[(i + 1) % n]],
+                        opaque(viridis(v / hi)),
+                        lw(2.5),
+                        LineStyle::Solid,
+                    )?;
                 }
-                c.closed_outline(&p, opaque(BLACK), 1.0, Dash::Solid)?;
+                c.closed_outline(&p, opaque(BLACK), 1.0, LineStyle::Solid)?;
             }
             _ => {
                 c.fill(&p, rgba(C_TONGUE, TONGUE_ALPHA))?;
-                c.closed_outline(&p, opaque(rgb(C_TONGUE_EDGE)), lw(1.2), Dash::Solid)?;
+                c.closed_outline(&p, opaque(rgb(C_TONGUE_EDGE)), lw(1.2), LineStyle::Solid)?;
             }
         }
     }
     if let Some(t) = &fr.tongue_undeformed {
-        c.closed_outline(&xys(t), opaque(rgb(C_TONGUE_EDGE)), lw(1.1), Dash::Dashed)?;
+        c.closed_outline(
+            &xys(t),
+            opaque(rgb(C_TONGUE_EDGE)),
+            lw(1.1),
+            LineStyle::Dashed,
+        )?;
     }
     let closed = fr.blade_closed.unwrap_or(false);
     for (b, width, dash) in [
-        (&fr.blade_undeformed, lw(1.0), Dash::Dashed),
-        (&fr.blade, lw(3.2), Dash::Solid),
+        (&fr.blade_undeformed, lw(1.0), LineStyle::Dashed),
+        (&fr.blade, lw(3.2), LineStyle::Solid),
     ] {
         if let Some(b) = b {
             let mut p = xys(b);
@@ -706,7 +936,7 @@ fn draw_frame(c: &Canvas, ax: &Axes, fr: &LateralFrame, zsign: f64, stress_hi: O
             }
             let col = opaque(rgb(C_BLADE));
             c.polyline(&p, col, width, dash)?;
-            if dash == Dash::Solid {
+            if dash == LineStyle::Solid {
                 // round joins and caps
                 for &q in &p {
                     c.disc(q, 0.5 * width, col)?;
@@ -715,9 +945,20 @@ fn draw_frame(c: &Canvas, ax: &Axes, fr: &LateralFrame, zsign: f64, stress_hi: O
         }
     }
     if let Some((a, b)) = fr.sight_line() {
-        c.polyline(&[xy(&a), xy(&b)], opaque(rgb(C_SIGHT)), lw(1.4), Dash::DashDot)?;
+        c.polyline(
+            &[xy(&a), xy(&b)],
+            opaque(rgb(C_SIGHT)),
+            lw(1.4),
+            LineStyle::DashDot,
+        )?;
         if let Some(t) = &fr.tangent_point {
-            c.marker(Marker::Circle, xy(t), 9.0, opaque(WHITE), opaque(rgb(C_SIGHT)))?;
+            c.marker(
+                Marker::Circle,
+                xy(t),
+                9.0,
+                opaque(WHITE),
+                opaque(rgb(C_SIGHT)),
+            )?;
         }
     }
     if let Some(cd) = &fr.cords {
@@ -737,14 +978,31 @@ fn draw_frame(c: &Canvas, ax: &Axes, fr: &LateralFrame, zsign: f64, stress_hi: O
     if let Some(lines) = fr.view_text() {
         let fs = font_px(9.0);
         let lh = 1.2 * fs;
-        let tw = lines.iter().map(|l| c.text_size(l, fs).0).fold(0.0, f64::max);
+        let tw = lines
+            .iter()
+            .map(|l| c.text_size(l, fs).0)
+            .fold(0.0, f64::max);
         let (bx, by) = (ax.x0 + 0.02 * ax.w, ax.y0 + 0.98 * ax.h);
         let pad = 0.35 * fs;
         let top = by - 2.0 * pad - lines.len() as f64 * lh;
-        c.round_rect((bx, top), (bx + tw + 2.0 * pad, by), pad, WHITE.mix(0.9), rgba(0x999999, 1.0))?;
+        c.round_rect(
+            (bx, top),
+            (bx + tw + 2.0 * pad, by),
+            pad,
+            WHITE.mix(0.9),
+            rgba(0x999999, 1.0),
+        )?;
         for (i, l) in lines.iter().enumerate() {
             let y = top + pad + (i as f64 + 0.5) * lh;
-            c.text(l, (bx + pad, y), fs, opaque(BLACK), HPos::Left, VPos::Center, false)?;
+            c.text(
+                l,
+                (bx + pad, y),
+                fs,
+                opaque(BLACK),
+                HPos::Left,
+                VPos::Center,
+                false,
+            )?;
         }
     }
     ax.frame(c)

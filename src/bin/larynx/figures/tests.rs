@@ -51,14 +51,21 @@ fn example() -> Value {
 }
 
 fn without_stress(mut v: Value) -> Value {
-    v.as_object_mut().unwrap().remove("tongue_deformed_von_mises_pa");
+    v.as_object_mut()
+        .unwrap()
+        .remove("tongue_deformed_von_mises_pa");
     v
 }
 
 /// Decodes the PNG (checking its signature first).
 fn decode(path: &Path) -> image::RgbImage {
     let bytes = std::fs::read(path).unwrap();
-    assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n", "{} is not a PNG", path.display());
+    assert_eq!(
+        &bytes[..8],
+        b"\x89PNG\r\n\x1a\n",
+        "{} is not a PNG",
+        path.display()
+    );
     image::load_from_memory_with_format(&bytes, image::ImageFormat::Png)
         .unwrap()
         .to_rgb8()
@@ -78,7 +85,11 @@ fn ink(img: &image::RgbImage) -> f64 {
 
 /// Fraction of the pixels inside `poly` (pixels) for which `pred` holds,
 /// and how many pixels are inside.
-fn inside_fraction(img: &image::RgbImage, poly: &[(f64, f64)], pred: impl Fn([u8; 3]) -> bool) -> (f64, usize) {
+fn inside_fraction(
+    img: &image::RgbImage,
+    poly: &[(f64, f64)],
+    pred: impl Fn([u8; 3]) -> bool,
+) -> (f64, usize) {
     let (mut n, mut yes) = (0, 0);
     for (x, y, p) in img.enumerate_pixels() {
         if inside(poly, (x as f64 + 0.5, y as f64 + 0.5)) {
@@ -111,9 +122,15 @@ fn lateral_example_without_stress_fills_the_tongue() {
     let fill = tongue_fill_on_white();
     let (frac, n) = inside_fraction(&img, &poly, |p| close(p, fill, 4));
     assert!(n > 5000, "the tongue covers {n} pixels");
-    assert!(frac > 0.6, "only {frac:.2} of the tongue has its fill colour");
+    assert!(
+        frac > 0.6,
+        "only {frac:.2} of the tongue has its fill colour"
+    );
     // outside the tongue, not its colour (but for the legend's patch)
-    assert!(count(&img, 0xd98b8b, 0) == 0, "the fill is blended over white");
+    assert!(
+        count(&img, 0xd98b8b, 0) == 0,
+        "the fill is blended over white"
+    );
     // the cords (red), blade (dark), line of sight (orange) are drawn
     assert!(count(&img, 0xc0392b, 2) > 100);
     assert!(count(&img, 0x303030, 2) > 500);
@@ -131,12 +148,17 @@ fn lateral_example_with_stress_fills_the_tongue_with_viridis() {
     let (poly, size) = tongue_pixels(&doc).unwrap();
     assert_eq!((img.width(), img.height()), size);
     assert!(ink(&img) > 0.05);
-    let map: Vec<(u8, u8, u8)> = (0..=256).map(|k| {
-        let c = viridis(k as f64 / 256.0);
-        (c.0, c.1, c.2)
-    }).collect();
+    let map: Vec<(u8, u8, u8)> = (0..=256)
+        .map(|k| {
+            let c = viridis(k as f64 / 256.0);
+            (c.0, c.1, c.2)
+        })
+        .collect();
     let (frac, _) = inside_fraction(&img, &poly, |p| map.iter().any(|&c| close(p, c, 3)));
-    assert!(frac > 0.6, "only {frac:.2} of the tongue has viridis colours");
+    assert!(
+        frac > 0.6,
+        "only {frac:.2} of the tongue has viridis colours"
+    );
     let (pink, _) = inside_fraction(&img, &poly, |p| close(p, tongue_fill_on_white(), 4));
     assert!(pink < 0.01, "the stress figure has the plain tongue fill");
 }
@@ -162,7 +184,11 @@ fn lateral_sequence_draws_three_panels() {
     keep(&out, "lateral_sequence_example.png");
     let img = decode(&out);
     assert_eq!(img.width(), 1950);
-    assert!(img.height() > 400 && img.height() < 900, "height {}", img.height());
+    assert!(
+        img.height() > 400 && img.height() < 900,
+        "height {}",
+        img.height()
+    );
     assert!(ink(&img) > 0.05);
     // the tongue's fill in each third of the figure
     let fill = tongue_fill_on_white();
@@ -174,7 +200,10 @@ fn lateral_sequence_draws_three_panels() {
             .count();
         assert!(n > 2000, "panel {k}: {n} tongue pixels");
     }
-    assert!(matches!(lateral_sequence_png(&[], &out), Err(FigureError::Empty(_))));
+    assert!(matches!(
+        lateral_sequence_png(&[], &out),
+        Err(FigureError::Empty(_))
+    ));
 }
 
 #[test]
@@ -187,18 +216,30 @@ fn lateral_document_errors_name_the_field() {
         Err(e) => format!("{e}"),
         Ok(()) => "ok".into(),
     };
-    assert_eq!(field(json!({"tongue_deformed_von_mises_pa": [1.0, 2.0, 3.0]})), "missing tongue_deformed");
+    assert_eq!(
+        field(json!({"tongue_deformed_von_mises_pa": [1.0, 2.0, 3.0]})),
+        "missing tongue_deformed"
+    );
     assert_eq!(field(json!({"cords": [[0.0, 0.0]]})), "invalid cords");
     assert_eq!(field(json!({"incisor": "upper"})), "invalid incisor");
-    assert_eq!(field(json!({"tongue_deformed": [[0.0, 0.0], [1.0, 0.0]]})), "invalid tongue_deformed");
-    assert_eq!(field(json!({"larynx": [[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]], "time_s": "late"})), "invalid time_s");
+    assert_eq!(
+        field(json!({"tongue_deformed": [[0.0, 0.0], [1.0, 0.0]]})),
+        "invalid tongue_deformed"
+    );
+    assert_eq!(
+        field(json!({"larynx": [[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]], "time_s": "late"})),
+        "invalid time_s"
+    );
     let mut doc = example();
     doc["tongue_deformed_von_mises_pa"] = json!([1.0, 2.0]);
     assert_eq!(field(doc), "invalid tongue_deformed_von_mises_pa");
     let e = lateral_png(&json!({"title": "empty"}), &out).unwrap_err();
     assert!(matches!(e, FigureError::NothingToDraw(_)));
     assert!(e.to_string().contains("tongue_deformed"), "{e}");
-    assert!(matches!(lateral_png(&json!([1, 2]), &out), Err(FigureError::NotAnObject)));
+    assert!(matches!(
+        lateral_png(&json!([1, 2]), &out),
+        Err(FigureError::NotAnObject)
+    ));
     let e = lateral_png(&without_stress(example()), &t.join("x.svg")).unwrap_err();
     assert!(matches!(e, FigureError::Output { .. }), "{e}");
     assert!(!out.exists());
@@ -245,7 +286,11 @@ fn timeseries(peak_cm: f64, peak_n: f64) -> String {
     let mut s = String::from("time_s,blade_force_n,view_m,view_beyond_cords,converged\n");
     for k in 0..=17 {
         let t = k as f64;
-        let f = if t <= 11.0 { peak_n * (t / 11.0).powi(2) } else { peak_n * (1.0 - (t - 11.0) / 6.0) };
+        let f = if t <= 11.0 {
+            peak_n * (t / 11.0).powi(2)
+        } else {
+            peak_n * (1.0 - (t - 11.0) / 6.0)
+        };
         let v = -0.02 + (peak_cm / 100.0 + 0.02) * f / peak_n;
         s.push_str(&format!("{t},{f},{v:.9e},false,true\n"));
     }
@@ -327,9 +372,16 @@ fn block_figure_from_csvs() {
 fn real_figures() {
     let data = PathBuf::from(std::env::var_os("LARYNX_FIGURES_DATA").unwrap());
     let keep = PathBuf::from(std::env::var_os("LARYNX_FIGURES_KEEP").unwrap());
-    let runs = ["easy_mr_35N_3e6", "difficult_mr_35N_3e6", "difficult_mr_52N_3e6"];
+    let runs = [
+        "easy_mr_35N_3e6",
+        "difficult_mr_35N_3e6",
+        "difficult_mr_52N_3e6",
+    ];
     let frame = |run: &str, k: usize| -> Value {
-        let p = data.join(run).join("frames").join(format!("frame_{k:04}.json"));
+        let p = data
+            .join(run)
+            .join("frames")
+            .join(format!("frame_{k:04}.json"));
         serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
     };
     for run in runs {
