@@ -147,6 +147,7 @@ pub(crate) struct Canvas<'a> {
     pub area: DrawingArea<BitMapBackend<'a>, Shift>,
     pub w: u32,
     pub h: u32,
+    path: &'a Path,
 }
 
 impl<'a> Canvas<'a> {
@@ -169,12 +170,15 @@ impl<'a> Canvas<'a> {
         }
         let area = BitMapBackend::new(path, (w, h)).into_drawing_area();
         area.fill(&WHITE).map_err(draw_err)?;
-        Ok(Canvas { area, w, h })
+        Ok(Canvas { area, w, h, path })
     }
 
     /// Encodes and writes the PNG.
     pub fn finish(self) -> Result<(), FigureError> {
-        self.area.present().map_err(draw_err)
+        self.area.present().map_err(|e| FigureError::Output {
+            path: self.path.to_path_buf(),
+            reason: e.to_string(),
+        })
     }
 
     pub fn polyline(

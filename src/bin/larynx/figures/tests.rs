@@ -277,6 +277,45 @@ fn lateral_partial_documents_still_draw() {
     assert!(out3.exists());
 }
 
+#[test]
+fn lateral_anterior_up_and_panels_command_line() {
+    let t = TempDir::new("anterior");
+    let doc = without_stress(example());
+    // the example's cords run towards -z: anterior up mirrors z
+    let out = t.join("up.png");
+    lateral_panels_png(&[&doc], &out, true).unwrap();
+    keep(&out, "lateral_anterior_up.png");
+    let img = decode(&out);
+    let (_, size) = tongue_pixels(&doc).unwrap();
+    assert_eq!((img.width(), img.height()), size);
+    assert!(ink(&img) > 0.05);
+    // only a point still draws
+    lateral_png(&json!({"incisor": [0.0, 0.0]}), &t.join("point.png")).unwrap();
+    // --panels through the command-line form
+    let mut paths = vec!["--panels".to_string()];
+    for k in 0..2 {
+        let p = t.join(&format!("f{k}.json"));
+        std::fs::write(&p, serde_json::to_string(&doc).unwrap()).unwrap();
+        paths.push(p.to_str().unwrap().to_string());
+    }
+    let png = t.join("panels.png");
+    paths.push(png.to_str().unwrap().to_string());
+    assert_eq!(lateral_cli(&paths).unwrap(), png);
+    assert_eq!(
+        decode(&png).width(),
+        (130.0f64 * (4.6 * 2.0 + 1.2)).round() as u32
+    );
+    // several frames without --panels, no output, unreadable frame
+    assert!(lateral_cli(&paths[1..]).is_err());
+    assert!(lateral_cli(&paths[1..2]).is_err());
+    let missing = [t.join("nope.json"), png.clone()];
+    let missing: Vec<&str> = missing.iter().map(|p| p.to_str().unwrap()).collect();
+    assert!(matches!(
+        lateral_cli(&missing),
+        Err(FigureError::Read { .. })
+    ));
+}
+
 fn write(path: &Path, text: &str) {
     std::fs::create_dir_all(path.parent().unwrap()).unwrap();
     std::fs::write(path, text).unwrap();
