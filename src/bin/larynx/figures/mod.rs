@@ -10,7 +10,20 @@
 //!   `scripts/plot_block.py`).
 //!
 //! [`lateral_cli`], [`views_cli`] and [`block_cli`] take the same arguments
-//! as the Python scripts' command lines did.
+//! as the Python scripts' command lines did (and print what they printed).
+//!
+//! In `larynx simulate` (`cli::figures`), with `frame_at` as there:
+//!
+//! ```ignore
+//! let peak = frame_at(crate::loading::PEAK_TIME);
+//! figures::lateral_png(&frames[peak].lateral, &out.join("lateral.png"))?;
+//! let seq = [frame_at(2.0), frame_at(7.0), peak].map(|k| &frames[k].lateral);
+//! figures::lateral_sequence_png(&seq, &out.join("lateral_sequence.png"))?;
+//! ```
+//!
+//! and for `scripts/run`: `figures::views_cli(Path::new("out"), &runs)`
+//! (writes `out/views.png`) and `figures::block_cli(Path::new("out/block"))`
+//! (writes `out/block/tongue_block.png`).
 
 mod canvas;
 mod curves;
