@@ -1,6 +1,7 @@
 //! The `larynx` command-line tool: the tools around the library — the
 //! command line ([`cli`]), the benchmarks ([`bench`]), the study runner
-//! ([`study`]) and the FMU packager ([`package`]). None of this code is in
+//! ([`study`]), the FMU packager ([`package`]) and the PNG figures
+//! ([`figures`]: plotters with an embedded font). None of this code is in
 //! the library that ships inside the FMU.
 
 // Index loops mirror the index notation of the equations.
@@ -10,6 +11,8 @@
 
 mod bench;
 mod cli;
+#[allow(dead_code, unused_imports)]
+mod figures;
 mod package;
 mod study;
 
