@@ -2,6 +2,7 @@
 //! `fmi2Status` ([`crate::fmi2`]); the `larynx` binary maps them once to exit
 //! codes.
 
+use crate::engine::element::KernelError;
 use std::path::PathBuf;
 
 /// Everything that can go wrong inside the library.
@@ -41,7 +42,7 @@ pub enum Error {
         /// How many times the increment was cut.
         cuts: usize,
         /// Why the last attempt failed.
-        reason: String,
+        reason: Divergence,
     },
     /// The sparse factorisation failed.
     #[error("linear solver: {0}")]
@@ -70,6 +71,31 @@ impl Error {
             allowed: allowed.into(),
         }
     }
+}
+
+/// Why a Newton increment diverged (the reason of [`Error::NoConvergence`]).
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+pub enum Divergence {
+    /// An element evaluation failed (an inverted element, a non-finite
+    /// stress or residual) outside the line search.
+    #[error("{0}")]
+    Kernel(#[from] KernelError),
+    /// The iteration limit was reached.
+    #[error("{iterations} iterations, residual {residual:.3e} (reference {reference:.3e})")]
+    IterationLimit {
+        /// The iteration limit (`SolverSettings::max_iterations`).
+        iterations: usize,
+        /// Free-residual norm at the last iterate.
+        residual: f64,
+        /// Reference force at the last iterate.
+        reference: f64,
+    },
+    /// Every step length of the line search inverted an element.
+    #[error("inverted element that line search could not avoid")]
+    InvertedInLineSearch,
+    /// The residual grew beyond 1e8 times its first value.
+    #[error("residual diverged")]
+    ResidualDiverged,
 }
 
 /// Result alias of the library.

@@ -96,17 +96,26 @@ impl ElementGeometry {
     }
 }
 
+/// Degrees of freedom of the hex8 element: 8 nodes × 3 displacements.
+pub const HEX8_DOFS: usize = 24;
+
+/// Entries of the hex8 element tangent ([`HEX8_DOFS`]², row-major).
+pub const HEX8_TANGENT_LEN: usize = HEX8_DOFS * HEX8_DOFS;
+
 /// Why an element evaluation failed (the solver treats it as divergence).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
 pub enum KernelError {
     /// det **F** ≤ 0 (or not finite) at a Gauss point.
+    #[error("inverted element: J = {j:e} at Gauss point {gauss_point}")]
     Inverted {
         /// Gauss point index.
         gauss_point: usize,
         /// The offending J.
         j: f64,
     },
-    /// The material returned a non-finite stress.
+    /// The material returned a non-finite stress (or the residual is not
+    /// finite).
+    #[error("non-finite stress or residual")]
     NonFinite,
 }
 
@@ -125,9 +134,9 @@ pub struct ElementOutput {
     /// Stored (incremental) energy of the element.
     pub energy: f64,
     /// Internal nodal forces, node-major (a·3 + i).
-    pub force: [f64; 24],
+    pub force: [f64; HEX8_DOFS],
     /// Tangent stiffness ∂f/∂u, row-major, 24×24 (filled only for [`Want::Tangent`]).
-    pub stiffness: [f64; 576],
+    pub stiffness: [f64; HEX8_TANGENT_LEN],
     /// Element volume ratio θ = v/V (mean of J).
     pub theta: f64,
 }
@@ -136,8 +145,8 @@ impl Default for ElementOutput {
     fn default() -> Self {
         Self {
             energy: 0.0,
-            force: [0.0; 24],
-            stiffness: [0.0; 576],
+            force: [0.0; HEX8_DOFS],
+            stiffness: [0.0; HEX8_TANGENT_LEN],
             theta: 1.0,
         }
     }
@@ -233,9 +242,9 @@ pub fn hex8_kernel(
     let vol = material.volumetric();
     let mixed = formulation == Formulation::MeanDilatation;
     out.energy = 0.0;
-    out.force = [0.0; 24];
+    out.force = [0.0; HEX8_DOFS];
     if want == Want::Tangent {
-        out.stiffness = [0.0; 576];
+        out.stiffness = [0.0; HEX8_TANGENT_LEN];
     }
 
     // Pass 1: deformation gradients and the element volume ratio θ.
@@ -247,7 +256,7 @@ pub fn hex8_kernel(
     }
 
     let ident = tensor::identity_voigt();
-    let mut gvec = [0.0; 24];
+    let mut gvec = [0.0; HEX8_DOFS];
     for g in 0..N_GAUSS {
         let f = &fs[g];
         let dv = geom.dv[g];
@@ -327,7 +336,7 @@ pub fn hex8_kernel(
                         }
                     }
                     for i in 0..3 {
-                        let row = (3 * a + i) * 24 + 3 * b;
+                        let row = (3 * a + i) * HEX8_DOFS + 3 * b;
                         for k in 0..3 {
                             out.stiffness[row + k] += kab[(i, k)];
                         }
@@ -338,19 +347,19 @@ pub fn hex8_kernel(
     }
     if want == Want::Tangent {
         // Only the node blocks a ≤ b were integrated; mirror the rest.
-        for i in 0..24 {
-            for j in 0..24 {
+        for i in 0..HEX8_DOFS {
+            for j in 0..HEX8_DOFS {
                 if i / 3 > j / 3 {
-                    out.stiffness[i * 24 + j] = out.stiffness[j * 24 + i];
+                    out.stiffness[i * HEX8_DOFS + j] = out.stiffness[j * HEX8_DOFS + i];
                 }
             }
         }
         if mixed {
             // Dilatational part (U''(θ)/V) g gᵀ of the condensed pressure.
             let c = k_bar / geom.volume;
-            for i in 0..24 {
-                for j in 0..24 {
-                    out.stiffness[i * 24 + j] += c * gvec[i] * gvec[j];
+            for i in 0..HEX8_DOFS {
+                for j in 0..HEX8_DOFS {
+                    out.stiffness[i * HEX8_DOFS + j] += c * gvec[i] * gvec[j];
                 }
             }
         }
@@ -381,7 +390,7 @@ fn hex8_residual(
     let vol = material.volumetric();
     let mixed = formulation == Formulation::MeanDilatation;
     out.energy = 0.0;
-    out.force = [0.0; 24];
+    out.force = [0.0; HEX8_DOFS];
     let (fs, jm1, theta_m1) = deformation(geom, u, small)?;
     out.theta = 1.0 + theta_m1;
     let (u_bar, p_bar, _) = vol.eval_jm1(theta_m1);

@@ -115,6 +115,20 @@ impl Dirichlet {
     }
 }
 
+/// A prescribed angle of a rigid body: angle `axis` of body `body` is
+/// `value · curve(t)`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BodyDirichlet {
+    /// Index of the rigid body.
+    pub body: usize,
+    /// Index of the body's rotation axis (its angle dof).
+    pub axis: usize,
+    /// Prescribed angle at curve value 1 (rad).
+    pub value: f64,
+    /// Time scaling.
+    pub curve: Curve,
+}
+
 /// A load on element faces.
 #[derive(Debug, Clone, PartialEq)]
 pub enum SurfaceLoadKind {
@@ -491,8 +505,8 @@ pub struct Problem {
     pub surface_loads: Vec<SurfaceLoad>,
     /// Rigid bodies (their angles follow the nodal dofs in the global vector).
     pub bodies: Vec<RigidBody>,
-    /// Prescribed body angles: (body, angle index, value, curve).
-    pub body_dirichlet: Vec<(usize, usize, f64, Curve)>,
+    /// Prescribed body angles.
+    pub body_dirichlet: Vec<BodyDirichlet>,
     /// Springs, body forces and any other interactions.
     pub interactions: Vec<Arc<dyn Interaction>>,
 }
@@ -571,8 +585,9 @@ impl Problem {
                 return Err(Error::Definition("nodal load on a missing node".into()));
             }
         }
-        for &(b, j, v, _) in &self.body_dirichlet {
-            if b >= self.bodies.len() || j >= self.bodies[b].n_dofs() || !v.is_finite() {
+        for d in &self.body_dirichlet {
+            let (b, j) = (d.body, d.axis);
+            if b >= self.bodies.len() || j >= self.bodies[b].n_dofs() || !d.value.is_finite() {
                 return Err(Error::Definition(
                     "prescribed angle of a missing body or axis".into(),
                 ));

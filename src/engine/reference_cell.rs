@@ -79,3 +79,39 @@ pub fn reference_jacobian(x: &[Vector3<f64>; 8], xi: [f64; 3]) -> Matrix3<f64> {
     }
     j
 }
+
+/// Reference coordinates (ξ, η) of the four corners of a face, in the order
+/// of the face's nodes ([`HEX_FACES`]): counter-clockwise seen from outside.
+pub const FACE_NODE_COORDS: [[f64; 2]; 4] = [[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]];
+
+/// Number of quadrature points of the 2×2 face rule.
+pub const N_FACE_GAUSS: usize = 4;
+
+/// The 2×2 Gauss points of a face (weights all 1), ordered like its nodes.
+pub const FACE_GAUSS_POINTS: [[f64; 2]; N_FACE_GAUSS] = [
+    [-GAUSS_2, -GAUSS_2],
+    [GAUSS_2, -GAUSS_2],
+    [GAUSS_2, GAUSS_2],
+    [-GAUSS_2, GAUSS_2],
+];
+
+/// Bilinear shape functions of a quad face and their derivatives at (ξ, η):
+///
+/// N_a(ξ, η) = ¼(1 + ξ_a ξ)(1 + η_a η),
+/// ∂N_a/∂ξ = ¼ ξ_a (1 + η_a η),  ∂N_a/∂η = ¼ η_a (1 + ξ_a ξ),
+///
+/// with (ξ_a, η_a) the corners of [`FACE_NODE_COORDS`]. Returns
+/// `(N, [[∂N_a/∂ξ, ∂N_a/∂η]; 4])`.
+pub fn face_shape(xi: f64, eta: f64) -> ([f64; 4], [[f64; 2]; 4]) {
+    let c = FACE_NODE_COORDS;
+    let mut n = [0.0; 4];
+    let mut d = [[0.0; 2]; 4];
+    for a in 0..4 {
+        n[a] = 0.25 * (1.0 + c[a][0] * xi) * (1.0 + c[a][1] * eta);
+        d[a] = [
+            0.25 * c[a][0] * (1.0 + c[a][1] * eta),
+            0.25 * c[a][1] * (1.0 + c[a][0] * xi),
+        ];
+    }
+    (n, d)
+}

@@ -1,10 +1,19 @@
-//! Newton-Raphson solution of the quasi-static equilibrium R(u, t) = 0 with
-//! load (time) stepping, line search and automatic increment cutting.
+//! The nonlinear solver: Newton-Raphson and BFGS (quasi-Newton) solution of
+//! the quasi-static equilibrium R(u, t) = 0 with load (time) stepping, line
+//! search, automatic increment cutting and transactions over its
+//! algorithmic memory. The residual and tangent come from the
+//! [`Assembler`] ([`crate::engine::assembly`]); the linear systems from
+//! [`crate::engine::linsolve`].
 //!
-//! * Assembly goes into a fixed compressed-column pattern through precomputed
-//!   element → slot maps; nothing is allocated inside the Newton loop.
-//! * The symbolic factorisation is computed once when the solver is built;
-//!   every iteration refactorises numerically ([`crate::engine::linsolve`]).
+//! * Newton: **K**(**u**_k) Δ**u** = −**R**(**u**_k), **u**_{k+1} = **u**_k + η Δ**u**.
+//!   The symbolic factorisation is computed once when the solver is built;
+//!   every tangent is refactorised numerically into preallocated storage.
+//! * Quasi-Newton (Matthies and Strang 1979): Δ**u** = −**H** **R** with
+//!   **H** the BFGS update of the last factorised tangent **K**₀⁻¹ by the
+//!   pairs **s**_j = η_j Δ**u**_j, **y**_j = **R**_{j+1} − **R**_j,
+//!   ρ_j = 1/(**y**_jᵀ**s**_j) (two-loop recursion); the tangent is re-formed
+//!   after `max_updates` pairs, when an iteration reduces ‖**R**‖ by less
+//!   than `reform_ratio`, or when the direction is not one of descent.
 //! * Convergence: the residual test
 //!   ‖R_free‖ ≤ `residual_tolerance` · F_ref, F_ref = max(‖f_int‖, ‖f_ext‖)
 //!   (all dofs, reactions included; not less than 1e-3 of the largest F_ref
@@ -13,25 +22,31 @@
 //!   residual on the last correction relative to the largest first-iteration
 //!   energy |Δu₀ · R₀| of the run (a step-independent scale). A residual
 //!   already within tolerance before any correction, or a thousand times
-//!   below it, needs no energy test.
+//!   below it, needs no energy test. The two run-wide scales are the
+//!   [`ConvergenceScales`].
 //! * Line search (Crisfield 1991, §9.3): if |s(η)| > ρ|s(0)| with
-//!   s(η) = Δu · R(u + ηΔu), η is updated by the secant rule (or halved
-//!   after an inverted element), at most `line_search_max` times.
-//! * Divergence (too many iterations, non-finite numbers, an inverted element
-//!   that line search cannot avoid, a singular tangent) restores the last
-//!   converged state and retries with half the increment, up to `max_cuts`
-//!   times.
+//!   s(η) = Δu · R(u + ηΔu), η is updated by the secant rule
+//!   η ← η s(0)/(s(0) − s(η)) clamped to [0.1η, 1] (or halved after an
+//!   inverted element), at most `line_search_max` times.
+//! * Divergence ([`Divergence`]: too many iterations, non-finite numbers, an
+//!   inverted element that line search cannot avoid, a diverging residual;
+//!   or a singular tangent) restores the last converged state and retries
+//!   with half the increment, up to `max_cuts` times.
+//! * Transactions: [`Solver::checkpoint`], [`Solver::commit`] and
+//!   [`Solver::rollback`] bracket a model step, so that a rolled-back step
+//!   leaves the kept factorisation as it was.
+//!
+//! After a warm-up the Newton loop allocates nothing per iteration (one
+//! allocation per increment: the [`IncrementReport::residuals`] vector);
+//! `tests/no_allocation.rs` states exactly what is proven.
 
-use crate::engine::element::{hex8_kernel, ElementGeometry, ElementOutput, KernelError, Want};
-use crate::engine::linsolve::{FactorCopy, Factorization, SparseSolver, Symmetry};
-use crate::engine::material::TimeStep;
-use crate::engine::problem::{Configuration, LocalContribution, Problem, SurfaceLoadKind};
-use crate::engine::reference_cell::HEX_NODE_COORDS;
-use crate::error::{Error, Result};
-use nalgebra::{Matrix3, Vector3};
+use crate::engine::assembly::{Assembler, Evaluation, Norms};
+use crate::engine::element::{ElementGeometry, KernelError, Want};
+use crate::engine::linsolve::{FactorCopy, Factorization, SparseSolver};
+use crate::engine::problem::Problem;
+use crate::error::{Divergence, Error, Result};
+use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
-
-const NONE: u32 = u32::MAX;
 
 /// Tolerances and limits of the nonlinear solver.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -208,10 +223,44 @@ pub struct SolverStats {
     pub cuts: usize,
 }
 
+/// The two run-wide scales of the convergence tests; part of a model's state,
+/// so that a restored model converges exactly as the original did.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ConvergenceScales {
+    /// Largest first-iteration energy |Δu₀ · R₀| seen (scale of the energy test).
+    pub energy: f64,
+    /// Largest reference force seen (floor of the residual test's reference).
+    pub force: f64,
+}
+
+impl Default for ConvergenceScales {
+    /// The scales of a new solver: nothing seen yet.
+    fn default() -> Self {
+        Self {
+            energy: f64::MIN_POSITIVE,
+            force: 0.0,
+        }
+    }
+}
+
+/// One BFGS pair of the current increment.
+#[derive(Debug, Clone)]
+struct BfgsPair {
+    /// **s** = η Δ**u**.
+    s: Vec<f64>,
+    /// **y** = **R**ₖ₊₁ − **R**ₖ.
+    y: Vec<f64>,
+    /// ρ = 1/(**y**ᵀ**s**).
+    rho: f64,
+}
+
+/// An open transaction over the algorithmic memory.
 #[derive(Debug, Clone, Copy)]
-struct Norms {
-    residual: f64,
-    reference: f64,
+struct Checkpoint {
+    /// The factorisation was a usable quasi-Newton base at the start.
+    factor_valid: bool,
+    /// The transaction has re-formed it and saved a copy in `backup`.
+    saved: bool,
 }
 
 /// The nonlinear solver and the state of one problem.
@@ -220,16 +269,8 @@ pub struct Solver {
     pub problem: Problem,
     /// Tolerances.
     pub settings: SolverSettings,
-    geometry: Vec<ElementGeometry>,
-    free: Vec<usize>,
+    assembler: Assembler,
     linear: SparseSolver,
-    values: Vec<f64>,
-    elem_slots: Vec<u32>,
-    inter_dofs: Vec<Vec<usize>>,
-    inter_slots: Vec<Vec<u32>>,
-    face_slots: Vec<Vec<[u32; 144]>>,
-    body_offsets: Vec<usize>,
-    hist_offsets: Vec<usize>,
     /// Current time (of the last converged state).
     pub time: f64,
     /// Global dof vector of the last converged state.
@@ -238,32 +279,19 @@ pub struct Solver {
     u_conv: Vec<f64>,
     hist_old: Vec<f64>,
     hist_new: Vec<f64>,
-    fint: Vec<f64>,
-    fext: Vec<f64>,
-    rhs: Vec<f64>,
     du: Vec<f64>,
-    local: Vec<f64>,
-    local_k: Vec<f64>,
-    theta: Vec<f64>,
-    eout: ElementOutput,
-    /// Largest first-iteration energy |Δu₀ · R₀| seen (scale of the energy test).
-    energy_scale: f64,
-    /// Largest reference force seen (floor of the residual test's reference).
-    force_scale: f64,
+    scales: ConvergenceScales,
     /// Cumulative counters.
     pub stats: SolverStats,
     /// The linear solver's factorisation is a usable quasi-Newton base.
     factor_valid: bool,
-    /// BFGS pairs (s, y, 1/yᵀs) of the current increment.
-    bfgs: Vec<(Vec<f64>, Vec<f64>, f64)>,
+    /// BFGS pairs of the current increment (the first `n_updates` are in use).
+    bfgs: Vec<BfgsPair>,
     n_updates: usize,
     rhs_old: Vec<f64>,
     alpha: Vec<f64>,
-    /// An open transaction: whether the factorisation was a usable base at
-    /// its start, and a copy of it once the transaction re-forms it.
-    checkpoint: Option<(bool, bool)>,
+    checkpoint: Option<Checkpoint>,
     backup: Option<FactorCopy>,
-    par_bufs: Vec<ParBuf>,
     /// Within one [`Solver::advance`]: a quasi-Newton increment failed, so
     /// the rest of the call uses full Newton.
     newton_fallback: bool,
@@ -272,299 +300,27 @@ pub struct Solver {
 impl std::fmt::Debug for Solver {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("Solver")
-            .field("equations", &self.free.len())
+            .field("equations", &self.assembler.n_equations())
             .field("time", &self.time)
             .field("linear", &self.linear)
             .finish()
     }
 }
 
-/// One thread's assembly buffers.
-struct ParBuf {
-    fint: Vec<f64>,
-    values: Vec<f64>,
-    eout: ElementOutput,
-}
-
-/// What the element loop reads (shared between assembly threads).
-#[derive(Clone)]
-struct ElementPass<'a> {
-    problem: &'a Problem,
-    geometry: &'a [ElementGeometry],
-    slots: &'a [u32],
-    hist_offsets: &'a [usize],
-    hist_old: &'a [f64],
-    u: &'a [f64],
-    step: TimeStep,
-    want: Want,
-}
-
-impl ElementPass<'_> {
-    /// Elements `range`; `hist_new` and `theta` hold the elements from
-    /// `first` on (the whole arrays for `first` = 0).
-    #[allow(clippy::too_many_arguments)]
-    fn elements(
-        &mut self,
-        range: std::ops::Range<usize>,
-        first: usize,
-        hist_new: &mut [f64],
-        theta: &mut [f64],
-        fint: &mut [f64],
-        values: &mut [f64],
-        eout: &mut ElementOutput,
-    ) -> std::result::Result<(), KernelError> {
-        let p = self.problem;
-        let u = self.u;
-        let base = self.hist_offsets[first];
-        for e in range {
-            let conn = &p.mesh.elements[e];
-            let mat = &*p.materials[p.element_material[e]];
-            let ue = conn.map(|n| [u[3 * n], u[3 * n + 1], u[3 * n + 2]]);
-            let (h0, h1) = (self.hist_offsets[e], self.hist_offsets[e + 1]);
-            hex8_kernel(
-                &self.geometry[e],
-                &ue,
-                mat,
-                p.formulation,
-                self.step,
-                &self.hist_old[h0..h1],
-                &mut hist_new[h0 - base..h1 - base],
-                self.want,
-                eout,
-            )?;
-            theta[e - first] = eout.theta;
-            for a in 0..8 {
-                for i in 0..3 {
-                    fint[3 * conn[a] + i] += eout.force[3 * a + i];
-                }
-            }
-            if self.want == Want::Tangent {
-                let slots = &self.slots[e * 576..(e + 1) * 576];
-                for (k, &s) in slots.iter().enumerate() {
-                    if s != NONE {
-                        values[s as usize] += eout.stiffness[k];
-                    }
-                }
-            }
-        }
-        Ok(())
-    }
-}
-
-/// Sparsity pattern builder: sorted unique rows per column.
-struct PatternBuilder {
-    cols: Vec<Vec<usize>>,
-}
-
-impl PatternBuilder {
-    fn add(&mut self, eqs: &[u32]) {
-        for &j in eqs.iter().filter(|&&j| j != NONE) {
-            let col = &mut self.cols[j as usize];
-            col.extend(eqs.iter().filter(|&&i| i != NONE).map(|&i| i as usize));
-        }
-    }
-    fn finish(mut self) -> (Vec<usize>, Vec<usize>) {
-        let mut cp = vec![0];
-        let mut ri = vec![];
-        for c in &mut self.cols {
-            c.sort_unstable();
-            c.dedup();
-            ri.extend_from_slice(c);
-            cp.push(ri.len());
-        }
-        (cp, ri)
-    }
-}
-
-fn slot(cp: &[usize], ri: &[usize], row: u32, col: u32) -> u32 {
-    if row == NONE || col == NONE {
-        return NONE;
-    }
-    let (s, e) = (cp[col as usize], cp[col as usize + 1]);
-    let k = ri[s..e]
-        .binary_search(&(row as usize))
-        .expect("entry in pattern");
-    (s + k) as u32
-}
-
-fn slots_for(cp: &[usize], ri: &[usize], eqs: &[u32]) -> Vec<u32> {
-    let m = eqs.len();
-    let mut v = vec![NONE; m * m];
-    for i in 0..m {
-        for j in 0..m {
-            v[i * m + j] = slot(cp, ri, eqs[i], eqs[j]);
-        }
-    }
-    v
-}
-
-/// Bilinear shape functions and derivatives of a quad face at (ξ, η).
-fn quad_shape(xi: f64, eta: f64) -> ([f64; 4], [[f64; 2]; 4]) {
-    let c = [[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]];
-    let mut n = [0.0; 4];
-    let mut d = [[0.0; 2]; 4];
-    for a in 0..4 {
-        n[a] = 0.25 * (1.0 + c[a][0] * xi) * (1.0 + c[a][1] * eta);
-        d[a] = [
-            0.25 * c[a][0] * (1.0 + c[a][1] * eta),
-            0.25 * c[a][1] * (1.0 + c[a][0] * xi),
-        ];
-    }
-    (n, d)
-}
-
-fn skew(a: &Vector3<f64>) -> Matrix3<f64> {
-    Matrix3::new(0.0, -a.z, a.y, a.z, 0.0, -a.x, -a.y, a.x, 0.0)
-}
-
 impl Solver {
     /// Validates the problem, numbers the equations, builds the sparsity
-    /// pattern, the slot maps and the symbolic factorisation.
+    /// pattern, the slot maps ([`Assembler::new`]) and the symbolic
+    /// factorisation.
     pub fn new(problem: Problem, settings: SolverSettings) -> Result<Self> {
         problem.validate()?;
-        let mesh = &problem.mesh;
+        let assembler = Assembler::new(&problem)?;
         let ndof = problem.n_dofs();
-        let geometry = mesh
-            .elements
-            .iter()
-            .enumerate()
-            .map(|(e, conn)| {
-                ElementGeometry::new(&conn.map(|i| mesh.nodes[i]))
-                    .ok_or_else(|| Error::Mesh(format!("element {e} is inverted or degenerate")))
-            })
-            .collect::<Result<Vec<_>>>()?;
-        // Equation numbering: prescribed dofs get none.
-        let mut prescribed = vec![false; ndof];
-        for d in &problem.dirichlet {
-            for &(n, c, _) in &d.dofs {
-                prescribed[3 * n + c] = true;
-            }
-        }
-        let body_offsets = problem.body_offsets();
-        for &(b, j, _, _) in &problem.body_dirichlet {
-            prescribed[body_offsets[b] + j] = true;
-        }
-        let mut eq = vec![NONE; ndof];
-        let mut free = vec![];
-        for (i, p) in prescribed.iter().enumerate() {
-            if !p {
-                eq[i] = free.len() as u32;
-                free.push(i);
-            }
-        }
-        let neq = free.len();
-        if neq == 0 {
-            return Err(Error::Definition(
-                "every degree of freedom is prescribed".into(),
-            ));
-        }
-        let u = vec![0.0; ndof];
-        // Pattern
-        let mut pb = PatternBuilder {
-            cols: vec![vec![]; neq],
-        };
-        let elem_eqs: Vec<[u32; 24]> = mesh
-            .elements
-            .iter()
-            .map(|conn| {
-                let mut v = [NONE; 24];
-                for a in 0..8 {
-                    for i in 0..3 {
-                        v[3 * a + i] = eq[3 * conn[a] + i];
-                    }
-                }
-                v
-            })
-            .collect();
-        for e in &elem_eqs {
-            pb.add(e);
-        }
-        let config = Configuration {
-            time: 0.0,
-            mesh,
-            bodies: &problem.bodies,
-            u: &u,
-            body_offsets: &body_offsets,
-        };
-        let inter_dofs: Vec<Vec<usize>> = problem
-            .interactions
-            .iter()
-            .map(|i| i.dofs(&config))
-            .collect();
-        let inter_eqs: Vec<Vec<u32>> = inter_dofs
-            .iter()
-            .map(|d| d.iter().map(|&g| eq[g]).collect())
-            .collect();
-        for e in &inter_eqs {
-            pb.add(e);
-        }
-        let face_eqs: Vec<Vec<[u32; 12]>> = problem
-            .surface_loads
-            .iter()
-            .map(|l| {
-                l.faces
-                    .iter()
-                    .map(|&f| {
-                        let nodes = mesh.face_nodes(f);
-                        let mut v = [NONE; 12];
-                        for a in 0..4 {
-                            for i in 0..3 {
-                                v[3 * a + i] = eq[3 * nodes[a] + i];
-                            }
-                        }
-                        v
-                    })
-                    .collect()
-            })
-            .collect();
-        for l in &face_eqs {
-            for f in l {
-                pb.add(f);
-            }
-        }
-        let (cp, ri) = pb.finish();
-        let elem_slots: Vec<u32> = elem_eqs
-            .iter()
-            .flat_map(|e| slots_for(&cp, &ri, e))
-            .collect();
-        let inter_slots = inter_eqs.iter().map(|e| slots_for(&cp, &ri, e)).collect();
-        let face_slots = face_eqs
-            .iter()
-            .map(|l| {
-                l.iter()
-                    .map(|f| {
-                        let v = slots_for(&cp, &ri, f);
-                        let mut a = [NONE; 144];
-                        a.copy_from_slice(&v);
-                        a
-                    })
-                    .collect()
-            })
-            .collect();
-        let symmetric = problem.interactions.iter().all(|i| i.symmetric_in(&config))
-            && problem
-                .surface_loads
-                .iter()
-                .all(|l| !matches!(l.kind, SurfaceLoadKind::Pressure { follower: true, .. }));
-        let nnz = ri.len();
-        let linear = SparseSolver::new(
-            neq,
-            cp,
-            ri,
-            if symmetric {
-                Symmetry::Symmetric
-            } else {
-                Symmetry::Unsymmetric
-            },
-        )?;
-        let mut hist_offsets = Vec::with_capacity(mesh.n_elements() + 1);
-        let mut off = 0;
-        for &m in &problem.element_material {
-            hist_offsets.push(off);
-            off += 8 * problem.materials[m].history_len();
-        }
-        hist_offsets.push(off);
-        let mut hist_old = vec![0.0; off];
+        let neq = assembler.n_equations();
+        let pattern = assembler.pattern().clone();
+        let linear =
+            SparseSolver::new(neq, pattern.col_ptr, pattern.row_idx, assembler.symmetry())?;
+        let hist_offsets = assembler.history_offsets();
+        let mut hist_old = vec![0.0; hist_offsets[hist_offsets.len() - 1]];
         for (e, &m) in problem.element_material.iter().enumerate() {
             let mat = &problem.materials[m];
             let hl = mat.history_len();
@@ -573,58 +329,49 @@ impl Solver {
                 mat.init_history(&mut hist_old[s..s + hl]);
             }
         }
-        let max_local = inter_dofs.iter().map(Vec::len).max().unwrap_or(0);
-        let n_el = mesh.n_elements();
+        let u = vec![0.0; ndof];
+        // the BFGS pairs, made here so that the Newton loop allocates nothing
+        // (more are made on first use if `max_updates` is raised later)
+        let bfgs = (0..settings.max_updates)
+            .map(|_| BfgsPair {
+                s: vec![0.0; neq],
+                y: vec![0.0; neq],
+                rho: 0.0,
+            })
+            .collect();
         Ok(Self {
             settings,
-            geometry,
-            free,
+            assembler,
             linear,
-            values: vec![0.0; nnz],
-            elem_slots,
-            inter_dofs,
-            inter_slots,
-            face_slots,
-            body_offsets,
-            hist_offsets,
             time: 0.0,
             u_trial: u.clone(),
             u_conv: u.clone(),
             u,
             hist_new: hist_old.clone(),
             hist_old,
-            fint: vec![0.0; ndof],
-            fext: vec![0.0; ndof],
-            rhs: vec![0.0; neq],
             du: vec![0.0; neq],
-            local: vec![0.0; max_local],
-            local_k: vec![0.0; max_local * max_local],
-            theta: vec![1.0; n_el],
-            eout: ElementOutput::default(),
             stats: SolverStats::default(),
             factor_valid: false,
-            bfgs: vec![],
+            bfgs,
             n_updates: 0,
             rhs_old: vec![0.0; neq],
-            alpha: vec![],
+            alpha: vec![0.0; settings.max_updates],
             checkpoint: None,
             backup: None,
-            par_bufs: vec![],
             newton_fallback: false,
-            energy_scale: f64::MIN_POSITIVE,
-            force_scale: 0.0,
+            scales: ConvergenceScales::default(),
             problem,
         })
     }
 
     /// Number of equations (free dofs).
     pub fn n_equations(&self) -> usize {
-        self.free.len()
+        self.assembler.n_equations()
     }
 
     /// Stored entries of the tangent pattern.
     pub fn nnz(&self) -> usize {
-        self.values.len()
+        self.assembler.nnz()
     }
 
     /// The sparse solver (counters, factor size).
@@ -632,9 +379,15 @@ impl Solver {
         &self.linear
     }
 
+    /// The assembler (equation numbering, pattern, the last assembly's
+    /// forces, residual and tangent).
+    pub fn assembler(&self) -> &Assembler {
+        &self.assembler
+    }
+
     /// Offsets of the body angles in [`Solver::u`].
     pub fn body_offsets(&self) -> &[usize] {
-        &self.body_offsets
+        self.assembler.body_offsets()
     }
 
     /// Displacement of a node in the converged state.
@@ -644,7 +397,7 @@ impl Solver {
 
     /// Element volume ratios θ = v/V at the last assembly.
     pub fn element_volume_ratios(&self) -> &[f64] {
-        &self.theta
+        self.assembler.element_volume_ratios()
     }
 
     /// Converged history variables (material state) of all Gauss points.
@@ -654,29 +407,29 @@ impl Solver {
 
     /// History of element `e` (8 Gauss points).
     pub fn element_history(&self, e: usize) -> &[f64] {
-        &self.hist_old[self.hist_offsets[e]..self.hist_offsets[e + 1]]
+        let off = self.assembler.history_offsets();
+        &self.hist_old[off[e]..off[e + 1]]
     }
 
     /// Element geometry (reference gradients, volumes).
     pub fn element_geometry(&self, e: usize) -> &ElementGeometry {
-        &self.geometry[e]
+        self.assembler.element_geometry(e)
     }
 
     /// Nodal internal forces of the last assembly (reactions at prescribed dofs).
     pub fn internal_forces(&self) -> &[f64] {
-        &self.fint
+        self.assembler.internal_forces()
     }
 
     /// The convergence scales (largest first-iteration energy, largest
     /// reference force seen); part of the state for an exact restore.
-    pub fn convergence_scales(&self) -> (f64, f64) {
-        (self.energy_scale, self.force_scale)
+    pub fn convergence_scales(&self) -> ConvergenceScales {
+        self.scales
     }
 
     /// Sets the convergence scales (see [`Solver::convergence_scales`]).
-    pub fn set_convergence_scales(&mut self, scales: (f64, f64)) {
-        self.energy_scale = scales.0;
-        self.force_scale = scales.1;
+    pub fn set_convergence_scales(&mut self, scales: ConvergenceScales) {
+        self.scales = scales;
     }
 
     /// Replaces the state (time, dofs, history), e.g. to roll back.
@@ -714,7 +467,10 @@ impl Solver {
     /// later [`Solver::rollback`] puts the kept factorisation back as it was
     /// here, copying it only if the transaction re-forms it.
     pub fn checkpoint(&mut self) {
-        self.checkpoint = Some((self.factor_valid, false));
+        self.checkpoint = Some(Checkpoint {
+            factor_valid: self.factor_valid,
+            saved: false,
+        });
     }
 
     /// Closes the transaction, keeping what it did.
@@ -725,11 +481,11 @@ impl Solver {
     /// Undoes the transaction's changes to the kept factorisation (the
     /// caller restores the physical state with [`Solver::set_state`]).
     pub fn rollback(&mut self) -> Result<()> {
-        if let Some((valid, saved)) = self.checkpoint.take() {
-            if saved {
+        if let Some(cp) = self.checkpoint.take() {
+            if cp.saved {
                 self.linear.set_factor(self.backup.as_ref())?;
             }
-            self.factor_valid = valid;
+            self.factor_valid = cp.factor_valid;
         }
         Ok(())
     }
@@ -737,32 +493,32 @@ impl Solver {
     /// Numeric factorisation of `values`, saving the kept one first when a
     /// transaction needs it back on rollback.
     fn refactorize(&mut self) -> Result<Factorization> {
-        if let Some((valid, saved)) = &mut self.checkpoint {
-            if *valid && !*saved {
+        if let Some(cp) = &mut self.checkpoint {
+            if cp.factor_valid && !cp.saved {
                 self.linear.copy_factor_into(&mut self.backup);
-                *saved = true;
+                cp.saved = true;
             }
         }
-        self.linear.factorize(&self.values)
+        self.linear.factorize(self.assembler.values())
     }
 
     /// BFGS direction −H **R** by the two-loop recursion over the stored
     /// pairs, with the factorised tangent as H₀ (`du` ← `rhs`).
     fn quasi_newton_direction(&mut self) -> Result<()> {
-        self.du.copy_from_slice(&self.rhs);
+        self.du.copy_from_slice(self.assembler.residual());
         let m = self.n_updates;
         if self.alpha.len() < m {
             self.alpha.resize(m, 0.0);
         }
         for i in (0..m).rev() {
-            let (sv, yv, rho) = &self.bfgs[i];
+            let BfgsPair { s: sv, y: yv, rho } = &self.bfgs[i];
             let a = rho * dot(sv, &self.du);
             self.alpha[i] = a;
             self.du.iter_mut().zip(yv).for_each(|(q, y)| *q -= a * y);
         }
         self.linear.solve(&mut self.du)?;
         for i in 0..m {
-            let (sv, yv, rho) = &self.bfgs[i];
+            let BfgsPair { s: sv, y: yv, rho } = &self.bfgs[i];
             let b = rho * dot(yv, &self.du);
             let c = self.alpha[i] - b;
             self.du.iter_mut().zip(sv).for_each(|(r, s)| *r += c * s);
@@ -780,14 +536,19 @@ impl Solver {
         }
         let n = self.du.len();
         if self.bfgs.len() <= k {
-            self.bfgs.push((vec![0.0; n], vec![0.0; n], 0.0));
+            self.bfgs.push(BfgsPair {
+                s: vec![0.0; n],
+                y: vec![0.0; n],
+                rho: 0.0,
+            });
         }
-        let (sv, yv, rho) = &mut self.bfgs[k];
+        let BfgsPair { s: sv, y: yv, rho } = &mut self.bfgs[k];
+        let rhs = self.assembler.residual();
         let mut ys = 0.0;
         let (mut yy, mut ss) = (0.0, 0.0);
         for i in 0..n {
             sv[i] = eta * self.du[i];
-            yv[i] = self.rhs[i] - self.rhs_old[i];
+            yv[i] = rhs[i] - self.rhs_old[i];
             ys += yv[i] * sv[i];
             yy += yv[i] * yv[i];
             ss += sv[i] * sv[i];
@@ -807,8 +568,9 @@ impl Solver {
                 u[3 * n + c] = v * s;
             }
         }
-        for &(b, j, v, ref curve) in &self.problem.body_dirichlet {
-            u[self.body_offsets[b] + j] = v * curve.eval(t);
+        let body_offsets = self.assembler.body_offsets();
+        for d in &self.problem.body_dirichlet {
+            u[body_offsets[d.body] + d.axis] = d.value * d.curve.eval(t);
         }
     }
 
@@ -816,273 +578,36 @@ impl Solver {
     fn assemble(&mut self, t: f64, dt: f64, want: Want) -> std::result::Result<Norms, KernelError> {
         if want == Want::Tangent {
             self.stats.assemblies += 1;
-            self.values.iter_mut().for_each(|v| *v = 0.0);
         } else {
             self.stats.residual_assemblies += 1;
         }
-        self.fint.iter_mut().for_each(|v| *v = 0.0);
-        self.fext.iter_mut().for_each(|v| *v = 0.0);
-        let step = TimeStep { dt };
-        let n_el = self.problem.mesh.n_elements();
-        // threads pay off only for enough work: a tangent of some hundred
-        // elements, a residual of some thousands (spawning costs tens of µs)
-        let work = n_el * if want == Want::Tangent { 8 } else { 1 };
-        let threads = if work >= 2000 {
-            self.settings.threads.clamp(1, n_el.max(1))
-        } else {
-            1
-        };
-        let ctx = ElementPass {
-            problem: &self.problem,
-            geometry: &self.geometry,
-            slots: &self.elem_slots,
-            hist_offsets: &self.hist_offsets,
-            hist_old: &self.hist_old,
-            u: &self.u_trial,
-            step,
+        self.assembler.assemble(
+            Evaluation {
+                problem: &self.problem,
+                u: &self.u_trial,
+                history_old: &self.hist_old,
+                history_new: &mut self.hist_new,
+                time: t,
+                dt,
+                threads: self.settings.threads,
+            },
             want,
-        };
-        if threads == 1 {
-            ctx.clone().elements(
-                0..n_el,
-                0,
-                &mut self.hist_new,
-                &mut self.theta,
-                &mut self.fint,
-                &mut self.values,
-                &mut self.eout,
-            )?;
-        } else {
-            // Contiguous element ranges, one per thread, each into its own
-            // force and tangent buffers, summed in a fixed order: the same
-            // result for the same number of threads.
-            let ndof = self.fint.len();
-            let nnz = self.values.len();
-            self.par_bufs.resize_with(threads - 1, || ParBuf {
-                fint: vec![0.0; ndof],
-                values: vec![0.0; nnz],
-                eout: ElementOutput::default(),
-            });
-            let bounds: Vec<usize> = (0..=threads).map(|k| k * n_el / threads).collect();
-            let (h_first, mut h_rest) = self.hist_new.split_at_mut(self.hist_offsets[bounds[1]]);
-            let (t_first, mut t_rest) = self.theta.split_at_mut(bounds[1]);
-            let results: Vec<std::result::Result<(), KernelError>> = std::thread::scope(|sc| {
-                let mut handles = vec![];
-                for (k, buf) in self.par_bufs.iter_mut().enumerate() {
-                    let (e0, e1) = (bounds[k + 1], bounds[k + 2]);
-                    let (h, hr) = std::mem::take(&mut h_rest)
-                        .split_at_mut(self.hist_offsets[e1] - self.hist_offsets[e0]);
-                    h_rest = hr;
-                    let (th, tr) = std::mem::take(&mut t_rest).split_at_mut(e1 - e0);
-                    t_rest = tr;
-                    let mut c = ctx.clone();
-                    handles.push(sc.spawn(move || {
-                        buf.fint.iter_mut().for_each(|v| *v = 0.0);
-                        if want == Want::Tangent {
-                            buf.values.iter_mut().for_each(|v| *v = 0.0);
-                        }
-                        c.elements(
-                            e0..e1,
-                            e0,
-                            h,
-                            th,
-                            &mut buf.fint,
-                            &mut buf.values,
-                            &mut buf.eout,
-                        )
-                    }));
-                }
-                let mut c = ctx.clone();
-                let first = c.elements(
-                    0..bounds[1],
-                    0,
-                    h_first,
-                    t_first,
-                    &mut self.fint,
-                    &mut self.values,
-                    &mut self.eout,
-                );
-                let mut r = vec![first];
-                r.extend(
-                    handles
-                        .into_iter()
-                        .map(|h| h.join().expect("assembly thread")),
-                );
-                r
-            });
-            for r in results {
-                r?;
-            }
-            for buf in &self.par_bufs {
-                self.fint
-                    .iter_mut()
-                    .zip(&buf.fint)
-                    .for_each(|(a, b)| *a += b);
-                if want == Want::Tangent {
-                    self.values
-                        .iter_mut()
-                        .zip(&buf.values)
-                        .for_each(|(a, b)| *a += b);
-                }
-            }
-        }
-        let p = &self.problem;
-        let u = &self.u_trial;
-        // Nodal loads
-        for l in &p.nodal_loads {
-            let f = l.force * l.curve.eval(t);
-            for &n in &l.nodes {
-                for i in 0..3 {
-                    self.fext[3 * n + i] += f[i];
-                }
-            }
-        }
-        // Surface loads (2×2 Gauss on each quad face)
-        let gp = crate::engine::reference_cell::GAUSS_2;
-        for (li, l) in p.surface_loads.iter().enumerate() {
-            let s = l.curve.eval(t);
-            for (fi, &face) in l.faces.iter().enumerate() {
-                let nodes = p.mesh.face_nodes(face);
-                let xr = nodes.map(|n| p.mesh.nodes[n]);
-                let xc = nodes
-                    .map(|n| p.mesh.nodes[n] + Vector3::new(u[3 * n], u[3 * n + 1], u[3 * n + 2]));
-                let mut fl = [0.0; 12];
-                let mut kl = [0.0; 144];
-                for &(xi, eta) in &[(-gp, -gp), (gp, -gp), (gp, gp), (-gp, gp)] {
-                    let (n, d) = quad_shape(xi, eta);
-                    match l.kind {
-                        SurfaceLoadKind::Pressure {
-                            magnitude,
-                            follower,
-                        } => {
-                            let x = if follower { &xc } else { &xr };
-                            let mut g1 = Vector3::zeros();
-                            let mut g2 = Vector3::zeros();
-                            for a in 0..4 {
-                                g1 += x[a] * d[a][0];
-                                g2 += x[a] * d[a][1];
-                            }
-                            let pr = magnitude * s;
-                            let normal = g1.cross(&g2);
-                            for a in 0..4 {
-                                for i in 0..3 {
-                                    fl[3 * a + i] -= pr * n[a] * normal[i];
-                                }
-                            }
-                            if follower && want == Want::Tangent {
-                                let (s1, s2) = (skew(&g1), skew(&g2));
-                                for a in 0..4 {
-                                    for b in 0..4 {
-                                        // ∂f_a/∂x_b = −p N_a ([g1]× N_b,η − [g2]× N_b,ξ)
-                                        let m = (s1 * d[b][1] - s2 * d[b][0]) * (-pr * n[a]);
-                                        for i in 0..3 {
-                                            for k in 0..3 {
-                                                kl[(3 * a + i) * 12 + 3 * b + k] += m[(i, k)];
-                                            }
-                                        }
-                                    }
-                                }
-                            }
-                        }
-                        SurfaceLoadKind::Traction(tv) => {
-                            let mut g1 = Vector3::zeros();
-                            let mut g2 = Vector3::zeros();
-                            for a in 0..4 {
-                                g1 += xr[a] * d[a][0];
-                                g2 += xr[a] * d[a][1];
-                            }
-                            let da = g1.cross(&g2).norm();
-                            for a in 0..4 {
-                                for i in 0..3 {
-                                    fl[3 * a + i] += tv[i] * s * n[a] * da;
-                                }
-                            }
-                        }
-                    }
-                }
-                for a in 0..4 {
-                    for i in 0..3 {
-                        self.fext[3 * nodes[a] + i] += fl[3 * a + i];
-                    }
-                }
-                if want == Want::Tangent {
-                    if let SurfaceLoadKind::Pressure { follower: true, .. } = l.kind {
-                        for (k, &sl) in self.face_slots[li][fi].iter().enumerate() {
-                            if sl != NONE {
-                                // K = ∂f_int/∂u − ∂f_ext/∂u
-                                self.values[sl as usize] -= kl[k];
-                            }
-                        }
-                    }
-                }
-            }
-        }
-        // Interactions
-        let config = Configuration {
-            time: t,
-            mesh: &p.mesh,
-            bodies: &p.bodies,
-            u,
-            body_offsets: &self.body_offsets,
-        };
-        let mut energy = 0.0;
-        for (ii, inter) in p.interactions.iter().enumerate() {
-            let dofs = &self.inter_dofs[ii];
-            let m = dofs.len();
-            let fl = &mut self.local[..m];
-            fl.iter_mut().for_each(|v| *v = 0.0);
-            let kl = &mut self.local_k[..m * m];
-            kl.iter_mut().for_each(|v| *v = 0.0);
-            inter.evaluate(
-                &config,
-                LocalContribution {
-                    energy: &mut energy,
-                    force: fl,
-                    tangent: if want == Want::Tangent {
-                        Some(kl)
-                    } else {
-                        None
-                    },
-                },
-            );
-            for (k, &g) in dofs.iter().enumerate() {
-                self.fint[g] += self.local[k];
-            }
-            if want == Want::Tangent {
-                for (k, &sl) in self.inter_slots[ii].iter().enumerate() {
-                    if sl != NONE {
-                        self.values[sl as usize] += self.local_k[k];
-                    }
-                }
-            }
-        }
-        let mut r2 = 0.0;
-        for (k, &g) in self.free.iter().enumerate() {
-            let r = self.fint[g] - self.fext[g];
-            self.rhs[k] = r;
-            r2 += r * r;
-        }
-        let nf = self.fint.iter().map(|v| v * v).sum::<f64>().sqrt();
-        let ne = self.fext.iter().map(|v| v * v).sum::<f64>().sqrt();
-        let residual = r2.sqrt();
-        if !residual.is_finite() {
-            return Err(KernelError::NonFinite);
-        }
-        Ok(Norms {
-            residual,
-            reference: nf.max(ne),
-        })
+        )
     }
 
     fn set_trial(&mut self, eta: f64) {
         // u_trial = u_base + η Δu on free dofs; u_base is kept in `u_trial` minus last step
-        for (k, &g) in self.free.iter().enumerate() {
+        for (k, &g) in self.assembler.free().iter().enumerate() {
             self.u_trial[g] = self.u[g] + eta * self.du[k];
         }
     }
 
     fn dot_du_r(&self) -> f64 {
-        self.du.iter().zip(&self.rhs).map(|(a, b)| a * b).sum()
+        self.du
+            .iter()
+            .zip(self.assembler.residual())
+            .map(|(a, b)| a * b)
+            .sum()
     }
 
     /// One increment from the current time to `t_new` (no cutting). On
@@ -1114,7 +639,7 @@ impl Solver {
     }
 
     fn newton(&mut self, t: f64, dt: f64) -> Result<IncrementReport> {
-        let fail = |reason: String| Error::NoConvergence {
+        let fail = |reason: Divergence| Error::NoConvergence {
             time: t,
             cuts: 0,
             reason,
@@ -1134,26 +659,28 @@ impl Solver {
         };
         let mut norms = self
             .assemble(t, dt, first)
-            .map_err(|e| fail(format!("{e:?}")))?;
+            .map_err(|e| fail(Divergence::Kernel(e)))?;
         // whether `values` holds the tangent at the current iterate
         let mut have_tangent = first == Want::Tangent;
         // line-search evaluations: full Newton needs the tangent at the
         // accepted point for its next iteration, quasi-Newton only residuals
         let ls_want = if qn { Want::Residual } else { Want::Tangent };
-        let mut residuals = vec![norms.residual];
+        // capacity for every iteration: the only allocation of an increment
+        let mut residuals = Vec::with_capacity(s.max_iterations + 1);
+        residuals.push(norms.residual);
         let mut last_energy = f64::INFINITY;
         for k in 0..=s.max_iterations {
             // Reference force: this configuration's, but not less than 1e-3 of
             // the largest seen in the run, so that an unloaded state after a
             // loaded one is not held to a tolerance below round-off.
-            self.force_scale = self.force_scale.max(norms.reference);
-            let tol = s.residual_tolerance * norms.reference.max(1e-3 * self.force_scale);
+            self.scales.force = self.scales.force.max(norms.reference);
+            let tol = s.residual_tolerance * norms.reference.max(1e-3 * self.scales.force);
             // Converged when the residual test holds and either no correction
             // was needed (k = 0), or the energy of the last correction is
             // small against the largest first-iteration energy seen so far
             // (a step-independent scale, so steps that start near
             // equilibrium can converge), or the residual is at round-off.
-            let energy_ok = last_energy <= s.energy_tolerance * self.energy_scale;
+            let energy_ok = last_energy <= s.energy_tolerance * self.scales.energy;
             if norms.residual <= s.absolute_tolerance
                 || (norms.residual <= tol && (k == 0 || energy_ok || norms.residual <= 1e-3 * tol))
             {
@@ -1178,7 +705,7 @@ impl Solver {
                 if reform {
                     if !have_tangent {
                         self.assemble(t, dt, Want::Tangent)
-                            .map_err(|e| fail(format!("{e:?}")))?;
+                            .map_err(|e| fail(Divergence::Kernel(e)))?;
                         have_tangent = true;
                     }
                     self.factor_valid = false;
@@ -1195,13 +722,13 @@ impl Solver {
                 reform = true;
             }
             if k == 0 {
-                self.energy_scale = self.energy_scale.max(s0.abs());
+                self.scales.energy = self.scales.energy.max(s0.abs());
             }
             // Trial η = 1 (or less, to keep body rotations within the trust
             // region), then line search on s(η) = Δu · R(u + ηΔu).
             let mut eta: f64 = 1.0;
             let n_nodes_dofs = 3 * self.problem.mesh.n_nodes();
-            for (k, &g) in self.free.iter().enumerate() {
+            for (k, &g) in self.assembler.free().iter().enumerate() {
                 if g >= n_nodes_dofs {
                     let d = self.du[k].abs();
                     if d > s.max_rotation_increment {
@@ -1210,7 +737,7 @@ impl Solver {
                 }
             }
             if qn {
-                self.rhs_old.copy_from_slice(&self.rhs);
+                self.rhs_old.copy_from_slice(self.assembler.residual());
             }
             let mut best: Option<(Norms, f64, f64)> = None;
             let mut last_ok = false;
@@ -1241,16 +768,14 @@ impl Solver {
                 }
             }
             let Some((mut n, mut s_eta, best_eta)) = best else {
-                return Err(fail(
-                    "inverted element that line search could not avoid".into(),
-                ));
+                return Err(fail(Divergence::InvertedInLineSearch));
             };
             if !last_ok {
                 // re-evaluate at the last admissible step length
                 self.set_trial(best_eta);
                 n = self
                     .assemble(t, dt, ls_want)
-                    .map_err(|e| fail(format!("{e:?}")))?;
+                    .map_err(|e| fail(Divergence::Kernel(e)))?;
                 s_eta = self.dot_du_r();
             }
             have_tangent = ls_want == Want::Tangent;
@@ -1261,7 +786,7 @@ impl Solver {
             self.u.copy_from_slice(&self.u_trial);
             residuals.push(norms.residual);
             if norms.residual > 1e8 * residuals[0].max(norms.reference) {
-                return Err(fail("residual diverged".into()));
+                return Err(fail(Divergence::ResidualDiverged));
             }
             if qn {
                 // keep the pair for the next direction; re-form the tangent
@@ -1272,10 +797,11 @@ impl Solver {
                 }
             }
         }
-        Err(fail(format!(
-            "{} iterations, residual {:.3e} (reference {:.3e})",
-            s.max_iterations, norms.residual, norms.reference
-        )))
+        Err(fail(Divergence::IterationLimit {
+            iterations: s.max_iterations,
+            residual: norms.residual,
+            reference: norms.reference,
+        }))
     }
 
     /// Advances to `t_target` in one increment, halving it on divergence (and
@@ -1373,47 +899,36 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
 
-/// Isoparametric coordinates of element corners (re-exported for locating points).
-pub const CORNERS: [[f64; 3]; 8] = HEX_NODE_COORDS;
-
-/// Wall-clock split of one Newton iteration.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct IterationTiming {
-    /// Element and load assembly into the fixed pattern (s).
-    pub assembly: f64,
-    /// Numeric factorisation (s).
-    pub factorization: f64,
-    /// Forward/back substitution (s).
-    pub solve: f64,
-}
-
 impl Solver {
-    /// Performs (and times) the work of one Newton iteration at the current
-    /// state — tangent assembly, numeric factorisation, solve — without
-    /// changing the state. Used by the benchmarks.
-    pub fn time_iteration(&mut self) -> Result<IterationTiming> {
-        use std::time::Instant;
+    /// Assembles the residual and the tangent at the converged state (time
+    /// [`Solver::time`], Δt = 0) into the assembler's buffers
+    /// ([`Assembler::residual`], [`Assembler::values`]). The converged state
+    /// is not changed. With [`Solver::factorize_tangent`] and
+    /// [`Solver::solve_tangent`] this is the work of one Newton iteration
+    /// (the benchmarks time the three apart).
+    pub fn assemble_tangent(&mut self) -> Result<Norms> {
         let t = self.time;
         self.u_trial.copy_from_slice(&self.u);
-        let t0 = Instant::now();
         self.assemble(t, 0.0, Want::Tangent)
             .map_err(|e| Error::NoConvergence {
                 time: t,
                 cuts: 0,
-                reason: format!("{e:?}"),
-            })?;
-        let t1 = Instant::now();
+                reason: Divergence::Kernel(e),
+            })
+    }
+
+    /// Numeric factorisation of the last assembled tangent. It replaces the
+    /// quasi-Newton solver's kept factorisation, so the next increment
+    /// re-forms its tangent.
+    pub fn factorize_tangent(&mut self) -> Result<Factorization> {
         self.factor_valid = false;
-        self.refactorize()?;
-        let t2 = Instant::now();
-        self.du.copy_from_slice(&self.rhs);
-        self.linear.solve(&mut self.du)?;
-        let t3 = Instant::now();
-        Ok(IterationTiming {
-            assembly: (t1 - t0).as_secs_f64(),
-            factorization: (t2 - t1).as_secs_f64(),
-            solve: (t3 - t2).as_secs_f64(),
-        })
+        self.refactorize()
+    }
+
+    /// Solves **K** **x** = **b** in place (`x` holds **b** on the free
+    /// dofs, [`Solver::n_equations`] long) with the current factorisation.
+    pub fn solve_tangent(&mut self, x: &mut [f64]) -> Result<()> {
+        self.linear.solve(x)
     }
 }
 
@@ -1447,7 +962,7 @@ impl Solver {
             .map_err(|e| Error::NoConvergence {
                 time: t,
                 cuts: 0,
-                reason: format!("{e:?}"),
+                reason: Divergence::Kernel(e),
             })?;
         // the quasi-Newton solver's kept factorisation is put back afterwards,
         // so that asking for derivatives does not change later results
@@ -1458,7 +973,7 @@ impl Solver {
         };
         self.factor_valid = false;
         self.refactorize()?;
-        for (k, &g) in self.free.iter().enumerate() {
+        for (k, &g) in self.assembler.free().iter().enumerate() {
             self.du[k] = delta_f[g];
         }
         let solved = self.linear.solve(&mut self.du);
@@ -1470,7 +985,7 @@ impl Solver {
         }
         solved?;
         let mut out = vec![0.0; self.u.len()];
-        for (k, &g) in self.free.iter().enumerate() {
+        for (k, &g) in self.assembler.free().iter().enumerate() {
             out[g] = self.du[k];
         }
         Ok(out)

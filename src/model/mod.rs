@@ -102,7 +102,7 @@ pub struct Snapshot {
 pub(crate) struct State {
     pub(crate) time: f64,
     /// Convergence scales of the solver (for an exact restore).
-    pub(crate) scales: (f64, f64),
+    pub(crate) scales: crate::engine::solver::ConvergenceScales,
     /// Start of the last step (its Δt enters the viscoelastic tangent).
     pub(crate) step_start: f64,
     pub(crate) force: f64,

@@ -18,7 +18,7 @@
 //! noisy); never used as pass/fail tests.
 
 use laryngoscopy::engine::block::{Block, BlockSpec};
-use laryngoscopy::engine::solver::IterationTiming;
+use laryngoscopy::engine::solver::Solver;
 use laryngoscopy::error::{Error, Result};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -869,6 +869,36 @@ impl IterationRow {
     }
 }
 
+/// Wall-clock split of one Newton iteration.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct IterationTiming {
+    /// Element and load assembly into the fixed pattern (s).
+    pub assembly: f64,
+    /// Numeric factorisation (s).
+    pub factorization: f64,
+    /// Forward/back substitution (s).
+    pub solve: f64,
+}
+
+/// Performs (and times) the work of one Newton iteration at the converged
+/// state — tangent assembly, numeric factorisation, solve (into `x`, one
+/// entry per equation) — without changing the state.
+fn time_iteration(solver: &mut Solver, x: &mut [f64]) -> Result<IterationTiming> {
+    let t0 = Instant::now();
+    solver.assemble_tangent()?;
+    let t1 = Instant::now();
+    solver.factorize_tangent()?;
+    let t2 = Instant::now();
+    x.copy_from_slice(solver.assembler().residual());
+    solver.solve_tangent(x)?;
+    let t3 = Instant::now();
+    Ok(IterationTiming {
+        assembly: (t1 - t0).as_secs_f64(),
+        factorization: (t2 - t1).as_secs_f64(),
+        solve: (t3 - t2).as_secs_f64(),
+    })
+}
+
 fn half_loaded_block(refinement: usize) -> Result<Block> {
     let spec = BlockSpec {
         refinement,
@@ -884,9 +914,11 @@ fn half_loaded_block(refinement: usize) -> Result<Block> {
 /// so that the Cholesky path is timed) at the given refinement.
 pub fn newton_iteration(refinement: usize, repeats: usize) -> Result<IterationRow> {
     let mut block = half_loaded_block(refinement)?;
-    let first = block.solver.time_iteration()?; // warm-up
-                                                // Cheap sizes: repeat for at least MIN_SAMPLE_S so that the median is
-                                                // not taken within one burst of the other jobs on the machine.
+    let mut x = vec![0.0; block.solver.n_equations()];
+    let first = time_iteration(&mut block.solver, &mut x)?; // warm-up
+
+    // Cheap sizes: repeat for at least MIN_SAMPLE_S so that the median is
+    // not taken within one burst of the other jobs on the machine.
     let one = first.assembly + first.factorization + first.solve;
     let n = repeats
         .max(1)
@@ -897,12 +929,12 @@ pub fn newton_iteration(refinement: usize, repeats: usize) -> Result<IterationRo
     let mut a2 = vec![];
     for _ in 0..n {
         block.solver.settings.threads = 1;
-        let t = block.solver.time_iteration()?;
+        let t = time_iteration(&mut block.solver, &mut x)?;
         a.push(t.assembly);
         f.push(t.factorization);
         s.push(t.solve);
         block.solver.settings.threads = 2;
-        a2.push(block.solver.time_iteration()?.assembly);
+        a2.push(time_iteration(&mut block.solver, &mut x)?.assembly);
     }
     block.solver.settings.threads = 1;
     let solver = &block.solver;
@@ -1007,7 +1039,7 @@ fn iteration_section(rows: &[IterationRow], o: &BenchOptions) -> String {
     let mut b = format!(
         "One Newton iteration of the tongue block (half loaded: 5 kPa dead pressure, so the \
          Cholesky path is timed; Mooney-Rivlin Q1/P0) at refinement 1 … {}: \
-         `Solver::time_iteration`, median of at least {} repetitions ({} at refinement ≥ 3), \
+         `bench::time_iteration`, median of at least {} repetitions ({} at refinement ≥ 3), \
          and of as many as fill 1 s where an iteration is cheap (the samples column), after one \
          warm-up. The block has no contact: in the laryngoscopy, contact is assembled with the \
          elements and counts as assembly. The last column: the same tangent assembly on two \
