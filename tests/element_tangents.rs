@@ -21,10 +21,13 @@
 //! three earlier steps: its energy is the incremental potential of the step,
 //! so both identities hold exactly for the time-discrete update.
 //!
-//! The follower and dead pressures are assembled inside the private
-//! `Solver::assemble`, so they are checked through the solver against exact
-//! homogeneous solutions (hydrostatic and uniaxial compression), and their
-//! tangents through the quadratic convergence of pure Newton iterations.
+//! The surface-load kernels (dead and follower pressure, traction) have
+//! their own finite-difference tangent tests in `tests/surface_load_tangents.rs`
+//! (kernel and assembled load stiffness), and the plane contact in
+//! `tests/contact_tangents.rs`. Here the pressures are also checked through
+//! the solver against exact homogeneous solutions (hydrostatic and uniaxial
+//! compression), and their tangents through the quadratic convergence of
+//! pure Newton iterations.
 //!
 //! Run with `cargo test --release --test element_tangents -- --nocapture` to
 //! print the errors.
