@@ -122,17 +122,19 @@ fn a_newton_iteration_with_contact_and_bfgs_allocates_nothing() {
     solver.increment(0.05).unwrap(); // warm-up
                                      // (iterations, allocations) of each increment
     let mut seen = Vec::with_capacity(64);
+    let mut in_contact = 0;
     let times: Vec<f64> = (2..=20).map(|k| 0.05 * k as f64).collect();
     for &t in &times {
         let before = allocations();
         let rep = solver.increment(t).unwrap();
         let n = allocations() - before;
         seen.push((rep.iterations, n));
+        in_contact += usize::from(-lowest_top(&solver) > GAP);
     }
-    eprintln!("(iterations, allocations) per increment: {seen:?}");
+    eprintln!("(iterations, allocations) per increment: {seen:?}, {in_contact} in contact");
     assert!(
-        -lowest_top(&solver) > GAP,
-        "the contact must be active at the end"
+        in_contact >= 5,
+        "increments that end with the contact active are compared: {in_contact}"
     );
     let mut iterations: Vec<usize> = seen.iter().map(|s| s.0).collect();
     iterations.sort_unstable();

@@ -36,9 +36,13 @@
 //!   [`Solver::rollback`] bracket a model step, so that a rolled-back step
 //!   leaves the kept factorisation as it was.
 //!
-//! After a warm-up the Newton loop allocates nothing per iteration (one
-//! allocation per increment: the [`IncrementReport::residuals`] vector);
-//! `tests/no_allocation.rs` states exactly what is proven.
+//! Allocation: on one assembly thread and the Cholesky path, a Newton
+//! iteration (assembly with contact, factorisation, BFGS direction, line
+//! search, solve) allocates nothing; an increment (each attempt) allocates
+//! exactly one block, its [`IncrementReport::residuals`] vector; [`Solver::advance`]
+//! adds the growth of [`StepReport::increments`]. Threaded assembly spawns
+//! (allocating) scoped threads, and faer's numeric LU allocates a few small
+//! blocks per factorisation. `tests/no_allocation.rs` proves these claims.
 
 use crate::engine::assembly::{Assembler, Evaluation, Norms};
 use crate::engine::element::{ElementGeometry, KernelError, Want};
