@@ -154,7 +154,7 @@ impl Mesh {
 }
 
 /// A structured block of `nx × ny × nz` bricks, the image of the unit cube
-/// [0,1]³ under a mapping (identity scaling for a box, any smooth map for a
+/// \[0,1\]³ under a mapping (identity scaling for a box, any smooth map for a
 /// curved block).
 ///
 /// Node (i, j, k), 0 ≤ i ≤ nx, …, has index `i + (nx+1)(j + (ny+1)k)`.
@@ -163,7 +163,7 @@ impl Mesh {
 pub struct StructuredBlock<'a> {
     /// Number of elements along the three parameter directions.
     pub counts: [usize; 3],
-    /// Mapping from the parameter cube [0,1]³ to space.
+    /// Mapping from the parameter cube \[0,1\]³ to space.
     pub map: Box<dyn Fn(Point) -> Point + 'a>,
 }
 

@@ -5,10 +5,10 @@
 //! **R**(**a**₃, θ₃) (one axis: a hinge; three orthogonal axes: a
 //! spherical joint in Cardan angles). A body point with reference position
 //! **X** is at **x**(θ) = **p** + **R**(θ)(**X** − **p**). Its first and second
-//! derivatives follow from ∂**R**(**a**, θ)/∂θ = [**a**]× **R**(**a**, θ):
+//! derivatives follow from ∂**R**(**a**, θ)/∂θ = \[**a**\]× **R**(**a**, θ):
 //!
-//! ∂**x**/∂θ_j = **R**₁…**R**_{j−1} [**a**_j]× **R**_j…**R**_n **r**₀,
-//! and the second derivatives insert a second [**a**_i]× in the same way.
+//! ∂**x**/∂θ_j = **R**₁…**R**_{j−1} \[**a**_j\]× **R**_j…**R**_n **r**₀,
+//! and the second derivatives insert a second \[**a**_i\]× in the same way.
 //! These give the exact Newton tangent of anything attached to the body.
 
 use crate::engine::mesh::Point;

@@ -21,9 +21,9 @@
 //!   forces); a follower pressure the current face **x** = **X** + **u**,
 //!   whose forces depend on **u** with
 //!
-//!   ∂**f**_a/∂**x**_b = −p ∫ N_a ([**g**₁]× N_b,η − [**g**₂]× N_b,ξ) dξ dη,
+//!   ∂**f**_a/∂**x**_b = −p ∫ N_a (\[**g**₁\]× N_b,η − \[**g**₂\]× N_b,ξ) dξ dη,
 //!
-//!   [**v**]× the cross-product matrix ([**v**]× **w** = **v** × **w**). The
+//!   \[**v**\]× the cross-product matrix (\[**v**\]× **w** = **v** × **w**). The
 //!   tangent is not symmetric (a follower load is not conservative on an
 //!   open surface).
 //! * Dead traction **t** (force per reference area):
@@ -43,7 +43,7 @@ pub const FACE_DOFS: usize = 12;
 /// Entries of a face tangent ([`FACE_DOFS`]², row-major).
 pub const FACE_TANGENT_LEN: usize = FACE_DOFS * FACE_DOFS;
 
-/// The cross-product matrix [**a**]×: [**a**]× **w** = **a** × **w**.
+/// The cross-product matrix \[**a**\]×: \[**a**\]× **w** = **a** × **w**.
 pub fn skew(a: &Vector3<f64>) -> Matrix3<f64> {
     Matrix3::new(0.0, -a.z, a.y, a.z, 0.0, -a.x, -a.y, a.x, 0.0)
 }
