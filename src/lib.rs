@@ -9,9 +9,11 @@
 //! The folders are the layers. Each depends only on those above it in this
 //! list, never on one below:
 //!
-//! 1. [`engine`] — the finite-element engine (mesh, reference cell, element,
-//!    materials, problem, rigid bodies, contact, solver, sparse linear
-//!    algebra). It knows nothing of tongues or FMI.
+//! 1. [`engine`] — the finite-element engine: reference cell, mesh, element,
+//!    materials, problem definition, rigid bodies, contact, surface loads,
+//!    assembly into a fixed pattern, the non-linear solver, sparse linear
+//!    algebra, the tongue block and ParaView output. It knows nothing of
+//!    tongues or FMI.
 //! 2. [`model`] — the laryngoscopy model on the engine: the patient
 //!    ([`model::anatomy`]), the load curves ([`model::loading`]), the view of
 //!    the cords ([`model::view`]), the safe, pointer-free [`model::Model`] and
