@@ -3,7 +3,10 @@
 //!
 //! * [`write_unstructured_grid`] writes one frame: `Float64` points, `Int64`
 //!   connectivity and offsets, `UInt8` cell types, and any number of named
-//!   point and cell arrays ([`DataArray`], 1 or 3 components).
+//!   point and cell arrays ([`DataArray`], 1 or 3 components);
+//!   [`write_unstructured_grid_with_fields`] adds the grid's `<FieldData>`:
+//!   one-tuple arrays of values for the whole frame ([`FieldArray`]:
+//!   `Float64`, or `Int64` for integers and Booleans as 0/1).
 //! * [`write_pvd`] writes a collection that lists the frames with their times
 //!   and file names relative to the `.pvd`, so ParaView opens the whole time
 //!   series at once.
@@ -110,6 +113,45 @@ impl DataArray {
     }
 }
 
+/// The value of a [`FieldArray`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum FieldValue {
+    /// A real number (`Float64`); non-finite values are written as `inf`,
+    /// `-inf` or `nan`.
+    Float64(f64),
+    /// An integer or a Boolean as 0/1 (`Int64`).
+    Int64(i64),
+}
+
+/// A one-tuple array of the grid's `<FieldData>`: one value for the whole
+/// data set (a scalar output of the frame, say), shown by ParaView in the
+/// spreadsheet view's "Field Data".
+#[derive(Debug, Clone, PartialEq)]
+pub struct FieldArray {
+    /// Name; non-empty and unique within the field data.
+    pub name: String,
+    /// The value.
+    pub value: FieldValue,
+}
+
+impl FieldArray {
+    /// A `Float64` field value.
+    pub fn real(name: impl Into<String>, value: f64) -> Self {
+        FieldArray {
+            name: name.into(),
+            value: FieldValue::Float64(value),
+        }
+    }
+
+    /// An `Int64` field value.
+    pub fn integer(name: impl Into<String>, value: i64) -> Self {
+        FieldArray {
+            name: name.into(),
+            value: FieldValue::Int64(value),
+        }
+    }
+}
+
 /// Writes a VTK XML UnstructuredGrid (`.vtu`, ASCII) atomically.
 ///
 /// All input is checked first (cell node indices in range, a polyline has at
@@ -123,9 +165,24 @@ pub fn write_unstructured_grid(
     point_data: &[DataArray],
     cell_data: &[DataArray],
 ) -> Result<()> {
+    write_unstructured_grid_with_fields(path, points, cells, point_data, cell_data, &[])
+}
+
+/// [`write_unstructured_grid`] with the grid's `<FieldData>` (written
+/// before the `<Piece>`; nothing if `field_data` is empty). Field names must
+/// be non-empty and unique.
+pub fn write_unstructured_grid_with_fields(
+    path: &Path,
+    points: &[[f64; 3]],
+    cells: &[Cell],
+    point_data: &[DataArray],
+    cell_data: &[DataArray],
+    field_data: &[FieldArray],
+) -> Result<()> {
     validate_grid(points, cells)?;
     validate_data("point_data", point_data, points.len(), "points")?;
     validate_data("cell_data", cell_data, cells.len(), "cells")?;
+    validate_fields(field_data)?;
 
     let mut s = String::with_capacity(64 * (points.len() + cells.len()) + 1024);
     s.push_str("<?xml version=\"1.0\"?>\n");
@@ -134,6 +191,7 @@ pub fn write_unstructured_grid(
          header_type=\"UInt64\">\n",
     );
     s.push_str("  <UnstructuredGrid>\n");
+    write_field_data(&mut s, field_data);
     let _ = writeln!(
         s,
         "    <Piece NumberOfPoints=\"{}\" NumberOfCells=\"{}\">",
@@ -306,8 +364,50 @@ fn validate_data(kind: &str, arrays: &[DataArray], count: usize, what: &str) -> 
     Ok(())
 }
 
+fn validate_fields(fields: &[FieldArray]) -> Result<()> {
+    for (i, f) in fields.iter().enumerate() {
+        if f.name.trim().is_empty() {
+            return Err(Error::invalid(
+                format!("field_data[{i}].name"),
+                format!("{:?}", f.name),
+                "a non-empty name",
+            ));
+        }
+        if let Some(j) = fields[..i].iter().position(|g| g.name == f.name) {
+            return Err(Error::invalid(
+                format!("field_data[{i}].name"),
+                &f.name,
+                format!("a name not already used by field_data[{j}]"),
+            ));
+        }
+    }
+    Ok(())
+}
+
 // ---------------------------------------------------------------------------
 // XML pieces
+
+fn write_field_data(s: &mut String, fields: &[FieldArray]) {
+    if fields.is_empty() {
+        return;
+    }
+    s.push_str("    <FieldData>\n");
+    for f in fields {
+        let (ty, text) = match f.value {
+            FieldValue::Float64(v) if v.is_nan() => ("Float64", "nan".to_string()),
+            FieldValue::Float64(v) => ("Float64", format!("{v:e}")),
+            FieldValue::Int64(v) => ("Int64", v.to_string()),
+        };
+        let _ = writeln!(
+            s,
+            "      <DataArray type=\"{ty}\" Name=\"{}\" NumberOfTuples=\"1\" format=\"ascii\">",
+            xml_escape(&f.name)
+        );
+        let _ = writeln!(s, "        {text}");
+        s.push_str("      </DataArray>\n");
+    }
+    s.push_str("    </FieldData>\n");
+}
 
 fn write_attribute_section(s: &mut String, tag: &str, arrays: &[DataArray]) {
     let _ = write!(s, "      <{tag}");

@@ -17,6 +17,7 @@
 //! repetitions measured side by side in one run (the machines are shared and
 //! noisy); never used as pass/fail tests.
 
+use crate::error::{io_err, CliError, CliResult};
 use laryngoscopy::engine::block::{Block, BlockSpec};
 use laryngoscopy::engine::solver::IterationTiming;
 use laryngoscopy::error::{Error, Result};
@@ -122,6 +123,9 @@ pub struct BenchOptions {
     pub tables: Vec<Table>,
     /// The command line, quoted in BENCHMARKS.md.
     pub command: String,
+    /// The repository checkout with scripts/reference_block.py,
+    /// scripts/requirements-bench.txt and the venv `.venv` (table 5).
+    pub repo: PathBuf,
 }
 
 impl Default for BenchOptions {
@@ -137,57 +141,12 @@ impl Default for BenchOptions {
             threads: 0,
             tables: Table::ALL.to_vec(),
             command: "cargo run --release -- bench".into(),
+            repo: PathBuf::from("."),
         }
     }
 }
 
 impl BenchOptions {
-    fn validate(&self) -> Result<()> {
-        if self.max_refine == 0 || self.max_refine > 6 {
-            return Err(Error::invalid(
-                "--max-refine",
-                self.max_refine,
-                "an integer in [1, 6]",
-            ));
-        }
-        if self.repeats == 0 || self.repeats > 1000 {
-            return Err(Error::invalid(
-                "--repeats",
-                self.repeats,
-                "an integer in [1, 1000]",
-            ));
-        }
-        if self.large_repeats == 0 || self.large_repeats > 100 {
-            return Err(Error::invalid(
-                "--large-repeats",
-                self.large_repeats,
-                "an integer in [1, 100]",
-            ));
-        }
-        if self.large_run_steps == 0 || self.large_run_steps > 17 {
-            return Err(Error::invalid(
-                "--large-run-steps",
-                self.large_run_steps,
-                "an integer in [1, 17]",
-            ));
-        }
-        if self.haptic_steps < 10 || self.haptic_steps > 1_000_000 {
-            return Err(Error::invalid(
-                "--haptic-steps",
-                self.haptic_steps,
-                "an integer in [10, 1000000]",
-            ));
-        }
-        if self.study_runs == 0 || self.study_runs > 800 {
-            return Err(Error::invalid(
-                "--study-runs",
-                self.study_runs,
-                "an integer in [1, 800]",
-            ));
-        }
-        Ok(())
-    }
-
     fn threads(&self) -> usize {
         if self.threads == 0 {
             cores()
@@ -502,11 +461,14 @@ mod fmu {
 /// initialise, preload to 20 N in 20 steps of 50 ms, 100 untimed 1-ms steps,
 /// then `steps` timed 1-ms steps with the blade force rising 5 N/s (5 mN
 /// per step, the steepest rise of the paper's 35 N curve).
-pub fn fmu_haptic(variant: &HapticVariant, steps: usize) -> Result<HapticRow> {
+pub fn fmu_haptic(variant: &HapticVariant, steps: usize) -> CliResult<HapticRow> {
     use laryngoscopy::fmi2::model_description::GUID;
     use laryngoscopy::fmi2::shell::*;
     use laryngoscopy::fmi2::variables::VariableId;
-    let fail = |what: &str, s: i32| Error::Definition(format!("{what} returned status {s}"));
+    let fail = |what: &str, status: i32| CliError::FmuCall {
+        call: what.into(),
+        status,
+    };
     let cb = fmu::callbacks();
     let guid = std::ffi::CString::new(GUID).expect("GUID has no NUL");
     let c = fmi2Instantiate(
@@ -519,7 +481,7 @@ pub fn fmu_haptic(variant: &HapticVariant, steps: usize) -> Result<HapticRow> {
         0,
     );
     if c.is_null() {
-        return Err(Error::Definition("fmi2Instantiate returned NULL".into()));
+        return Err(fail("fmi2Instantiate (NULL instance)", -1));
     }
     struct Free(fmi2Component);
     impl Drop for Free {
@@ -1197,33 +1159,51 @@ impl ReferenceRow {
     }
 }
 
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+/// `rel` inside the repository `repo`, which must exist.
+fn repo_file(repo: &Path, rel: &str) -> CliResult<PathBuf> {
+    let p = repo.join(rel);
+    if p.is_file() {
+        Ok(p)
+    } else {
+        Err(CliError::NotFound {
+            what: rel.into(),
+            path: p,
+            hint: "run `larynx bench` in the repository checkout, or pass --repo <checkout> \
+                   (or --skip-reference)"
+                .into(),
+        })
+    }
 }
 
-/// The benchmark venv's Python, with FElupe installed (creates `.venv` and
-/// installs `scripts/requirements-bench.txt` into it if needed).
-pub fn reference_python() -> Result<PathBuf> {
-    let root = root();
-    let py = root.join(".venv").join("bin").join("python");
-    let run = |cmd: &mut std::process::Command| -> Result<bool> {
-        cmd.status()
-            .map(|s| s.success())
-            .map_err(|source| Error::Io {
-                path: PathBuf::from(cmd.get_program()),
-                source,
-            })
+/// The benchmark venv's Python, with FElupe installed (creates
+/// `<repo>/.venv` and installs `<repo>/scripts/requirements-bench.txt` into
+/// it if needed).
+pub fn reference_python(repo: &Path) -> CliResult<PathBuf> {
+    let req = repo_file(repo, "scripts/requirements-bench.txt")?;
+    repo_file(repo, "scripts/reference_block.py")?;
+    let venv = repo.join(".venv");
+    let py = venv.join("bin").join("python");
+    let run = |what: &str, cmd: &mut std::process::Command| -> CliResult<()> {
+        match cmd.status() {
+            Ok(s) if s.success() => Ok(()),
+            Ok(s) => Err(CliError::tool(
+                what,
+                format!("exited with {s} (use --skip-reference)"),
+            )),
+            Err(e) => Err(CliError::tool(
+                what,
+                format!("could not run {:?}: {e}", cmd.get_program()),
+            )),
+        }
     };
     if !py.exists() {
-        eprintln!("bench: creating {}", root.join(".venv").display());
-        if !run(std::process::Command::new("python3")
-            .args(["-m", "venv"])
-            .arg(root.join(".venv")))?
-        {
-            return Err(Error::Definition(
-                "python3 -m venv .venv failed (use --skip-reference)".into(),
-            ));
-        }
+        eprintln!("bench: creating {}", venv.display());
+        run(
+            &format!("python3 -m venv {}", venv.display()),
+            std::process::Command::new("python3")
+                .args(["-m", "venv"])
+                .arg(&venv),
+        )?;
     }
     let has = |py: &Path| {
         std::process::Command::new(py)
@@ -1233,17 +1213,23 @@ pub fn reference_python() -> Result<PathBuf> {
             .is_ok_and(|s| s.success())
     };
     if !has(&py) {
-        let req = root.join("scripts").join("requirements-bench.txt");
-        eprintln!("bench: installing {} into .venv", req.display());
-        if !run(std::process::Command::new(&py)
-            .args(["-m", "pip", "install", "-q", "--only-binary=:all:", "-r"])
-            .arg(&req))?
-            || !has(&py)
-        {
-            return Err(Error::Definition(format!(
-                "could not install {} into .venv (use --skip-reference)",
-                req.display()
-            )));
+        eprintln!(
+            "bench: installing {} into {}",
+            req.display(),
+            venv.display()
+        );
+        let what = format!("pip install -r {}", req.display());
+        run(
+            &what,
+            std::process::Command::new(&py)
+                .args(["-m", "pip", "install", "-q", "--only-binary=:all:", "-r"])
+                .arg(&req),
+        )?;
+        if !has(&py) {
+            return Err(CliError::tool(
+                what,
+                "felupe and tensortrax still cannot be imported (use --skip-reference)",
+            ));
         }
     }
     Ok(py)
@@ -1251,7 +1237,12 @@ pub fn reference_python() -> Result<PathBuf> {
 
 /// Solves the tongue block with this engine and with
 /// `scripts/reference_block.py` (FElupe) in the same run.
-pub fn reference_row(py: &Path, case: ReferenceCase, repeats: usize) -> Result<ReferenceRow> {
+pub fn reference_row(
+    py: &Path,
+    repo: &Path,
+    case: ReferenceCase,
+    repeats: usize,
+) -> CliResult<ReferenceRow> {
     // this engine's default: quasi-Newton (BFGS on a kept factorisation);
     // and, for the algorithm-for-algorithm comparison, full Newton
     let spec = BlockSpec {
@@ -1278,7 +1269,7 @@ pub fn reference_row(py: &Path, case: ReferenceCase, repeats: usize) -> Result<R
     }
     let last = rows.last().expect("10 steps");
     let newton_uz = newton_rows.last().expect("10 steps").uz_top_centre;
-    let script = root().join("scripts").join("reference_block.py");
+    let script = repo_file(repo, "scripts/reference_block.py")?;
     let out = std::process::Command::new(py)
         .arg(&script)
         .args([
@@ -1292,16 +1283,21 @@ pub fn reference_row(py: &Path, case: ReferenceCase, repeats: usize) -> Result<R
             &repeats.clamp(1, 3).to_string(),
         ])
         .output()
-        .map_err(|source| Error::Io {
-            path: script.clone(),
-            source,
+        .map_err(|e| {
+            CliError::tool(
+                script.display().to_string(),
+                format!("could not run {}: {e}", py.display()),
+            )
         })?;
     if !out.status.success() {
-        return Err(Error::Definition(format!(
-            "{} failed: {}",
-            script.display(),
-            String::from_utf8_lossy(&out.stderr)
-        )));
+        return Err(CliError::tool(
+            script.display().to_string(),
+            format!(
+                "exited with {}: {}",
+                out.status,
+                String::from_utf8_lossy(&out.stderr)
+            ),
+        ));
     }
     let text = String::from_utf8_lossy(&out.stdout);
     let line = text
@@ -1310,11 +1306,14 @@ pub fn reference_row(py: &Path, case: ReferenceCase, repeats: usize) -> Result<R
         .find(|l| l.starts_with('{'))
         .unwrap_or("");
     let v: serde_json::Value = serde_json::from_str(line).map_err(|e| {
-        Error::Definition(format!("reference_block.py printed no JSON ({e}): {text}"))
+        CliError::tool(
+            "reference_block.py",
+            format!("printed no JSON ({e}): {text}"),
+        )
     })?;
     let num = |k: &str| {
         v[k].as_f64()
-            .ok_or_else(|| Error::Definition(format!("reference_block.py: no {k} in {line}")))
+            .ok_or_else(|| CliError::tool("reference_block.py", format!("no {k} in {line}")))
     };
     Ok(ReferenceRow {
         case,
@@ -1839,18 +1838,17 @@ fn summary_section(m: &Measured) -> String {
 }
 
 /// Runs the selected benchmarks and updates `o.out`.
-pub fn run_with(o: &BenchOptions) -> Result<()> {
-    o.validate()?;
+pub fn run_with(o: &BenchOptions) -> CliResult<()> {
     let mut m = Measured::default();
     let header = format!("Command: `{}`  \nMachine: {}  \n\n", o.command, machine());
     let t_all = Instant::now();
     // Fail fast: the Python reference is checked (and installed) first.
     let py = if o.wants(Table::Reference) {
-        Some(reference_python()?)
+        Some(reference_python(&o.repo)?)
     } else {
         None
     };
-    let emit = |name: &str, body: &str| -> Result<()> {
+    let emit = |name: &str, body: &str| -> CliResult<()> {
         let body = format!("{header}{body}");
         print!("{body}");
         write_section(&o.out, name, &body)
@@ -1926,7 +1924,7 @@ pub fn run_with(o: &BenchOptions) -> Result<()> {
         let py = py.expect("checked above");
         let mut rows = vec![];
         for case in REFERENCE_CASES {
-            let r = reference_row(&py, case, o.repeats)?;
+            let r = reference_row(&py, &o.repo, case, o.repeats)?;
             eprintln!(
                 "bench: block {}: engine {:.6} mm in {} ms, reference {:.6} mm in {} ms",
                 case.label,
@@ -1995,12 +1993,9 @@ pub fn run_with(o: &BenchOptions) -> Result<()> {
 
 /// Replaces one section of the Markdown file `out` (created if missing), so
 /// that each table is kept as soon as it is measured.
-fn write_section(out: &Path, name: &str, body: &str) -> Result<()> {
+fn write_section(out: &Path, name: &str, body: &str) -> CliResult<()> {
     let doc = std::fs::read_to_string(out).unwrap_or_else(|_| "# Benchmarks\n".into());
-    std::fs::write(out, replace_section(&doc, name, body)).map_err(|source| Error::Io {
-        path: out.to_path_buf(),
-        source,
-    })
+    std::fs::write(out, replace_section(&doc, name, body)).map_err(io_err(out))
 }
 
 #[cfg(test)]

@@ -1,41 +1,18 @@
 //! The `larynx` command line. Units: SI (Pa, m, N, s) unless a flag says
-//! otherwise. Errors are mapped once to exit codes ([`exit_code`]).
+//! otherwise. Range checks are clap's ([`crate::ranges`]); errors are mapped
+//! once to exit codes ([`CliError::exit_code`]).
 
+use crate::error::{csv_err, exit, io_err, CliError, CliResult, EXIT_CODES_HELP};
+use crate::ranges::{int, real, End::Closed, End::Open};
 use clap::{Parser, Subcommand, ValueEnum};
 use laryngoscopy::engine::block::{Block, BlockRow, BlockSpec};
 use laryngoscopy::engine::element::Formulation;
 use laryngoscopy::error::{Error, Result};
-use std::io::Write;
-use std::path::PathBuf;
-
-/// Exit codes of the CLI.
-pub mod exit {
-    /// Success.
-    pub const OK: i32 = 0;
-    /// Bad command-line argument or parameter (clap also uses 2).
-    pub const USAGE: i32 = 2;
-    /// The nonlinear solver did not converge.
-    pub const NO_CONVERGENCE: i32 = 3;
-    /// A file could not be read or written.
-    pub const IO: i32 = 4;
-}
-
-/// Maps a library error to the CLI exit code.
-pub fn exit_code(e: &Error) -> i32 {
-    match e {
-        Error::InvalidParameter { .. }
-        | Error::Definition(_)
-        | Error::Mesh(_)
-        | Error::NotInitialised(_)
-        | Error::Unsupported(_) => exit::USAGE,
-        Error::NoConvergence { .. } | Error::LinearSolver(_) => exit::NO_CONVERGENCE,
-        Error::Io { .. } => exit::IO,
-    }
-}
+use std::path::{Path, PathBuf};
 
 /// Finite-element model of the tongue during rigid laryngoscopy.
 #[derive(Debug, Parser)]
-#[command(name = "larynx", version, about)]
+#[command(name = "larynx", version, about, after_help = EXIT_CODES_HELP)]
 pub struct Cli {
     /// What to do.
     #[command(subcommand)]
@@ -98,6 +75,10 @@ pub struct PackageArgs {
     /// The FMU to write.
     #[arg(long, default_value = "fmu/Laryngoscopy.fmu")]
     pub out: PathBuf,
+    /// The cdylib to package (default: liblaryngoscopy.so next to this
+    /// executable, as `cargo build --release` leaves it in target/release).
+    #[arg(long)]
+    pub library: Option<PathBuf>,
 }
 
 /// Arguments of `larynx block`.
@@ -105,7 +86,7 @@ pub struct PackageArgs {
 #[command(allow_negative_numbers = true)]
 pub struct BlockArgs {
     /// C01/C10 (0 = neo-Hookean).
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, default_value_t = 0.0, value_parser = real(Closed(0.0), Open(f64::INFINITY)))]
     pub c01_ratio: f64,
     /// Follower or dead pressure.
     #[arg(long, value_enum, default_value_t = LoadKind::Follower)]
@@ -114,19 +95,19 @@ pub struct BlockArgs {
     #[arg(long, default_value_t = 10)]
     pub steps: usize,
     /// Mesh refinement factor (1 = 7 x 8 x 5).
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = 1, value_parser = int(1..=8))]
     pub refine: usize,
     /// Young's modulus in Pa (instantaneous for --visco).
-    #[arg(long, default_value_t = 4.5e5)]
+    #[arg(long, default_value_t = 4.5e5, value_parser = real(Open(0.0), Open(f64::INFINITY)))]
     pub youngs_modulus: f64,
     /// Poisson's ratio.
-    #[arg(long, default_value_t = 0.49)]
+    #[arg(long, default_value_t = 0.49, value_parser = real(Open(-1.0), Open(0.5)))]
     pub poisson_ratio: f64,
     /// Element technology.
     #[arg(long, value_enum, default_value_t = FormulationArg::MeanDilatation)]
     pub formulation: FormulationArg,
     /// Final top pressure in Pa.
-    #[arg(long, default_value_t = 1e4)]
+    #[arg(long, default_value_t = 1e4, value_parser = real(Closed(-1e9), Closed(1e9)))]
     pub pressure: f64,
     /// Run in time with the Simo viscoelastic Mooney-Rivlin material.
     #[arg(long)]
@@ -190,26 +171,27 @@ pub struct SimulateArgs {
     /// Tongue material.
     #[arg(long, value_enum, default_value_t = MaterialArg::MooneyRivlin)]
     pub material: MaterialArg,
-    /// Tongue stiffness (Young's modulus), in --stiffness-unit (default dyn/cm², as the paper).
-    #[arg(long, default_value_t = 3e6)]
+    /// Tongue stiffness (Young's modulus), in --stiffness-unit (default dyn/cm², as the paper):
+    /// (0, 1e10] dyn/cm², (0, 1e9] Pa.
+    #[arg(long, default_value_t = 3e6, value_parser = real(Open(0.0), Closed(1e10)))]
     pub stiffness: f64,
     /// Unit of --stiffness.
     #[arg(long, value_enum, default_value_t = StiffnessUnit::DynPerCm2)]
     pub stiffness_unit: StiffnessUnit,
     /// Peak blade force at 11 s, N.
-    #[arg(long, default_value_t = 35.0)]
+    #[arg(long, default_value_t = 35.0, value_parser = real(Open(0.0), Closed(1000.0)))]
     pub peak_force: f64,
     /// Relaxation time of the viscoelastic model, s.
-    #[arg(long, default_value_t = 11.0)]
+    #[arg(long, default_value_t = 11.0, value_parser = real(Open(0.0), Closed(1e6)))]
     pub relaxation_time: f64,
     /// Long-term ratio g_inf of the viscoelastic model.
-    #[arg(long, default_value_t = 0.7)]
+    #[arg(long, default_value_t = 0.7, value_parser = real(Closed(0.0), Closed(1.0)))]
     pub long_term_ratio: f64,
     /// Poisson's ratio.
-    #[arg(long, default_value_t = 0.49)]
+    #[arg(long, default_value_t = 0.49, value_parser = real(Open(-1.0), Open(0.5)))]
     pub poisson_ratio: f64,
     /// C01/C10 of the Mooney-Rivlin model.
-    #[arg(long, default_value_t = 0.1)]
+    #[arg(long, default_value_t = 0.1, value_parser = real(Closed(0.0), Closed(100.0)))]
     pub c01_ratio: f64,
     /// Patient file (JSON; default: the embedded paper subject). `larynx patient` prints the default.
     #[arg(long)]
@@ -221,13 +203,13 @@ pub struct SimulateArgs {
     #[arg(long)]
     pub no_rescale: bool,
     /// Output interval, s (17 frames at 1 s).
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, default_value_t = 1.0, value_parser = real(Closed(1e-3), Closed(17.0)))]
     pub dt: f64,
     /// Use the paper's viscoelastic increments 0, 2.75, 5.5, 8.25, 11 s up to the peak.
     #[arg(long)]
     pub paper_increments: bool,
     /// Mesh refinement factor.
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = 1, value_parser = int(1..=6))]
     pub refine: usize,
     /// Output directory (created; files in it are replaced only after a successful run).
     #[arg(long)]
@@ -241,29 +223,33 @@ pub struct SimulateArgs {
 #[derive(Debug, clap::Args)]
 pub struct BenchArgs {
     /// Largest refinement factor (1 → 280, 2 → 2240, 3 → 7560, 4 → 17 920 elements).
-    #[arg(long, default_value_t = 4)]
+    #[arg(long, default_value_t = 4, value_parser = int(1..=6))]
     pub max_refine: usize,
     /// Repetitions of each measurement (the median is reported).
-    #[arg(long, default_value_t = 5)]
+    #[arg(long, default_value_t = 5, value_parser = int(1..=1000))]
     pub repeats: usize,
     /// Repetitions of the Newton iteration at refinement ≥ 3.
-    #[arg(long, default_value_t = 2)]
+    #[arg(long, default_value_t = 2, value_parser = int(1..=100))]
     pub large_repeats: usize,
     /// One-second load steps of the laryngoscopy run at refinement ≥ 3 (17 = whole run).
-    #[arg(long, default_value_t = 2)]
+    #[arg(long, default_value_t = 2, value_parser = int(1..=17))]
     pub large_run_steps: usize,
     /// Timed 1-ms doSteps through the FMU.
-    #[arg(long, default_value_t = 2000)]
+    #[arg(long, default_value_t = 2000, value_parser = int(10..=1_000_000))]
     pub haptic_steps: usize,
     /// Runs of the 800-run study actually run, spread over the grid (800 = all; fewer: the wall time is extrapolated).
-    #[arg(long, default_value_t = 800)]
+    #[arg(long, default_value_t = 800, value_parser = int(1..=800))]
     pub study_runs: usize,
     /// Threads of the study (0 = all available cores).
     #[arg(long, default_value_t = 0)]
     pub threads: usize,
-    /// Leave out the Python reference (table 5; it needs FElupe in .venv, installed on first use).
+    /// Leave out the Python reference (table 5; it needs FElupe in <repo>/.venv, installed on first use).
     #[arg(long)]
     pub skip_reference: bool,
+    /// The repository checkout whose scripts/reference_block.py,
+    /// scripts/requirements-bench.txt and .venv table 5 uses.
+    #[arg(long, default_value = ".")]
+    pub repo: PathBuf,
     /// Leave out the 800-run study (table 3).
     #[arg(long)]
     pub skip_study: bool,
@@ -292,6 +278,7 @@ impl BenchArgs {
             haptic_steps: self.haptic_steps,
             study_runs: self.study_runs,
             threads: self.threads,
+            repo: self.repo.clone(),
             ..d.clone()
         };
         if self.quick {
@@ -351,10 +338,10 @@ impl BenchArgs {
 #[derive(Debug, clap::Args)]
 pub struct StudyArgs {
     /// Run only this many runs, spread over the whole grid (every material, force, case and stiffness).
-    #[arg(long)]
+    #[arg(long, value_parser = int(1..))]
     pub runs: Option<usize>,
     /// Shard: run every n-th case of the 800 (1 = all), from --offset.
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = 1, value_parser = int(1..=800))]
     pub stride: usize,
     /// First case of the subset (0 ≤ offset < stride).
     #[arg(long, default_value_t = 0)]
@@ -370,28 +357,11 @@ pub struct StudyArgs {
     pub out: Option<PathBuf>,
 }
 
-/// Validated block specification and the output times.
+/// Validated block specification and the output times. The ranges of the
+/// flags are clap's; here remain the checks that depend on `--visco` (the
+/// flags of the other mode are ignored, whatever their value).
 pub fn block_plan(a: &BlockArgs) -> Result<(BlockSpec, Vec<f64>)> {
     use laryngoscopy::error::check_range;
-    check_range(
-        "--youngs-modulus",
-        a.youngs_modulus,
-        0.0,
-        f64::INFINITY,
-        (true, false),
-    )?;
-    check_range("--poisson-ratio", a.poisson_ratio, -1.0, 0.5, (true, true))?;
-    check_range(
-        "--c01-ratio",
-        a.c01_ratio,
-        0.0,
-        f64::INFINITY,
-        (false, false),
-    )?;
-    check_range("--pressure", a.pressure, -1e9, 1e9, (false, false))?;
-    if a.refine == 0 || a.refine > 8 {
-        return Err(Error::invalid("--refine", a.refine, "an integer in [1, 8]"));
-    }
     let mut spec = BlockSpec {
         refinement: a.refine,
         youngs_modulus: a.youngs_modulus,
@@ -463,51 +433,74 @@ pub fn block_plan(a: &BlockArgs) -> Result<(BlockSpec, Vec<f64>)> {
     Ok((spec, times))
 }
 
-/// CSV text of block rows.
-pub fn block_csv(rows: &[BlockRow]) -> String {
-    let mut s = String::from("step,time_s,pressure_pa,uz_top_centre_m\n");
-    for r in rows {
-        s.push_str(&format!(
-            "{},{},{},{:.12e}\n",
-            r.step, r.time, r.pressure, r.uz_top_centre
-        ));
-    }
-    s
+/// One row of `larynx block`'s CSV (the field names are the columns).
+#[derive(Debug, serde::Serialize)]
+struct BlockCsvRow {
+    step: usize,
+    time_s: f64,
+    pressure_pa: f64,
+    uz_top_centre_m: f64,
 }
 
-fn write_file(path: &PathBuf, text: &str) -> Result<()> {
-    // Write to a temporary file and rename, so a failure never leaves a truncated output.
+/// CSV (`step,time_s,pressure_pa,uz_top_centre_m`) of block rows.
+pub fn block_csv(rows: &[BlockRow]) -> CliResult<Vec<u8>> {
+    csv_bytes(rows.iter().map(|r| BlockCsvRow {
+        step: r.step,
+        time_s: r.time,
+        pressure_pa: r.pressure,
+        uz_top_centre_m: r.uz_top_centre,
+    }))
+}
+
+/// CSV text of serialisable rows: a header from the field names, then one
+/// record per row (numbers in the csv crate's shortest round-trip form).
+pub fn csv_bytes<T: serde::Serialize>(rows: impl IntoIterator<Item = T>) -> CliResult<Vec<u8>> {
+    let here = Path::new("(CSV in memory)");
+    let mut w = csv::Writer::from_writer(vec![]);
+    for r in rows {
+        w.serialize(r).map_err(csv_err(here))?;
+    }
+    w.into_inner()
+        .map_err(|e| io_err(here)(std::io::Error::other(e.to_string())))
+}
+
+/// Writes `bytes` to a temporary file next to `path` and renames it, so a
+/// failure never leaves a truncated output.
+pub fn write_file(path: &Path, bytes: &[u8]) -> CliResult<()> {
     let tmp = path.with_extension("tmp~");
-    std::fs::write(&tmp, text)
+    std::fs::write(&tmp, bytes)
         .and_then(|_| std::fs::rename(&tmp, path))
-        .map_err(|source| Error::Io {
-            path: path.clone(),
-            source,
-        })
+        .map_err(io_err(path))
+}
+
+/// Writes `bytes` to `path`, or to standard output if there is none.
+fn write_or_print(path: Option<&Path>, bytes: &[u8]) -> CliResult<()> {
+    use std::io::Write;
+    match path {
+        Some(p) => write_file(p, bytes),
+        None => {
+            let mut out = std::io::stdout().lock();
+            out.write_all(bytes)
+                .and_then(|_| out.flush())
+                .map_err(io_err(Path::new("standard output")))
+        }
+    }
 }
 
 /// Runs a parsed command.
-pub fn run(cli: Cli) -> Result<()> {
+pub fn run(cli: Cli) -> CliResult<()> {
     match cli.command {
         Command::Block(a) => {
             let (spec, times) = block_plan(&a)?;
             let mut block = Block::new(spec)?;
             let rows = block.run(&times)?;
-            let csv = block_csv(&rows);
-            match &a.out {
-                Some(p) => write_file(p, &csv)?,
-                None => {
-                    let mut out = std::io::stdout().lock();
-                    let _ = out.write_all(csv.as_bytes());
-                }
-            }
-            Ok(())
+            write_or_print(a.out.as_deref(), &block_csv(&rows)?)
         }
         Command::Bench(b) => crate::bench::run_with(&b.options()),
         Command::Study(a) => study(&a),
         Command::Simulate(a) => simulate(&a),
         Command::Package(p) => {
-            crate::package::package(&p.out)?;
+            crate::package::package(&p.out, p.library.as_deref())?;
             println!("wrote {}", p.out.display());
             Ok(())
         }
@@ -536,7 +529,7 @@ pub fn main_with_args(args: impl IntoIterator<Item = std::ffi::OsString>) -> i32
         Ok(()) => exit::OK,
         Err(e) => {
             eprintln!("larynx: error: {e}");
-            exit_code(&e)
+            e.exit_code()
         }
     }
 }
@@ -550,36 +543,14 @@ pub fn simulate_plan(
     laryngoscopy::engine::problem::Curve,
     Vec<f64>,
 )> {
-    use laryngoscopy::error::check_range;
     use laryngoscopy::model::{MaterialKind, ModelParameters};
+    // clap checked (0, 1e10]; in Pa the upper end is 1e9.
     let stiffness_pa = match a.stiffness_unit {
-        StiffnessUnit::DynPerCm2 => {
-            check_range("--stiffness", a.stiffness, 0.0, 1e10, (true, false))?;
-            a.stiffness * 0.1
+        StiffnessUnit::DynPerCm2 => a.stiffness * 0.1,
+        StiffnessUnit::Pa => {
+            laryngoscopy::error::check_range("--stiffness", a.stiffness, 0.0, 1e9, (true, false))?
         }
-        StiffnessUnit::Pa => check_range("--stiffness", a.stiffness, 0.0, 1e9, (true, false))?,
     };
-    check_range("--peak-force", a.peak_force, 0.0, 1000.0, (true, false))?;
-    check_range(
-        "--relaxation-time",
-        a.relaxation_time,
-        0.0,
-        1e6,
-        (true, false),
-    )?;
-    check_range(
-        "--long-term-ratio",
-        a.long_term_ratio,
-        0.0,
-        1.0,
-        (false, false),
-    )?;
-    check_range("--poisson-ratio", a.poisson_ratio, -1.0, 0.5, (true, true))?;
-    check_range("--c01-ratio", a.c01_ratio, 0.0, 100.0, (false, false))?;
-    check_range("--dt", a.dt, 1e-3, 17.0, (false, false))?;
-    if a.refine == 0 || a.refine > 6 {
-        return Err(Error::invalid("--refine", a.refine, "an integer in [1, 6]"));
-    }
     let patient = match &a.patient {
         Some(p) => laryngoscopy::model::anatomy::Patient::from_file(p)?,
         None => laryngoscopy::model::anatomy::Patient::default(),
@@ -638,17 +609,87 @@ pub fn simulate_plan(
     Ok((patient, params, curve, times))
 }
 
-fn io_err(path: &std::path::Path) -> impl FnOnce(std::io::Error) -> Error + '_ {
-    move |source| Error::Io {
-        path: path.to_path_buf(),
-        source,
-    }
+/// The scalar outputs of a frame as VTK field data, named and ordered as
+/// the columns of timeseries.csv. Nothing lists the fields again: the names,
+/// the order and the values come from serialising
+/// [`laryngoscopy::model::Outputs`] as a CSV record (the header and the
+/// shortest round-trip numbers, `inf` and `NaN` included), the types from
+/// its JSON form (Booleans and integers as `Int64`, Booleans 0/1; the rest
+/// `Float64`).
+pub fn output_fields(
+    o: &laryngoscopy::model::Outputs,
+) -> CliResult<Vec<laryngoscopy::engine::vtu::FieldArray>> {
+    use laryngoscopy::engine::vtu::FieldArray;
+    let here = Path::new("(outputs as CSV)");
+    let bytes = csv_bytes([o])?;
+    let mut r = csv::Reader::from_reader(bytes.as_slice());
+    let header = r.headers().map_err(csv_err(here))?.clone();
+    let record = r
+        .records()
+        .next()
+        .transpose()
+        .map_err(csv_err(here))?
+        .unwrap_or_default();
+    let format = |detail: String| CliError::Format {
+        what: "the outputs as VTK field data".into(),
+        detail,
+    };
+    let json = serde_json::to_value(o).map_err(|e| format(format!("as JSON: {e}")))?;
+    header
+        .iter()
+        .zip(record.iter())
+        .map(|(name, cell)| match &json[name] {
+            serde_json::Value::Bool(b) => Ok(FieldArray::integer(name, i64::from(*b))),
+            serde_json::Value::Number(n) if !n.is_f64() => n
+                .as_i64()
+                .map(|i| FieldArray::integer(name, i))
+                .ok_or_else(|| format(format!("`{name}` = {n} exceeds Int64"))),
+            // reals (JSON writes the non-finite ones as null: the CSV cell is exact)
+            _ => cell
+                .parse()
+                .map(|x| FieldArray::real(name, x))
+                .map_err(|_| format(format!("`{name}` = {cell} is not a scalar"))),
+        })
+        .collect()
+}
+
+/// Writes tongue_NNNN.vtu (with the frame's outputs as field data) and
+/// blade_NNNN.vtu into `dir`: the files of [`laryngoscopy::model::write_frame_vtu`]
+/// plus the `<FieldData>`.
+fn write_frame_files(
+    dir: &Path,
+    index: usize,
+    elements: &[[usize; 8]],
+    f: &laryngoscopy::model::Frame,
+) -> CliResult<(PathBuf, PathBuf)> {
+    use laryngoscopy::engine::vtu::{
+        write_unstructured_grid, write_unstructured_grid_with_fields, Cell, DataArray,
+    };
+    let tongue = dir.join(format!("tongue_{index:04}.vtu"));
+    let cells: Vec<Cell> = elements.iter().map(|e| Cell::Hexahedron(*e)).collect();
+    write_unstructured_grid_with_fields(
+        &tongue,
+        &f.positions,
+        &cells,
+        &[DataArray::vector("displacement_m", &f.displacements)],
+        &[
+            DataArray::scalar("von_mises_pa", f.element_von_mises.clone()),
+            DataArray::scalar("volume_ratio", f.element_volume_ratio.clone()),
+        ],
+        &output_fields(&f.outputs)?,
+    )?;
+    let blade = dir.join(format!("blade_{index:04}.vtu"));
+    let quads: Vec<Cell> = (0..laryngoscopy::model::BLADE_SHELLS)
+        .map(|k| Cell::Quad([2 * k, 2 * k + 1, 2 * k + 3, 2 * k + 2]))
+        .collect();
+    write_unstructured_grid(&blade, &f.blade_points, &quads, &[], &[])?;
+    Ok((tongue, blade))
 }
 
 /// `larynx simulate`: run, print, then write everything (nothing is written
 /// if the run fails).
-pub fn simulate(a: &SimulateArgs) -> Result<()> {
-    use laryngoscopy::model::{write_frame_vtu, Model};
+pub fn simulate(a: &SimulateArgs) -> CliResult<()> {
+    use laryngoscopy::model::Model;
     let (patient, params, curve, times) = simulate_plan(a)?;
     let title = format!(
         "{} case, {}, {:.3e} dyn/cm2, peak {} N",
@@ -725,31 +766,12 @@ pub fn simulate(a: &SimulateArgs) -> Result<()> {
     let _ = std::fs::remove_dir_all(&stage);
     std::fs::create_dir_all(stage.join("vtu")).map_err(io_err(&stage))?;
     std::fs::create_dir_all(stage.join("frames")).map_err(io_err(&stage))?;
-    let write = || -> Result<()> {
-        let mut csv = String::from(
-            "time_s,blade_force_n,view_m,view_beyond_cords,blade_angle_rad,blade_tip_displacement_m,tongue_max_displacement_m,contact_force_n,max_von_mises_pa,volume_ratio,max_penetration_m,newton_iterations,converged\n",
-        );
+    let write = || -> CliResult<()> {
         let mut tongue_pvd = vec![];
         let mut blade_pvd = vec![];
         for (k, f) in frames.iter().enumerate() {
             let o = f.outputs;
-            csv.push_str(&format!(
-                "{},{},{:e},{},{:e},{:e},{:e},{:e},{:e},{},{:e},{},{}\n",
-                o.time_s,
-                o.blade_force_n,
-                o.view_m,
-                o.view_beyond_cords,
-                o.blade_angle_rad,
-                o.blade_tip_displacement_m,
-                o.tongue_max_displacement_m,
-                o.contact_force_n,
-                o.max_von_mises_pa,
-                o.volume_ratio,
-                o.max_penetration_m,
-                o.newton_iterations,
-                o.converged
-            ));
-            let (tv, bv) = write_frame_vtu(&stage.join("vtu"), k, model.elements(), f)?;
+            let (tv, bv) = write_frame_files(&stage.join("vtu"), k, model.elements(), f)?;
             tongue_pvd.push((o.time_s, tv));
             blade_pvd.push((o.time_s, bv));
             let json = stage.join("frames").join(format!("frame_{k:04}.json"));
@@ -760,6 +782,7 @@ pub fn simulate(a: &SimulateArgs) -> Result<()> {
             .map_err(io_err(&json))?;
         }
         let p = stage.join("timeseries.csv");
+        let csv = csv_bytes(frames.iter().map(|f| f.outputs))?;
         std::fs::write(&p, csv).map_err(io_err(&p))?;
         laryngoscopy::engine::vtu::write_pvd(&stage.join("vtu").join("tongue.pvd"), &tongue_pvd)?;
         let (lp, lq) = laryngoscopy::model::larynx_shells(model.patient());
@@ -863,21 +886,16 @@ fn figures(out: &std::path::Path, frames: &[laryngoscopy::model::Frame]) {
 }
 
 /// `larynx study`: the paper's grid (or every n-th run of it) on all cores.
-pub fn study(a: &StudyArgs) -> Result<()> {
+pub fn study(a: &StudyArgs) -> CliResult<()> {
     use crate::study::{every_nth, run_study, StudyGrid, StudySettings};
-    if a.stride == 0 || a.stride > 800 {
-        return Err(Error::invalid(
-            "--stride",
-            a.stride,
-            "an integer in [1, 800]",
-        ));
-    }
+    // --stride is clap's; the range of --offset depends on it.
     if a.offset >= a.stride {
         return Err(Error::invalid(
             "--offset",
             a.offset,
             format!("an integer in [0, {}]", a.stride - 1),
-        ));
+        )
+        .into());
     }
     let mut settings = StudySettings::default();
     if a.threads > 0 {
@@ -888,9 +906,6 @@ pub fn study(a: &StudyArgs) -> Result<()> {
     }
     let mut runs = every_nth(&StudyGrid::paper().runs(), a.stride, a.offset);
     if let Some(n) = a.runs {
-        if n == 0 {
-            return Err(Error::invalid("--runs", n, "an integer ≥ 1"));
-        }
         runs = crate::study::spread_subset(&runs, n);
     }
     eprintln!(
@@ -908,12 +923,10 @@ pub fn study(a: &StudyArgs) -> Result<()> {
         report.median_run_s() * 1e3,
         report.newton_iterations()
     );
-    match &a.out {
-        Some(p) => {
-            write_file(p, &report.csv())?;
-            println!("wrote {}", p.display());
-        }
-        None => print!("{}", report.csv()),
+    let csv = report.csv()?;
+    write_or_print(a.out.as_deref(), &csv)?;
+    if let Some(p) = &a.out {
+        println!("wrote {}", p.display());
     }
     Ok(())
 }

@@ -1,7 +1,12 @@
 //! The `larynx` command-line tool: the tools around the library — the
 //! command line ([`cli`]), the benchmarks ([`bench`]), the study runner
-//! ([`study`]) and the FMU packager ([`package`]). None of this code is in
-//! the library that ships inside the FMU.
+//! ([`study`]) and the FMU packager ([`package`]), with the binary's errors
+//! and exit codes ([`error`]) and the range checks of its flags
+//! ([`ranges`]). None of this code is in the library that ships inside the
+//! FMU, and none of it depends on where it was built: the files it needs
+//! from the repository (the bench's Python reference) are found from
+//! `--repo`, the cdylib `larynx package` packs from `--library` or next to
+//! the executable.
 
 // Index loops mirror the index notation of the equations.
 #![allow(clippy::needless_range_loop)]
@@ -10,7 +15,9 @@
 
 mod bench;
 mod cli;
+mod error;
 mod package;
+mod ranges;
 mod study;
 
 fn main() {

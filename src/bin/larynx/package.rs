@@ -25,7 +25,8 @@
 //! with `use_builtin_load_curve = false` (input used) the FMU reproduces
 //! `<name>_ref.csv` (`tests/fmu/test_fmu.py`).
 
-use laryngoscopy::error::{Error, Result};
+use crate::error::{csv_err, io_err as io, CliError, CliResult};
+use laryngoscopy::error::Result;
 use laryngoscopy::fmi2::model_description::{
     model_description_xml, DEFAULT_EXPERIMENT, GUID, MODEL_DESCRIPTION, MODEL_IDENTIFIER,
 };
@@ -41,30 +42,35 @@ pub const CROSS_CHECK_PEAK_N: f64 = 35.0;
 /// Relative tolerance written into the `_ref.opt` file.
 pub const CROSS_CHECK_REL_TOL: f64 = 1e-9;
 
-fn io(path: &Path) -> impl FnOnce(std::io::Error) -> Error + '_ {
-    move |source| Error::Io {
-        path: path.to_path_buf(),
-        source,
+/// The cdylib to package: `library` if given, else `liblaryngoscopy.so`
+/// next to the running executable (`target/release/larynx`, or one folder
+/// up for `target/release/deps/...`).
+pub fn locate_library(library: Option<&Path>) -> CliResult<PathBuf> {
+    if let Some(p) = library {
+        return if p.is_file() {
+            Ok(p.to_path_buf())
+        } else {
+            Err(CliError::NotFound {
+                what: "the cdylib (--library)".into(),
+                path: p.to_path_buf(),
+                hint: "build it with `cargo build --release`: target/release/liblaryngoscopy.so"
+                    .into(),
+            })
+        };
     }
-}
-
-/// The cdylib next to the running executable (`liblaryngoscopy.so`).
-pub fn locate_library() -> Result<PathBuf> {
     let exe = std::env::current_exe().map_err(io(Path::new("current executable")))?;
-    let dir = exe
-        .parent()
-        .ok_or_else(|| Error::Definition("the executable has no folder".into()))?;
-    // `target/release/larynx` and `target/release/deps/...` (tests).
+    let dir = exe.parent().unwrap_or(Path::new("."));
     for d in [dir.to_path_buf(), dir.join("..")] {
         let p = d.join("liblaryngoscopy.so");
         if p.is_file() {
             return Ok(p);
         }
     }
-    Err(Error::Definition(format!(
-        "liblaryngoscopy.so not found next to {} (run `cargo build --release` first)",
-        exe.display()
-    )))
+    Err(CliError::NotFound {
+        what: "liblaryngoscopy.so".into(),
+        path: dir.to_path_buf(),
+        hint: "run `cargo build --release` and use target/release/larynx, or pass --library".into(),
+    })
 }
 
 fn html_escape(s: &str) -> String {
@@ -269,27 +275,52 @@ pub fn output_names() -> Vec<&'static str> {
         .collect()
 }
 
-fn output_cells(o: &Outputs) -> Vec<String> {
+/// One cell of the cross-check CSVs.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+#[serde(untagged)]
+enum Cell {
+    Real(f64),
+    Integer(i64),
+    Text(String),
+}
+
+/// The outputs in `<ModelVariables>` order, Booleans as 0/1.
+fn output_cells(o: &Outputs) -> Vec<Cell> {
     use laryngoscopy::fmi2::instance::{output, Scalar};
     VARIABLES
         .iter()
         .filter(|v| v.causality == Causality::Output)
         .map(|v| match output(o, v.id) {
-            Scalar::Real(x) => format!("{x:e}"),
-            Scalar::Integer(i) => i.to_string(),
-            Scalar::Boolean(b) => u8::from(b).to_string(),
-            Scalar::String(s) => s,
+            Scalar::Real(x) => Cell::Real(x),
+            Scalar::Integer(i) => Cell::Integer(i64::from(i)),
+            Scalar::Boolean(b) => Cell::Integer(i64::from(b)),
+            Scalar::String(s) => Cell::Text(s),
         })
         .collect()
 }
 
-fn write_file(path: &Path, bytes: &[u8]) -> Result<()> {
+fn write_file(path: &Path, bytes: &[u8]) -> CliResult<()> {
     std::fs::write(path, bytes).map_err(io(path))
 }
 
-/// Writes the FMU to `out` and the cross-check files next to it.
-pub fn package(out: &Path) -> Result<()> {
-    let library = locate_library()?;
+/// A cross-check CSV: the header quoted (`"time","blade_force"`, as the
+/// FMI cross-check files have it), numbers unquoted.
+fn cross_check_csv(path: &Path, header: &[&str], rows: &[Vec<Cell>]) -> CliResult<()> {
+    let mut w = csv::WriterBuilder::new()
+        .quote_style(csv::QuoteStyle::NonNumeric)
+        .from_path(path)
+        .map_err(csv_err(path))?;
+    w.write_record(header).map_err(csv_err(path))?;
+    for r in rows {
+        w.serialize(r).map_err(csv_err(path))?;
+    }
+    w.flush().map_err(io(path))
+}
+
+/// Writes the FMU to `out` (the cdylib from `library`, or found by
+/// [`locate_library`]) and the cross-check files next to it.
+pub fn package(out: &Path, library: Option<&Path>) -> CliResult<()> {
+    let library = locate_library(library)?;
     let so = std::fs::read(&library).map_err(io(&library))?;
     if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).map_err(io(dir))?;
@@ -314,10 +345,7 @@ pub fn package(out: &Path) -> Result<()> {
             Patient::default_json().into_bytes(),
         ),
     ];
-    let zerr = |e: zip::result::ZipError| Error::Io {
-        path: out.to_path_buf(),
-        source: std::io::Error::other(e),
-    };
+    let zerr = |e: zip::result::ZipError| io(out)(std::io::Error::other(e));
     for (name, data) in &entries {
         zip.start_file(name.as_str(), opts).map_err(zerr)?;
         zip.write_all(data).map_err(io(out))?;
@@ -332,27 +360,31 @@ pub fn package(out: &Path) -> Result<()> {
         .to_string();
     let dir = out.parent().unwrap_or(Path::new("."));
     let input = cross_check_input()?;
-    let mut csv = String::from("\"time\",\"blade_force\"\n");
-    for (t, f) in &input {
-        csv.push_str(&format!("{t},{f:e}\n"));
-    }
-    write_file(&dir.join(format!("{stem}_in.csv")), csv.as_bytes())?;
+    let rows: Vec<Vec<Cell>> = input
+        .iter()
+        .map(|&(t, f)| vec![Cell::Real(t), Cell::Real(f)])
+        .collect();
+    cross_check_csv(
+        &dir.join(format!("{stem}_in.csv")),
+        &["time", "blade_force"],
+        &rows,
+    )?;
 
-    let rows = reference_run(&input)?;
-    let mut csv = String::from("\"time\"");
-    for n in output_names() {
-        csv.push_str(&format!(",\"{n}\""));
-    }
-    csv.push('\n');
-    for ((t, _), o) in input.iter().zip(&rows) {
-        csv.push_str(&t.to_string());
-        for c in output_cells(o) {
-            csv.push(',');
-            csv.push_str(&c);
-        }
-        csv.push('\n');
-    }
-    write_file(&dir.join(format!("{stem}_ref.csv")), csv.as_bytes())?;
+    let outputs = reference_run(&input)?;
+    let names = output_names();
+    let header: Vec<&str> = std::iter::once("time")
+        .chain(names.iter().copied())
+        .collect();
+    let rows: Vec<Vec<Cell>> = input
+        .iter()
+        .zip(&outputs)
+        .map(|((t, _), o)| {
+            let mut r = vec![Cell::Real(*t)];
+            r.extend(output_cells(o));
+            r
+        })
+        .collect();
+    cross_check_csv(&dir.join(format!("{stem}_ref.csv")), &header, &rows)?;
 
     let opt = format!(
         "StartTime,{}\nStopTime,{}\nStepSize,{}\nRelTol,{:e}\nInputFile,{stem}_in.csv\nOutputVariableNames,{}\n",

@@ -288,8 +288,6 @@ pub struct StudyResult {
     pub error: Option<String>,
 }
 
-impl StudyResult {}
-
 /// Results of a study.
 #[derive(Debug, Clone, PartialEq)]
 pub struct StudyReport {
@@ -328,33 +326,40 @@ impl StudyReport {
         self.results.iter().map(|r| r.newton_iterations).sum()
     }
 
-    /// CSV `index,material,peak_force_n,case,stiffness_pa,view_m,view_beyond_cords,newton_iterations,factorizations,wall_s,error`.
-    pub fn csv(&self) -> String {
-        let mut s = String::from(
-            "index,material,peak_force_n,case,stiffness_pa,view_m,view_beyond_cords,newton_iterations,factorizations,wall_s,error\n",
-        );
-        for r in &self.results {
-            let (v, b) = match r.at_view_time {
-                Some(o) => (format!("{:.9e}", o.view_m), o.view_beyond_cords.to_string()),
-                None => (String::new(), String::new()),
-            };
-            s.push_str(&format!(
-                "{},{},{},{},{},{},{},{},{},{:.6},{}\n",
-                r.run.index,
-                r.run.material.name,
-                r.run.peak_force_n,
-                r.run.case.name(),
-                r.run.stiffness_pa,
-                v,
-                b,
-                r.newton_iterations,
-                r.factorizations,
-                r.wall_s,
-                r.error.as_deref().unwrap_or("").replace([',', '\n'], ";")
-            ));
-        }
-        s
+    /// CSV `index,material,peak_force_n,case,stiffness_pa,view_m,view_beyond_cords,newton_iterations,factorizations,wall_s,error`
+    /// (view and its flag empty for a run that failed before the view time;
+    /// the error message quoted if it holds a comma or a line break).
+    pub fn csv(&self) -> crate::error::CliResult<Vec<u8>> {
+        crate::cli::csv_bytes(self.results.iter().map(|r| StudyCsvRow {
+            index: r.run.index,
+            material: r.run.material.name,
+            peak_force_n: r.run.peak_force_n,
+            case: r.run.case.name(),
+            stiffness_pa: r.run.stiffness_pa,
+            view_m: r.at_view_time.map(|o| o.view_m),
+            view_beyond_cords: r.at_view_time.map(|o| o.view_beyond_cords),
+            newton_iterations: r.newton_iterations,
+            factorizations: r.factorizations,
+            wall_s: r.wall_s,
+            error: r.error.as_deref().unwrap_or(""),
+        }))
     }
+}
+
+/// One row of the study's CSV (the field names are the columns).
+#[derive(Debug, serde::Serialize)]
+struct StudyCsvRow<'a> {
+    index: usize,
+    material: &'a str,
+    peak_force_n: f64,
+    case: &'a str,
+    stiffness_pa: f64,
+    view_m: Option<f64>,
+    view_beyond_cords: Option<bool>,
+    newton_iterations: usize,
+    factorizations: usize,
+    wall_s: f64,
+    error: &'a str,
 }
 
 /// Runs one simulation: the paper's curve for the run's peak force through
