@@ -930,3 +930,182 @@ pub fn study(a: &StudyArgs) -> CliResult<()> {
     }
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn parses(args: &[&str]) -> std::result::Result<Cli, clap::Error> {
+        Cli::try_parse_from(std::iter::once("larynx").chain(args.iter().copied()))
+    }
+
+    /// Every range check of the flags: (subcommand and required flags, flag,
+    /// values accepted, values refused), the values at and just past each end.
+    #[test]
+    fn clap_accepts_and_refuses_the_documented_ranges() {
+        let sim: &[&str] = &["simulate", "--out", "x"];
+        let block: &[&str] = &["block"];
+        let study: &[&str] = &["study"];
+        let bench: &[&str] = &["bench"];
+        let table: &[(&[&str], &str, &[&str], &[&str])] = &[
+            (
+                sim,
+                "--stiffness",
+                &["1e-300", "3e6", "1e10"],
+                &["0", "-3e6", "1.000001e10", "inf", "nan", "x"],
+            ),
+            (
+                sim,
+                "--peak-force",
+                &["1e-9", "35", "1000"],
+                &["0", "-1", "1000.001"],
+            ),
+            (
+                sim,
+                "--relaxation-time",
+                &["1e-9", "1e6"],
+                &["0", "1.000001e6"],
+            ),
+            (
+                sim,
+                "--long-term-ratio",
+                &["0", "1"],
+                &["-0.001", "1.000001"],
+            ),
+            (
+                sim,
+                "--poisson-ratio",
+                &["-0.999", "0.4999"],
+                &["-1", "0.5"],
+            ),
+            (sim, "--c01-ratio", &["0", "100"], &["-0.001", "100.001"]),
+            (sim, "--dt", &["0.001", "17"], &["0.000999", "17.001", "0"]),
+            (sim, "--refine", &["1", "6"], &["0", "7", "-1", "1.5"]),
+            (
+                block,
+                "--youngs-modulus",
+                &["1e-9", "1e300"],
+                &["0", "-3", "inf"],
+            ),
+            (
+                block,
+                "--poisson-ratio",
+                &["-0.999", "0.4999"],
+                &["-1", "0.5"],
+            ),
+            (block, "--c01-ratio", &["0", "1e300"], &["-0.001", "inf"]),
+            (
+                block,
+                "--pressure",
+                &["-1e9", "0", "1e9"],
+                &["-1.000001e9", "1.000001e9"],
+            ),
+            (block, "--refine", &["1", "8"], &["0", "9"]),
+            (study, "--stride", &["1", "800"], &["0", "801"]),
+            (study, "--runs", &["1", "800", "100000"], &["0"]),
+            (bench, "--max-refine", &["1", "6"], &["0", "7"]),
+            (bench, "--repeats", &["1", "1000"], &["0", "1001"]),
+            (bench, "--large-repeats", &["1", "100"], &["0", "101"]),
+            (bench, "--large-run-steps", &["1", "17"], &["0", "18"]),
+            (
+                bench,
+                "--haptic-steps",
+                &["10", "1000000"],
+                &["9", "1000001"],
+            ),
+            (bench, "--study-runs", &["1", "800"], &["0", "801"]),
+        ];
+        for (base, flag, good, bad) in table {
+            for v in *good {
+                let mut args = base.to_vec();
+                args.extend([*flag, *v]);
+                assert!(parses(&args).is_ok(), "{args:?} must be accepted");
+            }
+            for v in *bad {
+                let mut args = base.to_vec();
+                args.extend([*flag, *v]);
+                let e = parses(&args).expect_err(&format!("{args:?} must be refused"));
+                assert_eq!(e.exit_code(), exit::USAGE, "{args:?}");
+                let msg = e.to_string();
+                assert!(msg.contains(flag), "{args:?}: {msg}");
+                assert!(
+                    msg.contains("allowed: a finite number in")
+                        || msg.contains("is not in")
+                        || msg.contains("invalid digit"),
+                    "{args:?}: the message states the range: {msg}"
+                );
+            }
+        }
+    }
+
+    fn block_args(args: &[&str]) -> BlockArgs {
+        match parses(&[&["block"], args].concat()).unwrap().command {
+            Command::Block(a) => a,
+            _ => unreachable!(),
+        }
+    }
+
+    fn simulate_args(args: &[&str]) -> SimulateArgs {
+        match parses(&[&["simulate", "--out", "x"], args].concat())
+            .unwrap()
+            .command
+        {
+            Command::Simulate(a) => a,
+            _ => unreachable!(),
+        }
+    }
+
+    /// The checks that depend on another flag stay after parsing, as before:
+    /// the visco flags only with --visco, --steps only without, the Pa range
+    /// of --stiffness.
+    #[test]
+    fn checks_that_depend_on_another_flag_are_kept() {
+        assert!(block_plan(&block_args(&["--dt", "0", "--steps", "3"])).is_ok());
+        assert!(block_plan(&block_args(&["--visco", "--dt", "0"])).is_err());
+        assert!(block_plan(&block_args(&["--visco", "--steps", "0"])).is_ok());
+        assert!(block_plan(&block_args(&["--steps", "0"])).is_err());
+        assert!(block_plan(&block_args(&["--steps", "100000"])).is_ok());
+        assert!(block_plan(&block_args(&["--steps", "100001"])).is_err());
+        assert!(block_plan(&block_args(&["--long-term-ratio", "2"])).is_ok());
+        assert!(block_plan(&block_args(&["--visco", "--long-term-ratio", "1.01"])).is_err());
+        assert!(block_plan(&block_args(&["--visco", "--relaxation-times", "1,-1"])).is_err());
+        assert!(block_plan(&block_args(&["--visco", "--end-time", "0"])).is_err());
+        assert!(block_plan(&block_args(&["--visco", "--ramp-time", "0"])).is_err());
+        let pa = |v: &str| {
+            simulate_plan(&simulate_args(&[
+                "--stiffness-unit",
+                "pa",
+                "--stiffness",
+                v,
+            ]))
+        };
+        assert!(pa("1e9").is_ok());
+        assert!(pa("1.000001e9").is_err());
+        let dyn_cm2 = simulate_plan(&simulate_args(&["--stiffness", "1e10"])).unwrap();
+        assert_eq!(dyn_cm2.1.stiffness_pa, 1e9);
+    }
+
+    #[test]
+    fn the_outputs_become_field_data_named_as_the_csv_columns() {
+        use laryngoscopy::engine::vtu::FieldValue;
+        let o = laryngoscopy::model::Outputs {
+            time_s: 11.0,
+            view_m: f64::INFINITY,
+            view_beyond_cords: true,
+            newton_iterations: 7,
+            converged: true,
+            ..Default::default()
+        };
+        let fields = output_fields(&o).unwrap();
+        let csv = String::from_utf8(csv_bytes([o]).unwrap()).unwrap();
+        let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+        let names: Vec<&str> = fields.iter().map(|f| f.name.as_str()).collect();
+        assert_eq!(names, header);
+        let get = |n: &str| fields.iter().find(|f| f.name == n).unwrap().value;
+        assert_eq!(get("time_s"), FieldValue::Float64(11.0));
+        assert_eq!(get("view_m"), FieldValue::Float64(f64::INFINITY));
+        assert_eq!(get("view_beyond_cords"), FieldValue::Int64(1));
+        assert_eq!(get("newton_iterations"), FieldValue::Int64(7));
+        assert_eq!(get("converged"), FieldValue::Int64(1));
+    }
+}
