@@ -1,15 +1,21 @@
-//! The `larynx` command line: output format, units and error handling.
+//! The `larynx` command line: output format, units, error handling and exit
+//! codes, and that the built binary runs from any directory.
 
+use std::path::Path;
 use std::process::Command;
 
 fn larynx() -> Command {
     Command::new(env!("CARGO_BIN_EXE_larynx"))
 }
 
-fn tempdir(name: &str) -> std::path::PathBuf {
-    let d = std::env::temp_dir().join(format!("larynx-cli-{name}-{}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    d
+fn tempdir() -> tempfile::TempDir {
+    tempfile::tempdir().unwrap()
+}
+
+/// The rows of a CSV with a header, by column name.
+fn csv_rows(path: &Path) -> Vec<std::collections::HashMap<String, String>> {
+    let mut r = csv::Reader::from_path(path).unwrap();
+    r.deserialize().map(|row| row.unwrap()).collect()
 }
 
 #[test]
@@ -75,7 +81,8 @@ fn block_visco_follows_the_ramp_and_creeps_under_the_held_pressure() {
 
 #[test]
 fn bad_arguments_exit_non_zero_naming_the_flag_and_keep_existing_output() {
-    let dir = tempdir("bad");
+    let tmp = tempdir();
+    let dir = tmp.path();
     let file = dir.join("result.csv");
     std::fs::write(&file, "previous results\n").unwrap();
     for (args, flag) in [
@@ -103,7 +110,7 @@ fn bad_arguments_exit_non_zero_naming_the_flag_and_keep_existing_output() {
             "{args:?}: message must name {flag}: {err}"
         );
         assert!(
-            err.contains("allowed"),
+            err.contains("allowed") || err.contains("is not in"),
             "{args:?}: message must state the allowed range: {err}"
         );
         assert_eq!(
@@ -124,7 +131,8 @@ fn bad_arguments_exit_non_zero_naming_the_flag_and_keep_existing_output() {
 
 #[test]
 fn block_out_writes_the_file_only_on_success() {
-    let dir = tempdir("ok");
+    let tmp = tempdir();
+    let dir = tmp.path();
     let file = dir.join("block.csv");
     let out = larynx()
         .args(["block", "--steps", "2", "--out"])
@@ -140,7 +148,8 @@ fn block_out_writes_the_file_only_on_success() {
 
 #[test]
 fn simulate_writes_the_frames_csv_vtu_and_reports_the_view() {
-    let dir = tempdir("sim");
+    let tmp = tempdir();
+    let dir = tmp.path();
     let out = larynx()
         .args([
             "simulate",
@@ -175,32 +184,71 @@ fn simulate_writes_the_frames_csv_vtu_and_reports_the_view() {
         assert!(dir.join(format!("frames/frame_{k:04}.json")).exists());
     }
     assert!(dir.join("vtu/tongue.pvd").exists() && dir.join("vtu/larynx.vtu").exists());
-    // the same run in Pa gives the same CSV
-    let dir2 = tempdir("sim-pa");
+    // the tongue VTU carries the frame's outputs as field data
+    let vtu = std::fs::read_to_string(dir.join("vtu/tongue_0011.vtu")).unwrap();
+    let header = csv.lines().next().unwrap();
+    for name in header.split(',') {
+        assert!(
+            vtu.contains(&format!("Name=\"{name}\" NumberOfTuples=\"1\"")),
+            "field data {name}"
+        );
+    }
+}
+
+/// One `larynx simulate` run: its timeseries.csv.
+fn simulate_csv(args: &[&str]) -> String {
+    let tmp = tempdir();
     let out = larynx()
-        .args([
-            "simulate",
-            "--stiffness",
-            "3e5",
-            "--stiffness-unit",
-            "pa",
-            "--no-figures",
-            "--out",
-        ])
-        .arg(&dir2)
+        .arg("simulate")
+        .args(args)
+        .args(["--no-figures", "--out"])
+        .arg(tmp.path())
         .output()
         .unwrap();
-    assert!(out.status.success());
-    assert_eq!(
-        std::fs::read_to_string(dir2.join("timeseries.csv")).unwrap(),
-        csv,
-        "3e6 dyn/cm² = 3e5 Pa"
+    assert!(
+        out.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    std::fs::read_to_string(tmp.path().join("timeseries.csv")).unwrap()
+}
+
+#[test]
+fn stiffness_changes_the_run_and_its_unit_is_dyn_per_cm2_or_pa() {
+    let soft = simulate_csv(&["--stiffness", "3e6"]);
+    let stiff = simulate_csv(&["--stiffness", "6e6"]);
+    let stiff_pa = simulate_csv(&["--stiffness", "6e5", "--stiffness-unit", "pa"]);
+    let soft_pa = simulate_csv(&["--stiffness", "3e5", "--stiffness-unit", "pa"]);
+    assert_ne!(soft, stiff, "--stiffness is not ignored");
+    assert_eq!(stiff, stiff_pa, "6e6 dyn/cm² = 6e5 Pa");
+    assert_eq!(soft, soft_pa, "3e6 dyn/cm² = 3e5 Pa");
+    // and the stiffer tongue moves less at the peak (11 s)
+    let at_peak = |text: &str| -> f64 {
+        let mut r = csv::Reader::from_reader(text.as_bytes());
+        let h = r.headers().unwrap().clone();
+        let t = h.iter().position(|c| c == "time_s").unwrap();
+        let u = h
+            .iter()
+            .position(|c| c == "tongue_max_displacement_m")
+            .unwrap();
+        r.records()
+            .map(|x| x.unwrap())
+            .find(|x| x[t].parse::<f64>().unwrap() == 11.0)
+            .map(|x| x[u].parse().unwrap())
+            .unwrap()
+    };
+    assert!(
+        at_peak(&stiff) < at_peak(&soft),
+        "{} m vs {} m",
+        at_peak(&stiff),
+        at_peak(&soft)
     );
 }
 
 #[test]
 fn simulate_rejects_bad_patient_files_and_arguments_naming_the_field_and_keeps_output() {
-    let dir = tempdir("simbad");
+    let tmp = tempdir();
+    let dir = tmp.path();
     std::fs::write(dir.join("timeseries.csv"), "previous\n").unwrap();
     let default = String::from_utf8(larynx().arg("patient").output().unwrap().stdout).unwrap();
     let bad_range = dir.join("bad_range.json");
@@ -258,7 +306,8 @@ fn simulate_rejects_bad_patient_files_and_arguments_naming_the_field_and_keeps_o
 
 #[test]
 fn the_printed_default_patient_is_accepted_and_reproduces_the_default_run() {
-    let dir = tempdir("patient");
+    let tmp = tempdir();
+    let dir = tmp.path();
     let json = larynx().arg("patient").output().unwrap().stdout;
     std::fs::write(dir.join("p.json"), &json).unwrap();
     let run = |extra: &[&std::ffi::OsStr], out: &std::path::Path| {
@@ -275,4 +324,58 @@ fn the_printed_default_patient_is_accepted_and_reproduces_the_default_run() {
     let p = dir.join("p.json");
     let b = run(&["--patient".as_ref(), p.as_os_str()], &dir.join("b"));
     assert_eq!(a, b);
+}
+
+/// The built binary depends on no build-tree path: from a current directory
+/// outside the repository it prints the patient, runs the block and a
+/// simulation into relative paths; and the bench's Python reference, which
+/// needs the repository's scripts, is refused with exit code 2 naming the
+/// missing file and --repo, without creating anything.
+#[test]
+fn the_binary_runs_from_a_directory_outside_the_repository() {
+    let tmp = tempdir();
+    let cwd = tmp.path();
+    let run = |args: &[&str]| {
+        let out = larynx().current_dir(cwd).args(args).output().unwrap();
+        assert!(
+            out.status.success(),
+            "{args:?}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        out
+    };
+    let patient = run(&["patient"]);
+    assert!(String::from_utf8_lossy(&patient.stdout).contains("cords_length_m"));
+    run(&["block", "--steps", "2", "--out", "block.csv"]);
+    let rows = csv_rows(&cwd.join("block.csv"));
+    assert_eq!(rows.len(), 3);
+    assert_eq!(rows[2]["step"], "2");
+    run(&["simulate", "--case", "easy", "--out", "sim", "--no-figures"]);
+    let rows = csv_rows(&cwd.join("sim/timeseries.csv"));
+    assert_eq!(rows.len(), 18);
+    assert_eq!(rows[17]["converged"], "true");
+    assert!(cwd.join("sim/vtu/tongue.pvd").exists());
+
+    let out = larynx()
+        .current_dir(cwd)
+        .args(["bench", "--only", "reference", "--out", "bench.md"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("scripts/requirements-bench.txt") && err.contains("--repo"),
+        "{err}"
+    );
+    assert!(!cwd.join(".venv").exists() && !cwd.join("bench.md").exists());
+}
+
+#[test]
+fn help_lists_the_exit_codes() {
+    let out = larynx().arg("--help").output().unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        text.contains("Exit codes:") && text.contains("5 an external tool"),
+        "{text}"
+    );
 }

@@ -1,17 +1,21 @@
 //! ParaView output (`laryngoscopy::engine::vtu`): the `.vtu` and `.pvd` files are
 //! parsed back with a tiny hand-rolled reader (no XML crate in the
 //! dependencies) and checked for counts, connectivity, offsets, types and
-//! exact round-tripping of the numbers; bad input writes nothing.
+//! exact round-tripping of the numbers, and the grid's field data; bad
+//! input writes nothing.
 
-use laryngoscopy::engine::vtu::{write_pvd, write_unstructured_grid, Cell, DataArray};
+use laryngoscopy::engine::vtu::{
+    write_pvd, write_unstructured_grid, write_unstructured_grid_with_fields, Cell, DataArray,
+    FieldArray,
+};
 use laryngoscopy::Error;
 use std::path::{Path, PathBuf};
 
-fn tempdir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("larynx-vtu-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+/// A fresh temporary directory (removed when dropped) and its path.
+fn tempdir() -> (tempfile::TempDir, PathBuf) {
+    let t = tempfile::tempdir().unwrap();
+    let p = t.path().to_path_buf();
+    (t, p)
 }
 
 /// Names of the files in `dir`, sorted.
@@ -110,7 +114,7 @@ fn two_hex_grid() -> (Vec<[f64; 3]>, Vec<Cell>) {
 
 #[test]
 fn grid_round_trips_counts_connectivity_offsets_types_and_exact_numbers() {
-    let dir = tempdir("grid");
+    let (_tmp, dir) = tempdir();
     let path = dir.join("two_hexes.vtu");
     let (pts, cells) = two_hex_grid();
     let temperature: Vec<f64> = (0..pts.len())
@@ -222,12 +226,11 @@ fn grid_round_trips_counts_connectivity_offsets_types_and_exact_numbers() {
     assert!(pos("<CellData") < pos("<Points>"));
     assert!(pos("<Points>") < pos("<Cells>"));
     assert!(pos("</Cells>") < pos("</Piece>"));
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
 fn vertices_and_lines_have_their_vtk_types() {
-    let dir = tempdir("small");
+    let (_tmp, dir) = tempdir();
     let path = dir.join("small.vtu");
     let pts = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]];
     let cells = [Cell::Vertex(2), Cell::Line([0, 1])];
@@ -238,12 +241,11 @@ fn vertices_and_lines_have_their_vtk_types() {
     assert_eq!(ints(&array(&arrays, "offsets").1), [1, 3]);
     assert_eq!(ints(&array(&arrays, "types").1), [1, 3]);
     assert!(xml.contains("<PointData>") && xml.contains("<CellData>"));
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
 fn pvd_lists_three_frames_with_times_and_relative_names() {
-    let dir = tempdir("pvd");
+    let (_tmp, dir) = tempdir();
     let frames_dir = dir.join("frames");
     std::fs::create_dir_all(&frames_dir).unwrap();
     let (pts, cells) = two_hex_grid();
@@ -285,12 +287,11 @@ fn pvd_lists_three_frames_with_times_and_relative_names() {
     write_pvd(&other, &frames[..1]).unwrap();
     let xml = std::fs::read_to_string(&other).unwrap();
     assert!(xml.contains("file=\"../frames/tongue_0000.vtu\""), "{xml}");
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
 fn wrong_data_length_is_an_error_and_writes_nothing() {
-    let dir = tempdir("bad");
+    let (_tmp, dir) = tempdir();
     let path = dir.join("bad.vtu");
     let (pts, cells) = two_hex_grid();
 
@@ -348,12 +349,11 @@ fn wrong_data_length_is_an_error_and_writes_nothing() {
     let err = write_pvd(&dir.join("bad.pvd"), &[(f64::INFINITY, path.clone())]);
     assert!(err.is_err());
     assert!(listing(&dir).is_empty());
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
 fn a_failed_write_keeps_the_previous_file_and_leaves_no_temporary() {
-    let dir = tempdir("keep");
+    let (_tmp, dir) = tempdir();
     let path = dir.join("frame.vtu");
     let (pts, cells) = two_hex_grid();
     write_unstructured_grid(&path, &pts, &cells, &[], &[]).unwrap();
@@ -383,7 +383,6 @@ fn a_failed_write_keeps_the_previous_file_and_leaves_no_temporary() {
     let xml = std::fs::read_to_string(&path).unwrap();
     assert!(xml.contains("NumberOfPoints=\"1\" NumberOfCells=\"1\""));
     assert_eq!(listing(&dir), ["blocked.vtu", "frame.vtu"]);
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 /// Reads the grid back with the VTK Python bindings when they are installed
@@ -391,7 +390,7 @@ fn a_failed_write_keeps_the_previous_file_and_leaves_no_temporary() {
 #[test]
 #[ignore = "needs python3 with the `vtk` module"]
 fn vtk_python_reads_the_grid() {
-    let dir = tempdir("pyvtk");
+    let (_tmp, dir) = tempdir();
     let path = dir.join("two_hexes.vtu");
     let (pts, cells) = two_hex_grid();
     let p = DataArray::scalar("p", (0..pts.len()).map(|i| i as f64).collect());
@@ -417,5 +416,75 @@ fn vtk_python_reads_the_grid() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The frame-wide `<FieldData>`: one-tuple arrays before the piece,
+/// `Float64` values round-tripping exactly (infinities as `inf`), integers
+/// and Booleans as `Int64`; no section without fields; a bad name writes
+/// nothing.
+#[test]
+fn field_data_holds_one_tuple_per_array_before_the_piece() {
+    let (_tmp, dir) = tempdir();
+    let path = dir.join("fields.vtu");
+    let (pts, cells) = two_hex_grid();
+    let fields = [
+        FieldArray::real("time_s", 11.0),
+        FieldArray::real("view_m", -4.7531177528408654e-3),
+        FieldArray::real("unobstructed", f64::INFINITY),
+        FieldArray::integer("newton_iterations", 7),
+        FieldArray::integer("converged", 1),
+    ];
+    write_unstructured_grid_with_fields(&path, &pts, &cells, &[], &[], &fields).unwrap();
+    let xml = std::fs::read_to_string(&path).unwrap();
+    let (open, close) = (
+        xml.find("<FieldData>").expect("FieldData"),
+        xml.find("</FieldData>").unwrap(),
+    );
+    assert!(xml.find("<UnstructuredGrid>").unwrap() < open);
+    assert!(
+        close < xml.find("<Piece").unwrap(),
+        "field data precede the piece"
+    );
+    let arrays = data_arrays(&xml[open..close]);
+    assert_eq!(arrays.len(), fields.len());
+    for ((tag, text), f) in arrays.iter().zip(&fields) {
+        assert_eq!(attr(tag, "Name").as_deref(), Some(f.name.as_str()));
+        assert_eq!(attr(tag, "NumberOfTuples").as_deref(), Some("1"));
+        assert_eq!(attr(tag, "format").as_deref(), Some("ascii"));
+        let ty = attr(tag, "type").unwrap();
+        match f.value {
+            laryngoscopy::engine::vtu::FieldValue::Float64(v) => {
+                assert_eq!(ty, "Float64");
+                assert_eq!(floats(text), [v], "{}", f.name);
+            }
+            laryngoscopy::engine::vtu::FieldValue::Int64(v) => {
+                assert_eq!(ty, "Int64");
+                assert_eq!(ints(text), [v], "{}", f.name);
+            }
+        }
+    }
+    // the rest of the file is the grid without fields
+    let plain = dir.join("plain.vtu");
+    write_unstructured_grid(&plain, &pts, &cells, &[], &[]).unwrap();
+    let plain = std::fs::read_to_string(&plain).unwrap();
+    assert!(!plain.contains("FieldData"));
+    let cut = format!(
+        "{}{}",
+        &xml[..open - 4],
+        &xml[close + "</FieldData>\n".len()..]
+    );
+    assert_eq!(cut, plain);
+    // duplicate or empty names: an error, nothing written
+    for bad in [
+        vec![FieldArray::real("a", 1.0), FieldArray::integer("a", 2)],
+        vec![FieldArray::real(" ", 1.0)],
+    ] {
+        let p = dir.join("bad_fields.vtu");
+        let err = write_unstructured_grid_with_fields(&p, &pts, &cells, &[], &[], &bad);
+        assert!(
+            matches!(err, Err(Error::InvalidParameter { .. })),
+            "{err:?}"
+        );
+        assert!(!p.exists());
+    }
 }
