@@ -161,7 +161,7 @@ fn simulate_writes_the_frames_csv_vtu_and_reports_the_view() {
             "3e6",
         ])
         .args(["--peak-force", "35", "--no-figures", "--out"])
-        .arg(&dir)
+        .arg(dir)
         .output()
         .unwrap();
     assert!(
@@ -285,7 +285,7 @@ fn simulate_rejects_bad_patient_files_and_arguments_naming_the_field_and_keeps_o
             .arg("simulate")
             .args(&args)
             .arg("--out")
-            .arg(&dir)
+            .arg(dir)
             .output()
             .unwrap();
         assert_eq!(out.status.code(), Some(2), "{args:?}");
@@ -298,7 +298,7 @@ fn simulate_rejects_bad_patient_files_and_arguments_naming_the_field_and_keeps_o
     }
     let out = larynx()
         .args(["simulate", "--case", "medium", "--out"])
-        .arg(&dir)
+        .arg(dir)
         .output()
         .unwrap();
     assert_eq!(out.status.code(), Some(2));

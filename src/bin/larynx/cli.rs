@@ -947,7 +947,9 @@ mod tests {
         let block: &[&str] = &["block"];
         let study: &[&str] = &["study"];
         let bench: &[&str] = &["bench"];
-        let table: &[(&[&str], &str, &[&str], &[&str])] = &[
+        /// (subcommand and required flags, flag, accepted, refused)
+        type Case<'a> = (&'a [&'a str], &'a str, &'a [&'a str], &'a [&'a str]);
+        let table: &[Case] = &[
             (
                 sim,
                 "--stiffness",
