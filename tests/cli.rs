@@ -379,3 +379,46 @@ fn help_lists_the_exit_codes() {
         "{text}"
     );
 }
+
+/// A failing external tool is exit code 5, not a usage error: a checkout
+/// (`--repo`) whose venv's Python imports FElupe but whose reference script
+/// fails, and one whose pip install fails (a stand-in `python` script; no
+/// Python is run).
+#[cfg(unix)]
+#[test]
+fn a_failing_python_reference_is_an_external_tool_error() {
+    use std::os::unix::fs::PermissionsExt;
+    for (name, python) in [
+        (
+            "reference script fails",
+            "#!/bin/sh\ncase \"$1\" in -c) exit 0;; *) echo 'felupe exploded' >&2; exit 1;; esac\n",
+        ),
+        (
+            "pip install fails",
+            "#!/bin/sh\ncase \"$1\" in -c) exit 1;; -m) echo 'no network' >&2; exit 1;; *) exit 0;; esac\n",
+        ),
+    ] {
+        let tmp = tempdir();
+        let repo = tmp.path();
+        std::fs::create_dir_all(repo.join("scripts")).unwrap();
+        std::fs::create_dir_all(repo.join(".venv/bin")).unwrap();
+        std::fs::write(repo.join("scripts/reference_block.py"), "").unwrap();
+        std::fs::write(repo.join("scripts/requirements-bench.txt"), "").unwrap();
+        let py = repo.join(".venv/bin/python");
+        std::fs::write(&py, python).unwrap();
+        std::fs::set_permissions(&py, std::fs::Permissions::from_mode(0o755)).unwrap();
+        let out = larynx()
+            .current_dir(repo)
+            .args(["bench", "--only", "reference", "--repeats", "1", "--repo"])
+            .arg(repo)
+            .args(["--out", "bench.md"])
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(5), "{name}: {err}");
+        assert!(
+            err.contains("reference_block.py") || err.contains("pip install"),
+            "{name}: {err}"
+        );
+    }
+}

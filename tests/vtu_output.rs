@@ -394,7 +394,12 @@ fn vtk_python_reads_the_grid() {
     let path = dir.join("two_hexes.vtu");
     let (pts, cells) = two_hex_grid();
     let p = DataArray::scalar("p", (0..pts.len()).map(|i| i as f64).collect());
-    write_unstructured_grid(&path, &pts, &cells, &[p], &[]).unwrap();
+    let fields = [
+        FieldArray::real("view_m", -4.7531177528408654e-3),
+        FieldArray::real("unobstructed", f64::INFINITY),
+        FieldArray::integer("newton_iterations", 7),
+    ];
+    write_unstructured_grid_with_fields(&path, &pts, &cells, &[p], &[], &fields).unwrap();
     let script = format!(
         "import vtk\n\
          r = vtk.vtkXMLUnstructuredGridReader()\n\
@@ -404,7 +409,13 @@ fn vtk_python_reads_the_grid() {
          assert g.GetNumberOfPoints() == 12, g.GetNumberOfPoints()\n\
          assert g.GetNumberOfCells() == 4, g.GetNumberOfCells()\n\
          assert [g.GetCellType(i) for i in range(4)] == [12, 12, 9, 4]\n\
-         assert g.GetPointData().GetArray('p').GetValue(11) == 11.0\n",
+         assert g.GetPointData().GetArray('p').GetValue(11) == 11.0\n\
+         f = g.GetFieldData()\n\
+         assert f.GetNumberOfArrays() == 3\n\
+         assert f.GetArray('view_m').GetValue(0) == -4.7531177528408654e-3\n\
+         assert f.GetArray('unobstructed').GetValue(0) == float('inf')\n\
+         assert f.GetArray('newton_iterations').GetDataTypeAsString() == 'long long'\n\
+         assert f.GetArray('newton_iterations').GetValue(0) == 7\n",
         path.to_str().unwrap()
     );
     let out = std::process::Command::new("python3")
