@@ -1337,7 +1337,7 @@ fn reference_section(rows: &[ReferenceRow], repeats: usize) -> String {
         "The tongue block (6.5 × 6.0 × 6.0 cm, 7 × 8 × 5 hex8, E = 4.5e5 Pa, ν = 0.49, bottom \
          fixed, top pressure ramped to 10 kPa in 10 equal steps, u_z at the centre of the top \
          face) solved in the same run by this engine (`larynx block`) and by {solver} from PyPI \
-         (`scripts/reference_block.py`, run from `.venv`; packages in \
+         (`scripts/reference_block.py`, run from the `.venv` of `--repo`; packages in \
          `scripts/requirements-bench.txt`). The formulations match term for term: Q1/P0 mean \
          dilatation (FElupe's `NearlyIncompressible` three-field form on `FieldsMixed`: p and J̄ \
          constant per cell, so J̄ = cell mean of J and p = U′(J̄)), the uncoupled Mooney-Rivlin \

@@ -329,6 +329,9 @@ impl BenchArgs {
                 .collect();
             cmd.push_str(&format!(" --only {}", names.join(",")));
         }
+        if o.tables.contains(&Table::Reference) && o.repo != d.repo {
+            cmd.push_str(&format!(" --repo {}", o.repo.display()));
+        }
         o.command = cmd;
         o
     }
