@@ -1,8 +1,13 @@
 //! The `larynx` command-line tool: the tools around the library — the
 //! command line ([`cli`]), the benchmarks ([`bench`]), the study runner
 //! ([`study`]), the FMU packager ([`package`]) and the PNG figures
-//! ([`figures`]: plotters with an embedded font). None of this code is in
-//! the library that ships inside the FMU.
+//! ([`figures`]: plotters with an embedded font), with the binary's errors
+//! and exit codes ([`error`]) and the range checks of its flags
+//! ([`ranges`]). None of this code is in the library that ships inside the
+//! FMU, and none of it depends on where it was built: the files it needs
+//! from the repository (the bench's Python reference) are found from
+//! `--repo`, the cdylib `larynx package` packs from `--library` or next to
+//! the executable.
 
 // Index loops mirror the index notation of the equations.
 #![allow(clippy::needless_range_loop)]
@@ -11,9 +16,11 @@
 
 mod bench;
 mod cli;
+mod error;
 #[allow(dead_code, unused_imports)]
 mod figures;
 mod package;
+mod ranges;
 mod study;
 
 fn main() {
