@@ -21,7 +21,9 @@
 //! 2.0 rules.
 
 pub mod exports;
-pub mod instance;
-pub mod model_description;
+pub mod generic;
+pub mod laryngoscopy;
 pub mod shell;
-pub mod variables;
+pub mod units;
+
+pub use laryngoscopy::{instance, model_description, settings, variables};

@@ -1,12 +1,14 @@
 //! The C shell: the 44 `fmi2*` functions of FMI 2.0 Co-Simulation and
 //! Model Exchange with the signatures of `fmi2FunctionTypes.h`.
 //!
-//! Thin and mechanical: null checks, slices from pointers, the allowed-state
-//! mask of each function, every body under [`std::panic::catch_unwind`] (a
-//! panic becomes fmi2Fatal with a logged message), and one mapping of
-//! [`crate::Error`] to fmi2Status ([`map_error`]). The logic is in
-//! [`crate::fmi2::instance`]. There is no global mutable state: the instance
-//! is a `Box<Component>` behind `fmi2Component`.
+//! Generic, thin and mechanical, written once for every unit: null checks,
+//! slices from pointers, the allowed-state mask of each function, every
+//! body under [`std::panic::catch_unwind`] (a panic becomes fmi2Fatal with
+//! a logged message), and one mapping of [`crate::Error`] to fmi2Status
+//! ([`map_error`]) — all in [`crate::fmi2::generic`]. `fmi2Instantiate`
+//! picks the unit by the GUID ([`crate::fmi2::units`]); every other
+//! function calls the unit's [`Unit`] methods. There is no global mutable
+//! state: the instance is a `Box<Component>` behind `fmi2Component`.
 //!
 //! Both interfaces are implemented: `fmi2Instantiate` with
 //! `fmi2ModelExchange` creates a Model Exchange instance (continuous
@@ -24,361 +26,21 @@
 #![allow(clippy::not_unsafe_ptr_arg_deref)]
 
 use crate::error::Error;
-use crate::fmi2::instance::{variable, FmuState, Instance, Interface, Scalar, State};
-use crate::fmi2::model_description::{GUID, LOG_CATEGORIES};
-use crate::fmi2::variables::{BaseType, Causality, VariableId};
-use std::ffi::{c_char, c_int, c_uint, c_void, CStr, CString};
+pub use crate::fmi2::generic::component::{
+    call, map_error, null, panic_message, resource_folder, slice, slice_mut, string, unsupported,
+    Component,
+};
+use crate::fmi2::generic::logging::{
+    log_to, Logger, CAT_ERROR, CAT_EVENTS, CAT_SOLVER, LOG_CATEGORIES,
+};
+use crate::fmi2::generic::mask::*;
+pub use crate::fmi2::generic::types::*;
+use crate::fmi2::generic::unit::{BaseType, UnitState};
+use crate::fmi2::generic::{Interface, State};
+use crate::fmi2::units;
+use crate::model::Scalar;
+use std::ffi::{c_char, CString};
 use std::panic::{catch_unwind, AssertUnwindSafe};
-use std::path::PathBuf;
-
-/// `fmi2Component`.
-pub type fmi2Component = *mut c_void;
-/// `fmi2ComponentEnvironment`.
-pub type fmi2ComponentEnvironment = *mut c_void;
-/// `fmi2FMUstate`.
-pub type fmi2FMUstate = *mut c_void;
-/// `fmi2ValueReference`.
-pub type fmi2ValueReference = c_uint;
-/// `fmi2Real`.
-pub type fmi2Real = f64;
-/// `fmi2Integer`.
-pub type fmi2Integer = c_int;
-/// `fmi2Boolean`.
-pub type fmi2Boolean = c_int;
-/// `fmi2Char`.
-pub type fmi2Char = c_char;
-/// `fmi2String`.
-pub type fmi2String = *const fmi2Char;
-/// `fmi2Byte`.
-pub type fmi2Byte = c_char;
-/// `fmi2Status` (a C enum).
-pub type fmi2Status = c_int;
-/// `fmi2Type` (a C enum).
-pub type fmi2Type = c_int;
-/// `fmi2StatusKind` (a C enum).
-pub type fmi2StatusKind = c_int;
-
-/// fmi2OK.
-pub const fmi2OK: fmi2Status = 0;
-/// fmi2Warning.
-pub const fmi2Warning: fmi2Status = 1;
-/// fmi2Discard.
-pub const fmi2Discard: fmi2Status = 2;
-/// fmi2Error.
-pub const fmi2Error: fmi2Status = 3;
-/// fmi2Fatal.
-pub const fmi2Fatal: fmi2Status = 4;
-/// fmi2Pending.
-pub const fmi2Pending: fmi2Status = 5;
-const fmi2True: fmi2Boolean = 1;
-const fmi2False: fmi2Boolean = 0;
-const fmi2ModelExchange: fmi2Type = 0;
-const fmi2CoSimulation: fmi2Type = 1;
-const fmi2DoStepStatus: fmi2StatusKind = 0;
-const fmi2LastSuccessfulTime: fmi2StatusKind = 2;
-const fmi2Terminated: fmi2StatusKind = 3;
-
-/// `fmi2CallbackLogger` (C-variadic).
-pub type fmi2CallbackLogger = Option<
-    unsafe extern "C" fn(
-        fmi2ComponentEnvironment,
-        fmi2String,
-        fmi2Status,
-        fmi2String,
-        fmi2String,
-        ...
-    ),
->;
-
-/// `fmi2CallbackFunctions`.
-#[repr(C)]
-pub struct fmi2CallbackFunctions {
-    /// The logger.
-    pub logger: fmi2CallbackLogger,
-    /// `allocateMemory` (unused: canNotUseMemoryManagementFunctions).
-    pub allocateMemory: Option<unsafe extern "C" fn(usize, usize) -> *mut c_void>,
-    /// `freeMemory` (unused).
-    pub freeMemory: Option<unsafe extern "C" fn(*mut c_void)>,
-    /// `stepFinished` (unused: no asynchronous doStep).
-    pub stepFinished: Option<unsafe extern "C" fn(fmi2ComponentEnvironment, fmi2Status)>,
-    /// The environment passed back to the logger.
-    pub componentEnvironment: fmi2ComponentEnvironment,
-}
-
-/// `fmi2EventInfo`.
-#[repr(C)]
-pub struct fmi2EventInfo {
-    /// newDiscreteStatesNeeded.
-    pub newDiscreteStatesNeeded: fmi2Boolean,
-    /// terminateSimulation.
-    pub terminateSimulation: fmi2Boolean,
-    /// nominalsOfContinuousStatesChanged.
-    pub nominalsOfContinuousStatesChanged: fmi2Boolean,
-    /// valuesOfContinuousStatesChanged.
-    pub valuesOfContinuousStatesChanged: fmi2Boolean,
-    /// nextEventTimeDefined.
-    pub nextEventTimeDefined: fmi2Boolean,
-    /// nextEventTime.
-    pub nextEventTime: fmi2Real,
-}
-
-// ---------------------------------------------------------------------------
-// State masks.
-
-const I: u8 = State::Instantiated.bit();
-const N: u8 = State::InitializationMode.bit();
-const S: u8 = State::StepComplete.bit();
-const T: u8 = State::Terminated.bit();
-const E: u8 = State::Error.bit();
-const EV: u8 = State::EventMode.bit();
-const CT: u8 = State::ContinuousTimeMode.bit();
-const ANY_BUT_FATAL: u8 = I | N | S | T | E | EV | CT;
-const GETTERS: u8 = N | S | T | E | EV | CT;
-const SETTERS: u8 = I | N | S | EV | CT;
-
-/// Log-category positions in [`LOG_CATEGORIES`].
-const CAT_ERROR: &str = "logStatusError";
-const CAT_WARNING: &str = "logStatusWarning";
-const CAT_EVENTS: &str = "logEvents";
-const CAT_SOLVER: &str = "logSolver";
-
-/// What lives behind `fmi2Component`.
-pub struct Component {
-    inner: Instance,
-    name: CString,
-    logger: fmi2CallbackLogger,
-    environment: fmi2ComponentEnvironment,
-    /// Enabled log categories, in [`LOG_CATEGORIES`] order.
-    enabled: Vec<bool>,
-    /// Strings returned by `fmi2GetString` (valid until the next call).
-    strings: Vec<CString>,
-    /// Unit tests: every (status, message) handed to the logger.
-    #[cfg(test)]
-    logged: std::cell::RefCell<Vec<(fmi2Status, String)>>,
-}
-
-impl Component {
-    fn log(&self, status: fmi2Status, category: &str, message: &str) {
-        // errors and discards (a rolled-back step: the master needs the
-        // reason) are logged whatever the categories
-        let always = status >= fmi2Discard;
-        let on = LOG_CATEGORIES
-            .iter()
-            .position(|c| c.name == category)
-            .is_some_and(|i| self.enabled[i]);
-        if always || on {
-            #[cfg(test)]
-            self.logged.borrow_mut().push((status, message.to_string()));
-            log_to(
-                self.logger,
-                self.environment,
-                &self.name,
-                status,
-                category,
-                message,
-            );
-        }
-    }
-}
-
-fn log_to(
-    logger: fmi2CallbackLogger,
-    env: fmi2ComponentEnvironment,
-    name: &CStr,
-    status: fmi2Status,
-    category: &str,
-    message: &str,
-) {
-    let Some(logger) = logger else { return };
-    let clean = |s: &str| CString::new(s.replace('\0', " ")).expect("no NUL left");
-    let category = clean(category);
-    let message = clean(message);
-    // SAFETY: `logger` is the importer's fmi2CallbackLogger; every string
-    // argument is a valid NUL-terminated C string alive for the call, and the
-    // format "%s" consumes exactly the one variadic `char*` argument passed.
-    unsafe {
-        logger(
-            env,
-            name.as_ptr(),
-            status,
-            category.as_ptr(),
-            c"%s".as_ptr(),
-            message.as_ptr(),
-        );
-    }
-}
-
-/// The fmi2Status of a library error in `function`: invalid values and
-/// definitions → fmi2Error; a step that cannot converge in `fmi2DoStep` →
-/// fmi2Discard (the state of the last communication point is kept), and
-/// an equilibrium that cannot be solved in `fmi2GetDerivatives` (Model
-/// Exchange) → fmi2Discard (the integrator may retry with a smaller step).
-fn map_error(function: &str, e: &Error) -> fmi2Status {
-    match e {
-        Error::NoConvergence { .. } | Error::LinearSolver(_)
-            if function == "fmi2DoStep" || function == "fmi2GetDerivatives" =>
-        {
-            fmi2Discard
-        }
-        _ => fmi2Error,
-    }
-}
-
-fn panic_message(p: &(dyn std::any::Any + Send)) -> String {
-    if let Some(s) = p.downcast_ref::<&str>() {
-        (*s).to_string()
-    } else if let Some(s) = p.downcast_ref::<String>() {
-        s.clone()
-    } else {
-        "unknown panic".to_string()
-    }
-}
-
-/// Runs `body` on the instance behind `c` if it is in a state of `mask`;
-/// maps errors and panics to a status, logs them, and moves the state
-/// (fmi2Error → Error, fmi2Fatal → Fatal).
-fn call(
-    c: fmi2Component,
-    function: &str,
-    mask: u8,
-    body: impl FnOnce(&mut Component) -> crate::Result<fmi2Status>,
-) -> fmi2Status {
-    if c.is_null() {
-        return fmi2Error;
-    }
-    // SAFETY: a non-null fmi2Component is the pointer returned by
-    // fmi2Instantiate (Box::into_raw of a Component) and not yet freed; the
-    // importer does not call one instance from two threads at once (FMI 2.0).
-    let comp = unsafe { &mut *(c as *mut Component) };
-    if comp.inner.state.bit() & mask == 0 {
-        comp.log(
-            fmi2Error,
-            CAT_ERROR,
-            &format!(
-                "{function}: illegal call sequence (state {:?})",
-                comp.inner.state
-            ),
-        );
-        if comp.inner.state != State::Fatal {
-            comp.inner.state = State::Error;
-        }
-        return fmi2Error;
-    }
-    match catch_unwind(AssertUnwindSafe(|| body(comp))) {
-        Ok(Ok(status)) => status,
-        Ok(Err(e)) => {
-            let status = map_error(function, &e);
-            if status == fmi2Discard {
-                comp.log(
-                    status,
-                    CAT_WARNING,
-                    &format!("{function}: {e}; state of the last communication point kept"),
-                );
-            } else {
-                comp.log(status, CAT_ERROR, &format!("{function}: {e}"));
-                comp.inner.state = State::Error;
-            }
-            status
-        }
-        Err(p) => {
-            comp.inner.state = State::Fatal;
-            comp.log(
-                fmi2Fatal,
-                CAT_ERROR,
-                &format!("{function}: internal error (panic): {}", panic_message(&*p)),
-            );
-            fmi2Fatal
-        }
-    }
-}
-
-fn unsupported(c: fmi2Component, function: &str) -> fmi2Status {
-    call(c, function, ANY_BUT_FATAL, |_| {
-        Err(Error::Unsupported(format!(
-            "{function} is not supported by this FMU"
-        )))
-    })
-}
-
-fn null(what: &str) -> Error {
-    Error::invalid(what, "NULL", "a valid pointer")
-}
-
-/// A slice from a C array (empty for n = 0, whatever the pointer).
-///
-/// # Safety
-/// For n > 0, `p` must point to n valid `T`s alive for `'a`.
-unsafe fn slice<'a, T>(p: *const T, n: usize, what: &str) -> crate::Result<&'a [T]> {
-    if n == 0 {
-        return Ok(&[]);
-    }
-    if p.is_null() {
-        return Err(null(what));
-    }
-    // SAFETY: guaranteed by the caller (non-null, n elements).
-    Ok(unsafe { std::slice::from_raw_parts(p, n) })
-}
-
-/// A mutable slice from a C array.
-///
-/// # Safety
-/// For n > 0, `p` must point to n writable `T`s alive for `'a`.
-unsafe fn slice_mut<'a, T>(p: *mut T, n: usize, what: &str) -> crate::Result<&'a mut [T]> {
-    if n == 0 {
-        return Ok(&mut []);
-    }
-    if p.is_null() {
-        return Err(null(what));
-    }
-    // SAFETY: guaranteed by the caller (non-null, n writable elements).
-    Ok(unsafe { std::slice::from_raw_parts_mut(p, n) })
-}
-
-/// A Rust string from a C string.
-///
-/// # Safety
-/// `p` must be NULL or a NUL-terminated string.
-unsafe fn string(p: fmi2String, what: &str) -> crate::Result<String> {
-    if p.is_null() {
-        return Err(null(what));
-    }
-    // SAFETY: non-null and NUL-terminated by the caller's contract.
-    let s = unsafe { CStr::from_ptr(p) };
-    s.to_str()
-        .map(str::to_owned)
-        .map_err(|_| Error::invalid(what, "invalid UTF-8", "a UTF-8 string"))
-}
-
-/// The folder of a `file:` resource URI (`file:///path`, `file:/path`,
-/// `file://localhost/path`), percent-decoded.
-pub fn resource_folder(uri: &str) -> Option<PathBuf> {
-    let rest = uri.strip_prefix("file:")?;
-    let path = if let Some(r) = rest.strip_prefix("//") {
-        // authority: empty or localhost
-        let slash = r.find('/')?;
-        let host = &r[..slash];
-        if !(host.is_empty() || host.eq_ignore_ascii_case("localhost")) {
-            return None;
-        }
-        &r[slash..]
-    } else {
-        rest
-    };
-    let bytes = path.as_bytes();
-    let mut out = Vec::with_capacity(bytes.len());
-    let mut k = 0;
-    while k < bytes.len() {
-        if bytes[k] == b'%' && k + 2 < bytes.len() {
-            let hex = std::str::from_utf8(&bytes[k + 1..k + 3]).ok()?;
-            out.push(u8::from_str_radix(hex, 16).ok()?);
-            k += 3;
-        } else {
-            out.push(bytes[k]);
-            k += 1;
-        }
-    }
-    Some(PathBuf::from(String::from_utf8(out).ok()?))
-}
 
 // ---------------------------------------------------------------------------
 // Inquire platform and version, logging.
@@ -408,7 +70,7 @@ pub extern "C" fn fmi2SetDebugLogging(
         let on = loggingOn != fmi2False;
         // SAFETY: the importer passes nCategories strings.
         let cats = unsafe { slice(categories, nCategories, "categories")? };
-        let mut enabled = comp.enabled.clone();
+        let mut enabled = comp.log.enabled.clone();
         if cats.is_empty() {
             enabled.iter_mut().for_each(|e| *e = on);
         }
@@ -427,7 +89,7 @@ pub extern "C" fn fmi2SetDebugLogging(
                 })?;
             enabled[k] = on;
         }
-        comp.enabled = enabled;
+        comp.log.enabled = enabled;
         Ok(fmi2OK)
     })
 }
@@ -492,15 +154,22 @@ pub extern "C" fn fmi2Instantiate(
             Ok(g) => g,
             Err(e) => return fail(e.to_string()),
         };
-        if guid != GUID {
+        let Some(unit) = units::by_guid(&guid) else {
+            let known: Vec<&str> = units::UNITS.iter().map(|u| u.guid).collect();
             return fail(format!(
-                "GUID mismatch: the importer passed {guid}, this FMU is {GUID}"
+                "GUID mismatch: the importer passed {guid}, this FMU is {}",
+                known.join(" or ")
             ));
-        }
+        };
         let interface = match fmuType {
-            fmi2CoSimulation => Interface::CoSimulation,
-            fmi2ModelExchange => Interface::ModelExchange,
-            other => return fail(format!("unknown fmuType {other}")),
+            fmi2CoSimulation if unit.co_simulation => Interface::CoSimulation,
+            fmi2ModelExchange if unit.model_exchange => Interface::ModelExchange,
+            other => {
+                return fail(format!(
+                    "fmuType {other} is not an interface of {}",
+                    unit.name
+                ))
+            }
         };
         let resources = if fmuResourceLocation.is_null() {
             None
@@ -517,16 +186,13 @@ pub extern "C" fn fmi2Instantiate(
         };
         let on = loggingOn != fmi2False;
         let comp = Box::new(Component {
-            inner: Instance::with_interface(resources, interface),
-            name: cname.clone(),
-            logger,
-            environment: env,
-            enabled: vec![on; LOG_CATEGORIES.len()],
+            state: State::Instantiated,
+            interface,
+            log: Logger::new(cname.clone(), logger, env, on),
+            unit: (unit.instantiate)(interface, resources),
             strings: Vec::new(),
-            #[cfg(test)]
-            logged: Default::default(),
         });
-        comp.log(
+        comp.log.log(
             fmi2OK,
             CAT_EVENTS,
             match interface {
@@ -566,7 +232,7 @@ pub extern "C" fn fmi2SetupExperiment(
     let _ = (toleranceDefined, tolerance);
     call(c, "fmi2SetupExperiment", I, |comp| {
         let stop = (stopTimeDefined != fmi2False).then_some(stopTime);
-        comp.inner.setup_experiment(startTime, stop)?;
+        comp.unit.setup_experiment(startTime, stop)?;
         Ok(fmi2OK)
     })
 }
@@ -575,8 +241,8 @@ pub extern "C" fn fmi2SetupExperiment(
 #[no_mangle]
 pub extern "C" fn fmi2EnterInitializationMode(c: fmi2Component) -> fmi2Status {
     call(c, "fmi2EnterInitializationMode", I, |comp| {
-        comp.inner.state = State::InitializationMode;
-        comp.log(fmi2OK, CAT_EVENTS, "initialization mode");
+        comp.state = State::InitializationMode;
+        comp.log.log(fmi2OK, CAT_EVENTS, "initialization mode");
         Ok(fmi2OK)
     })
 }
@@ -585,12 +251,9 @@ pub extern "C" fn fmi2EnterInitializationMode(c: fmi2Component) -> fmi2Status {
 #[no_mangle]
 pub extern "C" fn fmi2ExitInitializationMode(c: fmi2Component) -> fmi2Status {
     call(c, "fmi2ExitInitializationMode", N, |comp| {
-        comp.inner.exit_initialization()?;
-        comp.inner.state = match comp.inner.interface {
-            Interface::CoSimulation => State::StepComplete,
-            Interface::ModelExchange => State::EventMode,
-        };
-        comp.log(
+        comp.unit.exit_initialization()?;
+        comp.state = State::stepping(comp.interface);
+        comp.log.log(
             fmi2OK,
             CAT_EVENTS,
             "model built; step mode (CS) or event mode (ME)",
@@ -606,8 +269,8 @@ pub extern "C" fn fmi2ExitInitializationMode(c: fmi2Component) -> fmi2Status {
 #[no_mangle]
 pub extern "C" fn fmi2Terminate(c: fmi2Component) -> fmi2Status {
     call(c, "fmi2Terminate", S | EV | CT, |comp| {
-        comp.inner.state = State::Terminated;
-        comp.log(fmi2OK, CAT_EVENTS, "terminated");
+        comp.state = State::Terminated;
+        comp.log.log(fmi2OK, CAT_EVENTS, "terminated");
         Ok(fmi2OK)
     })
 }
@@ -616,8 +279,9 @@ pub extern "C" fn fmi2Terminate(c: fmi2Component) -> fmi2Status {
 #[no_mangle]
 pub extern "C" fn fmi2Reset(c: fmi2Component) -> fmi2Status {
     call(c, "fmi2Reset", ANY_BUT_FATAL, |comp| {
-        comp.inner.reset();
-        comp.log(fmi2OK, CAT_EVENTS, "reset");
+        comp.unit.reset();
+        comp.state = State::Instantiated;
+        comp.log.log(fmi2OK, CAT_EVENTS, "reset");
         Ok(fmi2OK)
     })
 }
@@ -640,7 +304,7 @@ fn get_values<T: Copy>(
         // SAFETY: as above.
         let out = unsafe { slice_mut(value, nvr, "value")? };
         for (v, o) in vrs.iter().zip(out.iter_mut()) {
-            *o = convert(comp.inner.get(variable(base, *v)?)?);
+            *o = convert(comp.unit.get(base, *v)?);
         }
         Ok(fmi2OK)
     })
@@ -661,8 +325,8 @@ fn set_values<T: Copy>(
         // SAFETY: as above.
         let vals = unsafe { slice(value, nvr, "value")? };
         for (v, x) in vrs.iter().zip(vals) {
-            let var = variable(base, *v)?;
-            comp.inner.set(var, convert(*x)?)?;
+            let state = comp.state;
+            comp.unit.set(base, *v, convert(*x)?, state)?;
         }
         Ok(fmi2OK)
     })
@@ -750,7 +414,7 @@ pub extern "C" fn fmi2GetString(
         let out = unsafe { slice_mut(value, nvr, "value")? };
         let mut strings = Vec::with_capacity(nvr);
         for v in vrs {
-            let s = match comp.inner.get(variable(BaseType::String, *v)?)? {
+            let s = match comp.unit.get(BaseType::String, *v)? {
                 Scalar::String(s) => s,
                 _ => String::new(),
             };
@@ -839,17 +503,11 @@ pub extern "C" fn fmi2GetFMUstate(c: fmi2Component, FMUstate: *mut fmi2FMUstate)
         if FMUstate.is_null() {
             return Err(null("FMUstate"));
         }
-        let s = comp.inner.get_state();
+        let s = comp.unit.get_state()?;
         // SAFETY: FMUstate is a valid pointer to an fmi2FMUstate, which is
-        // NULL or a state made by this library (Box<FmuState>).
-        unsafe {
-            if (*FMUstate).is_null() {
-                *FMUstate = Box::into_raw(Box::new(s)) as fmi2FMUstate;
-            } else {
-                *(*FMUstate as *mut FmuState) = s;
-            }
-        }
-        comp.log(fmi2OK, CAT_EVENTS, "FMU state saved");
+        // NULL or a state made by this library (Box<UnitState>).
+        unsafe { store_state(FMUstate, s) };
+        comp.log.log(fmi2OK, CAT_EVENTS, "FMU state saved");
         Ok(fmi2OK)
     })
 }
@@ -861,16 +519,13 @@ pub extern "C" fn fmi2SetFMUstate(c: fmi2Component, FMUstate: fmi2FMUstate) -> f
         if FMUstate.is_null() {
             return Err(null("FMUstate"));
         }
-        // SAFETY: a non-null fmi2FMUstate is a live Box<FmuState> of this library.
-        let s = unsafe { &*(FMUstate as *const FmuState) };
-        comp.inner.set_state(s)?;
-        if matches!(comp.inner.state, State::Error | State::Terminated) {
-            comp.inner.state = match comp.inner.interface {
-                Interface::CoSimulation => State::StepComplete,
-                Interface::ModelExchange => State::EventMode,
-            };
+        // SAFETY: a non-null fmi2FMUstate is a live Box<UnitState> of this library.
+        let s = unsafe { &**(FMUstate as *const UnitState) };
+        let initialised = comp.unit.set_state(s)?;
+        if initialised || matches!(comp.state, State::Error | State::Terminated) {
+            comp.state = State::stepping(comp.interface);
         }
-        comp.log(fmi2OK, CAT_EVENTS, "FMU state restored");
+        comp.log.log(fmi2OK, CAT_EVENTS, "FMU state restored");
         Ok(fmi2OK)
     })
 }
@@ -882,11 +537,11 @@ pub extern "C" fn fmi2FreeFMUstate(c: fmi2Component, FMUstate: *mut fmi2FMUstate
         if FMUstate.is_null() {
             return Ok(fmi2OK);
         }
-        // SAFETY: FMUstate points to NULL or to a Box<FmuState> made here,
+        // SAFETY: FMUstate points to NULL or to a Box<UnitState> made here,
         // freed once and then set to NULL.
         unsafe {
             if !(*FMUstate).is_null() {
-                drop(Box::from_raw(*FMUstate as *mut FmuState));
+                drop(Box::from_raw(*FMUstate as *mut UnitState));
                 *FMUstate = std::ptr::null_mut();
             }
         }
@@ -905,10 +560,10 @@ pub extern "C" fn fmi2SerializedFMUstateSize(
         if FMUstate.is_null() || size.is_null() {
             return Err(null("FMUstate or size"));
         }
-        // SAFETY: a live Box<FmuState> of this library; `size` is writable.
+        // SAFETY: a live Box<UnitState> of this library; `size` is writable.
         unsafe {
-            let s = &*(FMUstate as *const FmuState);
-            *size = comp.inner.serialize_state(s).len();
+            let s = &**(FMUstate as *const UnitState);
+            *size = comp.unit.serialize_state(s)?.len();
         }
         Ok(fmi2OK)
     })
@@ -926,9 +581,9 @@ pub extern "C" fn fmi2SerializeFMUstate(
         if FMUstate.is_null() {
             return Err(null("FMUstate"));
         }
-        // SAFETY: a live Box<FmuState> of this library.
-        let s = unsafe { &*(FMUstate as *const FmuState) };
-        let bytes = comp.inner.serialize_state(s);
+        // SAFETY: a live Box<UnitState> of this library.
+        let s = unsafe { &**(FMUstate as *const UnitState) };
+        let bytes = comp.unit.serialize_state(s)?;
         if size < bytes.len() {
             return Err(Error::invalid(
                 "size",
@@ -958,15 +613,9 @@ pub extern "C" fn fmi2DeSerializeFMUstate(
         }
         // SAFETY: the importer passes `size` readable bytes.
         let bytes = unsafe { slice(serializedState as *const u8, size, "serializedState")? };
-        let s = comp.inner.deserialize_state(bytes)?;
-        // SAFETY: FMUstate is a valid pointer to NULL or to a Box<FmuState>.
-        unsafe {
-            if (*FMUstate).is_null() {
-                *FMUstate = Box::into_raw(Box::new(s)) as fmi2FMUstate;
-            } else {
-                *(*FMUstate as *mut FmuState) = s;
-            }
-        }
+        let s = comp.unit.deserialize_state(bytes)?;
+        // SAFETY: FMUstate is a valid pointer to NULL or to a Box<UnitState>.
+        unsafe { store_state(FMUstate, s) };
         Ok(fmi2OK)
     })
 }
@@ -993,31 +642,7 @@ pub extern "C" fn fmi2GetDirectionalDerivative(
                 slice_mut(dvUnknown, nUnknown, "dvUnknown")?,
             )
         };
-        let mut total = 0.0;
-        for (&k, &s) in known.iter().zip(seed) {
-            let v = variable(BaseType::Real, k)?;
-            if v.id != VariableId::BladeForce {
-                return Err(Error::invalid(
-                    "vKnown_ref",
-                    format!("{k} ({})", v.name),
-                    "the input blade_force",
-                ));
-            }
-            total += s;
-        }
-        let mut vars = Vec::with_capacity(unknown.len());
-        for &u in unknown {
-            let v = variable(BaseType::Real, u)?;
-            if v.causality != Causality::Output {
-                return Err(Error::invalid(
-                    "vUnknown_ref",
-                    format!("{u} ({})", v.name),
-                    "a Real output",
-                ));
-            }
-            vars.push(v);
-        }
-        let d = comp.inner.directional_derivative(&vars, total)?;
+        let d = comp.unit.directional_derivative(unknown, known, seed)?;
         out.copy_from_slice(&d);
         Ok(fmi2OK)
     })
@@ -1065,12 +690,12 @@ pub extern "C" fn fmi2DoStep(
 ) -> fmi2Status {
     let _ = noSetFMUStatePriorToCurrentPoint;
     call(c, "fmi2DoStep", S, |comp| {
-        comp.inner
+        comp.unit
             .do_step(currentCommunicationPoint, communicationStepSize)?;
-        comp.log(
+        comp.log.log(
             fmi2OK,
             CAT_SOLVER,
-            &format!("step to t = {} s done", comp.inner.time()),
+            &format!("step to t = {} s done", comp.unit.time()),
         );
         Ok(fmi2OK)
     })
@@ -1123,7 +748,7 @@ pub extern "C" fn fmi2GetRealStatus(
             ));
         }
         // SAFETY: non-null and writable.
-        unsafe { *value = comp.inner.time() };
+        unsafe { *value = comp.unit.time() };
         Ok(fmi2OK)
     })
 }
@@ -1179,8 +804,8 @@ pub extern "C" fn fmi2GetStringStatus(
 #[no_mangle]
 pub extern "C" fn fmi2EnterEventMode(c: fmi2Component) -> fmi2Status {
     call(c, "fmi2EnterEventMode", EV | CT, |comp| {
-        comp.inner.state = State::EventMode;
-        comp.log(fmi2OK, CAT_EVENTS, "event mode");
+        comp.state = State::EventMode;
+        comp.log.log(fmi2OK, CAT_EVENTS, "event mode");
         Ok(fmi2OK)
     })
 }
@@ -1216,8 +841,8 @@ pub extern "C" fn fmi2NewDiscreteStates(
 #[no_mangle]
 pub extern "C" fn fmi2EnterContinuousTimeMode(c: fmi2Component) -> fmi2Status {
     call(c, "fmi2EnterContinuousTimeMode", EV, |comp| {
-        comp.inner.state = State::ContinuousTimeMode;
-        comp.log(fmi2OK, CAT_EVENTS, "continuous-time mode");
+        comp.state = State::ContinuousTimeMode;
+        comp.log.log(fmi2OK, CAT_EVENTS, "continuous-time mode");
         Ok(fmi2OK)
     })
 }
@@ -1241,10 +866,10 @@ pub extern "C" fn fmi2CompletedIntegratorStep(
             *enterEventMode = fmi2False;
             *terminateSimulation = fmi2False;
         }
-        comp.log(
+        comp.log.log(
             fmi2OK,
             CAT_SOLVER,
-            &format!("integrator step completed at t = {} s", comp.inner.time()),
+            &format!("integrator step completed at t = {} s", comp.unit.time()),
         );
         Ok(fmi2OK)
     })
@@ -1254,7 +879,7 @@ pub extern "C" fn fmi2CompletedIntegratorStep(
 #[no_mangle]
 pub extern "C" fn fmi2SetTime(c: fmi2Component, time: fmi2Real) -> fmi2Status {
     call(c, "fmi2SetTime", EV | CT, |comp| {
-        comp.inner.set_time(time)?;
+        comp.unit.set_time(time)?;
         Ok(fmi2OK)
     })
 }
@@ -1270,7 +895,7 @@ pub extern "C" fn fmi2SetContinuousStates(
     call(c, "fmi2SetContinuousStates", EV | CT, |comp| {
         // SAFETY: the importer passes nx values.
         let x = unsafe { slice(x, nx, "x")? };
-        comp.inner.set_continuous_states(x)?;
+        comp.unit.set_continuous_states(x)?;
         Ok(fmi2OK)
     })
 }
@@ -1284,13 +909,13 @@ pub extern "C" fn fmi2GetDerivatives(
     nx: usize,
 ) -> fmi2Status {
     call(c, "fmi2GetDerivatives", EV | CT | T | E, |comp| {
-        let n = crate::model::exchange::state_count();
+        let n = comp.unit.state_count();
         if nx != n {
             return Err(Error::invalid("nx", nx, format!("{n} states")));
         }
         // SAFETY: the importer passes nx writable values.
         let out = unsafe { slice_mut(derivatives, nx, "derivatives")? };
-        let d = comp.inner.derivatives()?;
+        let d = comp.unit.derivatives()?;
         out.copy_from_slice(&d);
         Ok(fmi2OK)
     })
@@ -1320,13 +945,13 @@ pub extern "C" fn fmi2GetContinuousStates(
     nx: usize,
 ) -> fmi2Status {
     call(c, "fmi2GetContinuousStates", ANY_BUT_FATAL, |comp| {
-        let n = crate::model::exchange::state_count();
+        let n = comp.unit.state_count();
         if nx != n {
             return Err(Error::invalid("nx", nx, format!("{n} states")));
         }
         // SAFETY: the importer passes nx writable values.
         let out = unsafe { slice_mut(x, nx, "x")? };
-        out.copy_from_slice(&comp.inner.continuous_states());
+        out.copy_from_slice(&comp.unit.continuous_states()?);
         Ok(fmi2OK)
     })
 }
@@ -1344,13 +969,13 @@ pub extern "C" fn fmi2GetNominalsOfContinuousStates(
         "fmi2GetNominalsOfContinuousStates",
         ANY_BUT_FATAL,
         |comp| {
-            let n = crate::model::exchange::state_count();
+            let n = comp.unit.state_count();
             if nx != n {
                 return Err(Error::invalid("nx", nx, format!("{n} states")));
             }
             // SAFETY: the importer passes nx writable values.
             let out = unsafe { slice_mut(x_nominal, nx, "x_nominal")? };
-            out.copy_from_slice(&comp.inner.nominals());
+            out.copy_from_slice(&comp.unit.nominals()?);
             Ok(fmi2OK)
         },
     )
@@ -1358,33 +983,48 @@ pub extern "C" fn fmi2GetNominalsOfContinuousStates(
 
 pub use super::exports::EXPORTED;
 
+/// Stores a unit's state at `*p`: a new box if `*p` is NULL, else in place.
+///
+/// # Safety
+/// `p` is a valid pointer to NULL or to a live `Box<UnitState>` of this
+/// library.
+unsafe fn store_state(p: *mut fmi2FMUstate, s: UnitState) {
+    // SAFETY: by the caller's contract.
+    unsafe {
+        if (*p).is_null() {
+            *p = Box::into_raw(Box::new(s)) as fmi2FMUstate;
+        } else {
+            *(*p as *mut UnitState) = s;
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::fmi2::variables::VariableId;
 
     /// A Co-Simulation component as `fmi2Instantiate` makes it, without a
     /// logger (a C-variadic logger cannot be written in stable Rust).
     fn component() -> fmi2Component {
         Box::into_raw(Box::new(Component {
-            inner: Instance::new(None),
-            name: c"unit".to_owned(),
-            logger: None,
-            environment: std::ptr::null_mut(),
-            enabled: vec![false; LOG_CATEGORIES.len()],
+            state: State::Instantiated,
+            interface: Interface::CoSimulation,
+            log: Logger::new(c"unit".to_owned(), None, std::ptr::null_mut(), false),
+            unit: (crate::fmi2::laryngoscopy::UNIT.instantiate)(Interface::CoSimulation, None),
             strings: Vec::new(),
-            logged: Default::default(),
         })) as fmi2Component
     }
 
     fn state(c: fmi2Component) -> State {
         // SAFETY: a live component of `component()`.
-        unsafe { (*(c as *const Component)).inner.state }
+        unsafe { (*(c as *const Component)).state }
     }
 
     /// The messages handed to the logger so far (and forgets them).
     fn logged(c: fmi2Component) -> Vec<(fmi2Status, String)> {
         // SAFETY: a live component of `component()`.
-        unsafe { (*(c as *const Component)).logged.take() }
+        unsafe { (*(c as *const Component)).log.logged.take() }
     }
 
     /// Panic -> fmi2Fatal, and Fatal is final: a panic inside a body is

@@ -42,8 +42,11 @@ pub mod loading;
 pub mod view;
 
 pub use frame::{larynx_shells, write_frame_vtu, Frame, BLADE_SHELLS};
-pub use outputs::Outputs;
-pub use parameters::{MaterialKind, ModelParameters};
+pub use outputs::{Combine, OutputColumn, OutputDeclaration, Outputs};
+pub(crate) use parameters::declare_settings;
+pub use parameters::{
+    Declaration, Field, Kind, MaterialKind, ModelParameters, Range, Scalar, Value, MATERIAL_TYPE,
+};
 pub(crate) use step::Linearisation;
 pub use step::LinearisedStepping;
 

@@ -1,6 +1,7 @@
 //! The outputs of the model at one time, and how they are computed from
 //! the converged state.
 
+use super::parameters::{Field, Kind, Scalar, Value};
 use super::*;
 use crate::engine::problem::Configuration;
 use crate::engine::rigid::RigidBody;
@@ -8,60 +9,269 @@ use crate::error::Result;
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
-/// Outputs at one time.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
-pub struct Outputs {
-    /// Time, s.
-    pub time_s: f64,
-    /// Blade load, N.
-    pub blade_force_n: f64,
-    /// View of the cords, m (positive: length of cords visible).
-    pub view_m: f64,
-    /// The view exceeds the cords' length (the paper: a collapsed tongue).
-    pub view_beyond_cords: bool,
-    /// Blade rotation about its pivot, rad (positive into the tongue).
-    pub blade_angle_rad: f64,
-    /// Displacement of the blade's tip, m.
-    pub blade_tip_displacement_m: f64,
-    /// Largest nodal displacement of the tongue, m.
-    pub tongue_max_displacement_m: f64,
-    /// Total blade-tongue contact force, N.
-    pub contact_force_n: f64,
-    /// Largest Gauss-point von Mises stress, Pa.
-    pub max_von_mises_pa: f64,
-    /// Tongue volume / initial volume.
-    pub volume_ratio: f64,
-    /// Largest penetration of a tongue node into the blade, m.
-    pub max_penetration_m: f64,
-    /// Newton iterations of the last step.
-    pub newton_iterations: usize,
-    /// The last step converged.
-    pub converged: bool,
+/// The FMU output variable of a field of [`Outputs`]: name, value
+/// reference, type (a Real output is continuous, the others discrete),
+/// unit, display unit, lower bound and description.
+#[derive(Debug, Clone, Copy)]
+pub struct OutputDeclaration {
+    /// FMU variable name.
+    pub name: &'static str,
+    /// FMU value reference.
+    pub value_reference: u32,
+    /// Type.
+    pub kind: Kind,
+    /// Unit (Real only).
+    pub unit: Option<&'static str>,
+    /// Display unit (Real only).
+    pub display_unit: Option<&'static str>,
+    /// Lower bound written in `modelDescription.xml`.
+    pub min: Option<Value>,
+    /// Description.
+    pub description: &'static str,
 }
 
-impl Outputs {
-    /// `f(self, other)` on each continuous output (time and blade force
-    /// included); the discrete outputs are `self`'s.
-    pub(super) fn combine(&self, other: &Outputs, f: impl Fn(f64, f64) -> f64) -> Outputs {
-        Outputs {
-            time_s: f(self.time_s, other.time_s),
-            blade_force_n: f(self.blade_force_n, other.blade_force_n),
-            view_m: f(self.view_m, other.view_m),
-            blade_angle_rad: f(self.blade_angle_rad, other.blade_angle_rad),
-            blade_tip_displacement_m: f(
-                self.blade_tip_displacement_m,
-                other.blade_tip_displacement_m,
-            ),
-            tongue_max_displacement_m: f(
-                self.tongue_max_displacement_m,
-                other.tongue_max_displacement_m,
-            ),
-            contact_force_n: f(self.contact_force_n, other.contact_force_n),
-            max_von_mises_pa: f(self.max_von_mises_pa, other.max_von_mises_pa),
-            volume_ratio: f(self.volume_ratio, other.volume_ratio),
-            max_penetration_m: f(self.max_penetration_m, other.max_penetration_m),
-            ..*self
+impl OutputDeclaration {
+    /// A continuous Real output.
+    pub const fn real(
+        name: &'static str,
+        value_reference: u32,
+        unit: &'static str,
+        display_unit: Option<&'static str>,
+        min: Option<f64>,
+        description: &'static str,
+    ) -> Self {
+        Self {
+            name,
+            value_reference,
+            kind: Kind::Real,
+            unit: Some(unit),
+            display_unit,
+            min: match min {
+                Some(m) => Some(Value::Real(m)),
+                None => None,
+            },
+            description,
         }
+    }
+
+    /// A discrete (Integer or Boolean) output.
+    pub const fn discrete(
+        name: &'static str,
+        value_reference: u32,
+        kind: Kind,
+        min: Option<Value>,
+        description: &'static str,
+    ) -> Self {
+        Self {
+            name,
+            value_reference,
+            kind,
+            unit: None,
+            display_unit: None,
+            min,
+            description,
+        }
+    }
+}
+
+/// One column of [`Outputs`]: its CSV (serde) name, its FMU variable name
+/// (if it is an FMU output) and its unit.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct OutputColumn {
+    /// The serde field name: the column of `timeseries.csv`.
+    pub csv: &'static str,
+    /// The FMU output variable, if any.
+    pub fmu: Option<&'static str>,
+    /// The SI unit (Real columns).
+    pub unit: Option<&'static str>,
+}
+
+/// How a field of [`Outputs`] takes part in [`Outputs::combine`]: a Real
+/// is combined, a discrete value is the first operand's.
+pub trait Combine: Copy {
+    /// `f(self, other)` for a Real, `self` otherwise.
+    fn combine(self, other: Self, f: &dyn Fn(f64, f64) -> f64) -> Self;
+}
+
+impl Combine for f64 {
+    fn combine(self, other: Self, f: &dyn Fn(f64, f64) -> f64) -> Self {
+        f(self, other)
+    }
+}
+
+impl Combine for bool {
+    fn combine(self, _: Self, _: &dyn Fn(f64, f64) -> f64) -> Self {
+        self
+    }
+}
+
+impl Combine for usize {
+    fn combine(self, _: Self, _: &dyn Fn(f64, f64) -> f64) -> Self {
+        self
+    }
+}
+
+/// Declares [`Outputs`] once: the struct (its serde names are the CSV
+/// columns, in field order), each FMU output's [`OutputDeclaration`],
+/// [`Outputs::COLUMNS`], [`Outputs::combine`] and
+/// [`Outputs::by_value_reference`].
+macro_rules! declare_outputs {
+    (@fmu) => { None };
+    (@fmu $CONST:ident) => { Some(Self::$CONST.name) };
+    (
+        $(#[$smeta:meta])*
+        pub struct $S:ident {
+            $(
+                $(#[$fmeta:meta])*
+                $field:ident : $ty:ty [$unit:expr] $(=> $CONST:ident = $decl:expr)?,
+            )*
+        }
+    ) => {
+        $(#[$smeta])*
+        #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+        pub struct $S {
+            $( $(#[$fmeta])* pub $field: $ty, )*
+        }
+
+        impl $S {
+            $($(
+                #[doc = concat!("The FMU output of `", stringify!($field), "`.")]
+                pub const $CONST: OutputDeclaration = $decl;
+            )?)*
+
+            /// Every FMU output, in field order.
+            pub const FMU_OUTPUTS: &'static [OutputDeclaration] = &[$($(Self::$CONST,)?)*];
+
+            /// Every column, in field order (= the CSV header).
+            pub const COLUMNS: &'static [OutputColumn] = &[$(
+                OutputColumn {
+                    csv: stringify!($field),
+                    fmu: declare_outputs!(@fmu $($CONST)?),
+                    unit: $unit,
+                },
+            )*];
+
+            /// `f(self, other)` on each continuous output (time and blade
+            /// force included); the discrete outputs are `self`'s.
+            pub fn combine(&self, other: &$S, f: impl Fn(f64, f64) -> f64) -> $S {
+                $S {
+                    $( $field: Combine::combine(self.$field, other.$field, &f), )*
+                }
+            }
+
+            /// The value of the FMU output with value reference `vr`.
+            pub fn by_value_reference(&self, vr: u32) -> Option<Scalar> {
+                $($(
+                    if vr == Self::$CONST.value_reference {
+                        return Some(Field::to_scalar(&self.$field));
+                    }
+                )?)*
+                None
+            }
+        }
+    };
+}
+
+declare_outputs! {
+    /// Outputs at one time. The field names (serde) are the columns of
+    /// `larynx simulate`'s `timeseries.csv`, in this order.
+    pub struct Outputs {
+        /// Time, s.
+        time_s: f64 [Some("s")],
+        /// Blade load, N.
+        blade_force_n: f64 [Some("N")],
+        /// View of the cords, m (positive: length of cords visible).
+        view_m: f64 [Some("m")] => VIEW = OutputDeclaration::real(
+            "view",
+            100,
+            "m",
+            Some("cm"),
+            None,
+            "View of the vocal cords, m: signed distance from the posterior commissure to where \
+             the line of sight meets the cords line (positive: length of cords visible; \
+             negative: only the back of the larynx is seen; +inf: unobstructed)",
+        ),
+        /// The view exceeds the cords' length (the paper: a collapsed tongue).
+        view_beyond_cords: bool [None] => VIEW_BEYOND_CORDS = OutputDeclaration::discrete(
+            "view_beyond_cords",
+            109,
+            Kind::Boolean,
+            None,
+            "The line of sight passes beyond the anterior commissure (view longer than the cords: \
+             the paper's collapsed tongue); also true when unobstructed",
+        ),
+        /// Blade rotation about its pivot, rad (positive into the tongue).
+        blade_angle_rad: f64 [Some("rad")] => BLADE_ANGLE = OutputDeclaration::real(
+            "blade_angle",
+            103,
+            "rad",
+            Some("deg"),
+            None,
+            "Rotation of the blade about its pivot near the hyoid, rad (positive into the tongue)",
+        ),
+        /// Displacement of the blade's tip, m.
+        blade_tip_displacement_m: f64 [Some("m")] => BLADE_TIP_DISPLACEMENT = OutputDeclaration::real(
+            "blade_tip_displacement",
+            101,
+            "m",
+            Some("cm"),
+            Some(0.0),
+            "Displacement of the blade tip from its initial position, m",
+        ),
+        /// Largest nodal displacement of the tongue, m.
+        tongue_max_displacement_m: f64 [Some("m")] => TONGUE_MAX_DISPLACEMENT = OutputDeclaration::real(
+            "tongue_max_displacement",
+            102,
+            "m",
+            Some("cm"),
+            Some(0.0),
+            "Largest nodal displacement of the tongue, m",
+        ),
+        /// Total blade-tongue contact force, N.
+        contact_force_n: f64 [Some("N")] => CONTACT_FORCE = OutputDeclaration::real(
+            "contact_force",
+            104,
+            "N",
+            None,
+            Some(0.0),
+            "Total blade-tongue contact force, N",
+        ),
+        /// Largest Gauss-point von Mises stress, Pa.
+        max_von_mises_pa: f64 [Some("Pa")] => MAX_VON_MISES = OutputDeclaration::real(
+            "max_von_mises",
+            105,
+            "Pa",
+            Some("kPa"),
+            Some(0.0),
+            "Largest Gauss-point von Mises stress in the tongue, Pa",
+        ),
+        /// Tongue volume / initial volume.
+        volume_ratio: f64 [Some("1")] => VOLUME_RATIO = OutputDeclaration::real(
+            "volume_ratio",
+            106,
+            "1",
+            None,
+            Some(0.0),
+            "Tongue volume over its initial volume (nearly incompressible tissue: close to 1)",
+        ),
+        /// Largest penetration of a tongue node into the blade, m.
+        max_penetration_m: f64 [Some("m")],
+        /// Newton iterations of the last step.
+        newton_iterations: usize [None] => NEWTON_ITERATIONS = OutputDeclaration::discrete(
+            "newton_iterations",
+            107,
+            Kind::Integer,
+            Some(Value::Integer(0)),
+            "Newton iterations of the last solved load increment",
+        ),
+        /// The last step converged.
+        converged: bool [None] => CONVERGED = OutputDeclaration::discrete(
+            "converged",
+            108,
+            Kind::Boolean,
+            None,
+            "The last load increment converged",
+        ),
     }
 }
 

@@ -45,95 +45,561 @@ impl MaterialKind {
     }
 }
 
-/// Parameters of a laryngoscopy simulation (SI units). The defaults are the
-/// paper's Fig. 19 configuration: Mooney-Rivlin, 3e6 dyn/cm² = 3e5 Pa.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct ModelParameters {
-    /// Constitutive model.
-    pub material: MaterialKind,
-    /// Small-strain Young's modulus E of the tongue, Pa (the paper's
-    /// "stiffness", 0 to 14e6 dyn/cm² = 1.4e6 Pa; Fig. 19: 3e5 Pa). For the
-    /// viscoelastic model it is the instantaneous modulus.
-    pub stiffness_pa: f64,
-    /// Poisson's ratio: 0.49 (paper §3).
-    pub poisson_ratio: f64,
-    /// C01/C10 of the Mooney-Rivlin model: 0.1 (the paper names no value;
-    /// fits of vulcanised rubber, the paper's surrogate for the tongue,
-    /// give C01/C10 ≈ 0.05–0.3).
-    pub c01_ratio: f64,
-    /// Relaxation time τ of the viscoelastic model, s (the paper: 1, 11, 111).
-    pub relaxation_time_s: f64,
-    /// Long-term ratio g∞ of the relaxation function g∞ + (1 − g∞) e^{−t/τ}:
-    /// 0.7. The paper's "decay factor of 70% of the peak value" is
-    /// ambiguous; Hastings et al. (1996) measured laryngoscopy forces
-    /// relaxing monoexponentially *to* about 70 % of the peak, so the
-    /// default relaxes the modulus to 70 %.
-    pub long_term_ratio: f64,
-    /// Thickness of a prosthesis on the upper incisors, m: 0 (easy case) or
-    /// 0.015 (the paper's difficult case).
-    pub prosthesis_thickness_m: f64,
-    /// Mesh refinement factor (1 = 7 × 8 × 5 = 280 bricks).
-    pub mesh_refinement: usize,
+// ---------------------------------------------------------------------------
+// The declaration of a scalar setting: written once, read by everything.
+
+/// A start value or a bound of a declared setting, of its base type (an
+/// enumeration's values are [`Value::Integer`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Value {
+    /// A Real value, in the setting's unit.
+    Real(f64),
+    /// An Integer or Enumeration value.
+    Integer(i32),
+    /// A Boolean value.
+    Boolean(bool),
+    /// A String value.
+    String(&'static str),
 }
 
-impl Default for ModelParameters {
-    fn default() -> Self {
-        Self {
-            material: MaterialKind::MooneyRivlin,
-            stiffness_pa: 3.0e5,
-            poisson_ratio: 0.49,
-            c01_ratio: 0.1,
-            relaxation_time_s: 11.0,
-            long_term_ratio: 0.7,
-            prosthesis_thickness_m: 0.0,
-            mesh_refinement: 1,
+impl std::fmt::Display for Value {
+    /// The value as written in `modelDescription.xml` (a Real in Rust's
+    /// shortest round-trip form, a Boolean as `true`/`false`).
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Value::Real(x) => write!(f, "{x}"),
+            Value::Integer(i) => write!(f, "{i}"),
+            Value::Boolean(b) => write!(f, "{b}"),
+            Value::String(s) => f.write_str(s),
         }
     }
 }
 
-impl ModelParameters {
-    /// Checks every field against its allowed range.
-    pub fn validate(&self) -> Result<()> {
-        check_range("stiffness", self.stiffness_pa, 0.0, 1e9, (true, false))?;
-        check_range("poisson_ratio", self.poisson_ratio, -1.0, 0.5, (true, true))?;
-        check_range(
-            "mooney_rivlin_c01_ratio",
-            self.c01_ratio,
-            0.0,
-            100.0,
-            (false, false),
-        )?;
-        check_range(
-            "relaxation_time",
-            self.relaxation_time_s,
-            0.0,
-            1e6,
-            (true, false),
-        )?;
-        check_range(
-            "relaxation_long_term_ratio",
-            self.long_term_ratio,
-            0.0,
-            1.0,
-            (false, false),
-        )?;
-        check_range(
-            "prosthesis_thickness",
-            self.prosthesis_thickness_m,
-            0.0,
-            0.05,
-            (false, false),
-        )?;
-        if self.mesh_refinement == 0 || self.mesh_refinement > 6 {
+/// A value held at run time (a [`Value`] with an owned string).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum Scalar {
+    /// Real.
+    Real(f64),
+    /// Integer or Enumeration.
+    Integer(i32),
+    /// Boolean.
+    Boolean(bool),
+    /// String.
+    String(String),
+}
+
+impl From<Value> for Scalar {
+    fn from(v: Value) -> Self {
+        match v {
+            Value::Real(x) => Scalar::Real(x),
+            Value::Integer(i) => Scalar::Integer(i),
+            Value::Boolean(b) => Scalar::Boolean(b),
+            Value::String(s) => Scalar::String(s.to_string()),
+        }
+    }
+}
+
+/// The type of a declared setting.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Kind {
+    /// Real.
+    Real,
+    /// Integer.
+    Integer,
+    /// Boolean.
+    Boolean,
+    /// String.
+    String,
+    /// Enumeration of the named type.
+    Enumeration(&'static str),
+}
+
+/// The values a declared setting accepts.
+#[derive(Debug, Clone, Copy)]
+pub enum Range {
+    /// Every value of the type (Boolean, String).
+    Any,
+    /// A finite Real between `min` and `max`, each end open (excluded) or
+    /// closed: `open = (min excluded, max excluded)`. `declare_max`: whether
+    /// `max` is written as the variable's `max` in `modelDescription.xml`
+    /// (`min` always is).
+    Real {
+        /// Lower bound.
+        min: f64,
+        /// Upper bound.
+        max: f64,
+        /// (lower open, upper open).
+        open: (bool, bool),
+        /// `max` is declared in the XML.
+        declare_max: bool,
+    },
+    /// An Integer in [`min`, `max`] (both declared in the XML).
+    Integer {
+        /// Lower bound.
+        min: i32,
+        /// Upper bound.
+        max: i32,
+    },
+    /// An enumeration value accepted by `check` (the bounds are those of
+    /// the enumeration type; none is declared on the variable).
+    Enumeration {
+        /// The check (its error names the setting and the items).
+        check: fn(i32) -> Result<()>,
+    },
+}
+
+/// The one declaration of a scalar setting (a parameter, or the input):
+/// its FMU name, value reference, type, unit, display unit, start value,
+/// accepted range and description. The FMU's variable table
+/// ([`crate::fmi2::variables`]), the range check, the struct field and its
+/// `Default` all read it.
+#[derive(Debug, Clone, Copy)]
+pub struct Declaration {
+    /// The FMU variable name (also the name errors give).
+    pub name: &'static str,
+    /// The FMU value reference.
+    pub value_reference: u32,
+    /// Type.
+    pub kind: Kind,
+    /// Unit (Real only).
+    pub unit: Option<&'static str>,
+    /// Display unit (Real only).
+    pub display_unit: Option<&'static str>,
+    /// Start value (the struct's `Default`).
+    pub start: Value,
+    /// Accepted values.
+    pub range: Range,
+    /// Description.
+    pub description: &'static str,
+}
+
+impl Declaration {
+    /// A Real setting in `min`..`max` (`open` ends excluded), both bounds
+    /// declared.
+    #[allow(clippy::too_many_arguments)]
+    pub const fn real(
+        name: &'static str,
+        value_reference: u32,
+        unit: &'static str,
+        display_unit: Option<&'static str>,
+        start: f64,
+        (min, max): (f64, f64),
+        open: (bool, bool),
+        description: &'static str,
+    ) -> Self {
+        Self {
+            name,
+            value_reference,
+            kind: Kind::Real,
+            unit: Some(unit),
+            display_unit,
+            start: Value::Real(start),
+            range: Range::Real {
+                min,
+                max,
+                open,
+                declare_max: true,
+            },
+            description,
+        }
+    }
+
+    /// An Integer setting in [`min`, `max`].
+    pub const fn integer(
+        name: &'static str,
+        value_reference: u32,
+        start: i32,
+        (min, max): (i32, i32),
+        description: &'static str,
+    ) -> Self {
+        Self {
+            name,
+            value_reference,
+            kind: Kind::Integer,
+            unit: None,
+            display_unit: None,
+            start: Value::Integer(start),
+            range: Range::Integer { min, max },
+            description,
+        }
+    }
+
+    /// A Boolean or String setting (every value accepted).
+    pub const fn any(
+        name: &'static str,
+        value_reference: u32,
+        start: Value,
+        description: &'static str,
+    ) -> Self {
+        Self {
+            name,
+            value_reference,
+            kind: match start {
+                Value::Boolean(_) => Kind::Boolean,
+                Value::String(_) => Kind::String,
+                Value::Real(_) => Kind::Real,
+                Value::Integer(_) => Kind::Integer,
+            },
+            unit: None,
+            display_unit: None,
+            start,
+            range: Range::Any,
+            description,
+        }
+    }
+
+    /// The same declaration with its upper bound checked but not written in
+    /// `modelDescription.xml`.
+    pub const fn undeclared_max(mut self) -> Self {
+        if let Range::Real { min, max, open, .. } = self.range {
+            self.range = Range::Real {
+                min,
+                max,
+                open,
+                declare_max: false,
+            };
+        }
+        self
+    }
+
+    /// The `min` of `modelDescription.xml`.
+    pub const fn xml_min(&self) -> Option<Value> {
+        match self.range {
+            Range::Real { min, .. } => Some(Value::Real(min)),
+            Range::Integer { min, .. } => Some(Value::Integer(min)),
+            Range::Any | Range::Enumeration { .. } => None,
+        }
+    }
+
+    /// The `max` of `modelDescription.xml`.
+    pub const fn xml_max(&self) -> Option<Value> {
+        match self.range {
+            Range::Real {
+                max,
+                declare_max: true,
+                ..
+            } => Some(Value::Real(max)),
+            Range::Integer { max, .. } => Some(Value::Integer(max)),
+            _ => None,
+        }
+    }
+
+    /// Checks a value: of the declared type and in the range; the error
+    /// names the setting and the allowed range.
+    pub fn check(&self, value: &Scalar) -> Result<()> {
+        let type_ok = matches!(
+            (self.kind, value),
+            (Kind::Real, Scalar::Real(_))
+                | (Kind::Integer | Kind::Enumeration(_), Scalar::Integer(_))
+                | (Kind::Boolean, Scalar::Boolean(_))
+                | (Kind::String, Scalar::String(_))
+        );
+        if !type_ok {
             return Err(Error::invalid(
-                "mesh_refinement",
-                self.mesh_refinement,
-                "an integer in [1, 6]",
+                self.name,
+                format!("{value:?}"),
+                format!("a value of type {:?}", self.kind),
             ));
         }
-        Ok(())
+        match (self.range, value) {
+            (Range::Real { min, max, open, .. }, Scalar::Real(x)) => {
+                check_range(self.name, *x, min, max, open).map(|_| ())
+            }
+            (Range::Integer { min, max }, Scalar::Integer(i)) => {
+                if (min..=max).contains(i) {
+                    Ok(())
+                } else {
+                    Err(Error::invalid(
+                        self.name,
+                        i,
+                        format!("an integer in [{min}, {max}]"),
+                    ))
+                }
+            }
+            (Range::Enumeration { check }, Scalar::Integer(i)) => check(*i),
+            _ => Ok(()),
+        }
     }
+}
 
+/// A field type of a declared struct: its conversion to and from the
+/// [`Scalar`] of its [`Declaration`] (the value is checked before
+/// [`Field::from_scalar`]).
+pub trait Field: Sized {
+    /// The value as a scalar.
+    fn to_scalar(&self) -> Scalar;
+    /// The field from a checked scalar.
+    fn from_scalar(value: &Scalar, name: &str) -> Result<Self>;
+}
+
+fn wrong_type(name: &str, value: &Scalar) -> Error {
+    Error::invalid(name, format!("{value:?}"), "a value of the declared type")
+}
+
+impl Field for f64 {
+    fn to_scalar(&self) -> Scalar {
+        Scalar::Real(*self)
+    }
+    fn from_scalar(value: &Scalar, name: &str) -> Result<Self> {
+        match value {
+            Scalar::Real(x) => Ok(*x),
+            v => Err(wrong_type(name, v)),
+        }
+    }
+}
+
+impl Field for usize {
+    fn to_scalar(&self) -> Scalar {
+        Scalar::Integer(i32::try_from(*self).unwrap_or(i32::MAX))
+    }
+    fn from_scalar(value: &Scalar, name: &str) -> Result<Self> {
+        match value {
+            Scalar::Integer(i) => usize::try_from(*i).map_err(|_| wrong_type(name, value)),
+            v => Err(wrong_type(name, v)),
+        }
+    }
+}
+
+impl Field for bool {
+    fn to_scalar(&self) -> Scalar {
+        Scalar::Boolean(*self)
+    }
+    fn from_scalar(value: &Scalar, name: &str) -> Result<Self> {
+        match value {
+            Scalar::Boolean(b) => Ok(*b),
+            v => Err(wrong_type(name, v)),
+        }
+    }
+}
+
+impl Field for String {
+    fn to_scalar(&self) -> Scalar {
+        Scalar::String(self.clone())
+    }
+    fn from_scalar(value: &Scalar, name: &str) -> Result<Self> {
+        match value {
+            Scalar::String(s) => Ok(s.clone()),
+            v => Err(wrong_type(name, v)),
+        }
+    }
+}
+
+impl Field for MaterialKind {
+    fn to_scalar(&self) -> Scalar {
+        Scalar::Integer(self.code())
+    }
+    fn from_scalar(value: &Scalar, name: &str) -> Result<Self> {
+        match value {
+            Scalar::Integer(i) => MaterialKind::from_code(*i),
+            v => Err(wrong_type(name, v)),
+        }
+    }
+}
+
+/// Declares a struct of settings, one [`Declaration`] per field, written
+/// once: the struct (with serde), an associated const per declaration and
+/// their list `DECLARATIONS`, `Default` (the declared starts), `validate`
+/// (the declared ranges), and `get`/`set` by FMU name.
+///
+/// ```text
+/// declare_settings! {
+///     /// Doc of the struct.
+///     pub struct S {
+///         /// Doc of the field.
+///         field: f64 => FIELD = Declaration::real("name", 201, "Pa", None,
+///             3.0e5, (0.0, 1e9), (true, false), "Description"),
+///     }
+/// }
+/// ```
+macro_rules! declare_settings {
+    (
+        $(#[$smeta:meta])*
+        pub struct $S:ident {
+            $(
+                $(#[$fmeta:meta])*
+                $field:ident : $ty:ty => $CONST:ident = $decl:expr,
+            )*
+        }
+    ) => {
+        $(#[$smeta])*
+        #[derive(Debug, Clone, PartialEq, ::serde::Serialize, ::serde::Deserialize)]
+        pub struct $S {
+            $( $(#[$fmeta])* pub $field: $ty, )*
+        }
+
+        impl $S {
+            $(
+                #[doc = concat!("The declaration of `", stringify!($field), "`.")]
+                pub const $CONST: $crate::model::Declaration = $decl;
+            )*
+
+            /// Every declaration, in field order.
+            pub const DECLARATIONS: &'static [$crate::model::Declaration] = &[$(Self::$CONST),*];
+
+            /// Checks every field against its declared range (the error
+            /// names the field's FMU name and the allowed range).
+            pub fn validate(&self) -> $crate::Result<()> {
+                $( Self::$CONST.check(&$crate::model::Field::to_scalar(&self.$field))?; )*
+                Ok(())
+            }
+
+            /// The value of the setting of FMU name `name`.
+            pub fn get(&self, name: &str) -> Option<$crate::model::Scalar> {
+                $(
+                    if name == Self::$CONST.name {
+                        return Some($crate::model::Field::to_scalar(&self.$field));
+                    }
+                )*
+                None
+            }
+
+            /// Sets the setting of FMU name `name` after checking the value
+            /// against its declaration (unchanged on error); `Ok(false)`
+            /// when there is no such setting.
+            pub fn set(&mut self, name: &str, value: &$crate::model::Scalar) -> $crate::Result<bool> {
+                $(
+                    if name == Self::$CONST.name {
+                        Self::$CONST.check(value)?;
+                        self.$field = $crate::model::Field::from_scalar(value, name)?;
+                        return Ok(true);
+                    }
+                )*
+                Ok(false)
+            }
+        }
+
+        impl Default for $S {
+            fn default() -> Self {
+                Self {
+                    $(
+                        $field: $crate::model::Field::from_scalar(
+                            &$crate::model::Scalar::from(Self::$CONST.start),
+                            Self::$CONST.name,
+                        )
+                        .expect("a declared start value has its field's type"),
+                    )*
+                }
+            }
+        }
+    };
+}
+pub(crate) use declare_settings;
+
+fn material_code(c: i32) -> Result<()> {
+    MaterialKind::from_code(c).map(|_| ())
+}
+
+declare_settings! {
+    /// Parameters of a laryngoscopy simulation (SI units). The defaults are
+    /// the paper's Fig. 19 configuration: Mooney-Rivlin, 3e6 dyn/cm² = 3e5
+    /// Pa. Each field is declared once, with its FMU variable.
+    pub struct ModelParameters {
+        /// Constitutive model.
+        material: MaterialKind => MATERIAL = Declaration {
+            name: "material",
+            value_reference: 200,
+            kind: Kind::Enumeration(MATERIAL_TYPE),
+            unit: None,
+            display_unit: None,
+            start: Value::Integer(2),
+            range: Range::Enumeration { check: material_code },
+            description: "Constitutive model of the tongue: 1 linear, 2 Mooney-Rivlin, 3 viscoelastic",
+        },
+        /// Small-strain Young's modulus E of the tongue, Pa (the paper's
+        /// "stiffness", 0 to 14e6 dyn/cm² = 1.4e6 Pa; Fig. 19: 3e5 Pa). For the
+        /// viscoelastic model it is the instantaneous modulus.
+        stiffness_pa: f64 => STIFFNESS = Declaration::real(
+            "stiffness",
+            201,
+            "Pa",
+            Some("dyn/cm2"),
+            3.0e5,
+            (0.0, 1.0e9),
+            (true, false),
+            "Small-strain Young's modulus of the tongue, Pa, > 0 (the paper's stiffness: 0 to \
+             14e6 dyn/cm2 = 1.4e6 Pa; Fig. 19: 3e6 dyn/cm2 = 3e5 Pa); the instantaneous modulus \
+             of the viscoelastic model",
+        ),
+        /// Poisson's ratio: 0.49 (paper §3).
+        poisson_ratio: f64 => POISSON_RATIO = Declaration::real(
+            "poisson_ratio",
+            202,
+            "1",
+            None,
+            0.49,
+            (-1.0, 0.5),
+            (true, true),
+            "Poisson's ratio of the tongue, in (-1, 0.5) (paper: 0.49)",
+        ),
+        /// C01/C10 of the Mooney-Rivlin model: 0.1 (the paper names no value;
+        /// fits of vulcanised rubber, the paper's surrogate for the tongue,
+        /// give C01/C10 ≈ 0.05–0.3).
+        c01_ratio: f64 => C01_RATIO = Declaration::real(
+            "mooney_rivlin_c01_ratio",
+            203,
+            "1",
+            None,
+            0.1,
+            (0.0, 100.0),
+            (false, false),
+            "C01/C10 of the Mooney-Rivlin model (materials 2 and 3)",
+        ),
+        /// Relaxation time τ of the viscoelastic model, s (the paper: 1, 11, 111).
+        relaxation_time_s: f64 => RELAXATION_TIME = Declaration::real(
+            "relaxation_time",
+            204,
+            "s",
+            None,
+            11.0,
+            (0.0, 1.0e6),
+            (true, false),
+            "Relaxation time of the viscoelastic model, s, > 0 (paper: 1, 11 or 111 s; material 3)",
+        ),
+        /// Long-term ratio g∞ of the relaxation function g∞ + (1 − g∞) e^{−t/τ}:
+        /// 0.7. The paper's "decay factor of 70% of the peak value" is
+        /// ambiguous; Hastings et al. (1996) measured laryngoscopy forces
+        /// relaxing monoexponentially *to* about 70 % of the peak, so the
+        /// default relaxes the modulus to 70 %.
+        long_term_ratio: f64 => LONG_TERM_RATIO = Declaration::real(
+            "relaxation_long_term_ratio",
+            205,
+            "1",
+            None,
+            0.7,
+            (0.0, 1.0),
+            (false, false),
+            "Long-term ratio g_inf of the relaxation function g_inf + (1 - g_inf) exp(-t/tau) \
+             (material 3)",
+        ),
+        /// Thickness of a prosthesis on the upper incisors, m: 0 (easy case) or
+        /// 0.015 (the paper's difficult case).
+        prosthesis_thickness_m: f64 => PROSTHESIS_THICKNESS = Declaration::real(
+            "prosthesis_thickness",
+            206,
+            "m",
+            Some("cm"),
+            0.0,
+            (0.0, 0.05),
+            (false, false),
+            "Thickness of a prosthesis on the upper incisors, m: 0 for the easy case, 0.015 for \
+             the paper's difficult case",
+        ),
+        /// Mesh refinement factor (1 = 7 × 8 × 5 = 280 bricks).
+        mesh_refinement: usize => MESH_REFINEMENT = Declaration::integer(
+            "mesh_refinement",
+            210,
+            1,
+            (1, 6),
+            "Mesh refinement factor of the tongue (1: 7 x 8 x 5 = 280 bricks; each factor \
+             multiplies the divisions in every direction)",
+        ),
+    }
+}
+
+/// Name of the enumeration type of the `material` parameter.
+pub const MATERIAL_TYPE: &str = "Material";
+
+impl ModelParameters {
     pub(super) fn material(&self) -> Result<Arc<dyn Material>> {
         let mr = || {
             MooneyRivlin::from_young(

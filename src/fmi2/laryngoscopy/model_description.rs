@@ -248,44 +248,7 @@ pub const UNITS: &[UnitDefinition] = &[
     },
 ];
 
-/// A log category of `<LogCategories>`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct LogCategory {
-    /// Name, as passed to `fmi2SetDebugLogging` and to the logger callback.
-    pub name: &'static str,
-    /// What the category logs.
-    pub description: &'static str,
-}
-
-/// The log categories the FMU declares and honours. `fmi2SetDebugLogging`
-/// with no categories enables or disables all of them; errors
-/// (`logStatusError`) are logged whatever the setting.
-pub const LOG_CATEGORIES: &[LogCategory] = &[
-    LogCategory {
-        name: "logStatusError",
-        description: "Calls that return fmi2Error or fmi2Fatal, with the reason (always logged)",
-    },
-    LogCategory {
-        name: "logStatusWarning",
-        description: "Calls that return fmi2Warning or fmi2Discard (fmi2Discard always logged), \
-                      e.g. a step that did not converge and was rolled back to the last \
-                      communication point",
-    },
-    LogCategory {
-        name: "logEvents",
-        description: "Instantiation, mode changes (initialization, step, reset, terminate) and \
-                      FMU state get, set and serialisation",
-    },
-    LogCategory {
-        name: "logSolver",
-        description: "Load sub-steps, Newton iterations and residuals, contact status of each \
-                      communication step",
-    },
-    LogCategory {
-        name: "logAll",
-        description: "All of the above",
-    },
-];
+pub use crate::fmi2::generic::logging::{LogCategory, LOG_CATEGORIES};
 
 /// The `<DefaultExperiment>`: start, stop and step of the standard case.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -606,7 +569,7 @@ fn real(v: Option<Value>) -> Option<f64> {
     match v {
         Some(Value::Real(x)) => Some(x),
         None => None,
-        Some(other) => panic!("a Real variable with a {:?} value", other.base_type()),
+        Some(other) => panic!("a Real variable with the value {other:?}"),
     }
 }
 
@@ -614,7 +577,7 @@ fn integer(v: Option<Value>) -> Option<i32> {
     match v {
         Some(Value::Integer(i)) => Some(i),
         None => None,
-        Some(other) => panic!("an Integer variable with a {:?} value", other.base_type()),
+        Some(other) => panic!("an Integer variable with the value {other:?}"),
     }
 }
 

@@ -58,26 +58,13 @@
 //!   `local`, `continuous`, `initial="calculated"`, no `start`, with the
 //!   `derivative` attribute naming the state's index.
 
+use super::settings::{FmuSettings, BLADE_FORCE};
 use crate::model::exchange::{state_count, COMPONENTS, COMPONENT_NAMES, STATE_NOMINAL};
-use crate::model::MaterialKind;
+use crate::model::{Declaration, Kind, MaterialKind, ModelParameters, OutputDeclaration, Outputs};
 use std::fmt::Write as _;
 use std::sync::LazyLock;
 
-/// The `fmi2Get*`/`fmi2Set*` family through which a variable is accessed
-/// (an Enumeration is read and written with `fmi2GetInteger` and
-/// `fmi2SetInteger`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum BaseType {
-    /// `fmi2Real`: `fmi2GetReal`, `fmi2SetReal`.
-    Real,
-    /// `fmi2Integer`: `fmi2GetInteger`, `fmi2SetInteger` (Integer and
-    /// Enumeration variables).
-    Integer,
-    /// `fmi2Boolean`: `fmi2GetBoolean`, `fmi2SetBoolean`.
-    Boolean,
-    /// `fmi2String`: `fmi2GetString`, `fmi2SetString`.
-    String,
-}
+pub use crate::fmi2::generic::BaseType;
 
 /// The type element of a ScalarVariable.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -203,44 +190,7 @@ impl Initial {
     }
 }
 
-/// A start value or a bound, of the variable's base type (an Enumeration's
-/// values are [`Value::Integer`]).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Value {
-    /// A Real value, in the variable's unit.
-    Real(f64),
-    /// An Integer or Enumeration value.
-    Integer(i32),
-    /// A Boolean value.
-    Boolean(bool),
-    /// A String value.
-    String(&'static str),
-}
-
-impl Value {
-    /// The base type of the value.
-    pub const fn base_type(self) -> BaseType {
-        match self {
-            Value::Real(_) => BaseType::Real,
-            Value::Integer(_) => BaseType::Integer,
-            Value::Boolean(_) => BaseType::Boolean,
-            Value::String(_) => BaseType::String,
-        }
-    }
-}
-
-impl std::fmt::Display for Value {
-    /// The value as written in `modelDescription.xml` (a Real in Rust's
-    /// shortest round-trip form, a Boolean as `true`/`false`).
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            Value::Real(x) => write!(f, "{x}"),
-            Value::Integer(i) => write!(f, "{i}"),
-            Value::Boolean(b) => write!(f, "{b}"),
-            Value::String(s) => f.write_str(s),
-        }
-    }
-}
+pub use crate::model::{Value, MATERIAL_TYPE};
 
 /// Every variable of the FMU; the discriminant is its value reference
 /// (module documentation). A `match` on it is checked for exhaustiveness,
@@ -249,55 +199,55 @@ impl std::fmt::Display for Value {
 #[repr(u32)]
 pub enum VariableId {
     /// Input `blade_force`, N.
-    BladeForce = 1,
+    BladeForce = BLADE_FORCE.value_reference,
     /// Output `view`, m.
-    View = 100,
+    View = Outputs::VIEW.value_reference,
     /// Output `blade_tip_displacement`, m.
-    BladeTipDisplacement = 101,
+    BladeTipDisplacement = Outputs::BLADE_TIP_DISPLACEMENT.value_reference,
     /// Output `tongue_max_displacement`, m.
-    TongueMaxDisplacement = 102,
+    TongueMaxDisplacement = Outputs::TONGUE_MAX_DISPLACEMENT.value_reference,
     /// Output `blade_angle`, rad.
-    BladeAngle = 103,
+    BladeAngle = Outputs::BLADE_ANGLE.value_reference,
     /// Output `contact_force`, N.
-    ContactForce = 104,
+    ContactForce = Outputs::CONTACT_FORCE.value_reference,
     /// Output `max_von_mises`, Pa.
-    MaxVonMises = 105,
+    MaxVonMises = Outputs::MAX_VON_MISES.value_reference,
     /// Output `volume_ratio`, 1.
-    VolumeRatio = 106,
+    VolumeRatio = Outputs::VOLUME_RATIO.value_reference,
     /// Output `newton_iterations`.
-    NewtonIterations = 107,
+    NewtonIterations = Outputs::NEWTON_ITERATIONS.value_reference,
     /// Output `converged`.
-    Converged = 108,
+    Converged = Outputs::CONVERGED.value_reference,
     /// Output `view_beyond_cords`.
-    ViewBeyondCords = 109,
+    ViewBeyondCords = Outputs::VIEW_BEYOND_CORDS.value_reference,
     /// Parameter `material` (enumeration [`MATERIAL_TYPE`]).
-    Material = 200,
+    Material = ModelParameters::MATERIAL.value_reference,
     /// Parameter `stiffness`, Pa.
-    Stiffness = 201,
+    Stiffness = ModelParameters::STIFFNESS.value_reference,
     /// Parameter `poisson_ratio`, 1.
-    PoissonRatio = 202,
+    PoissonRatio = ModelParameters::POISSON_RATIO.value_reference,
     /// Parameter `mooney_rivlin_c01_ratio`, 1.
-    MooneyRivlinC01Ratio = 203,
+    MooneyRivlinC01Ratio = ModelParameters::C01_RATIO.value_reference,
     /// Parameter `relaxation_time`, s.
-    RelaxationTime = 204,
+    RelaxationTime = ModelParameters::RELAXATION_TIME.value_reference,
     /// Parameter `relaxation_long_term_ratio`, 1.
-    RelaxationLongTermRatio = 205,
+    RelaxationLongTermRatio = ModelParameters::LONG_TERM_RATIO.value_reference,
     /// Parameter `prosthesis_thickness`, m.
-    ProsthesisThickness = 206,
+    ProsthesisThickness = ModelParameters::PROSTHESIS_THICKNESS.value_reference,
     /// Parameter `use_builtin_load_curve`.
-    UseBuiltinLoadCurve = 207,
+    UseBuiltinLoadCurve = FmuSettings::USE_BUILTIN_LOAD_CURVE.value_reference,
     /// Parameter `peak_force`, N.
-    PeakForce = 208,
+    PeakForce = FmuSettings::PEAK_FORCE.value_reference,
     /// Parameter `patient_file`.
-    PatientFile = 209,
+    PatientFile = FmuSettings::PATIENT_FILE.value_reference,
     /// Parameter `mesh_refinement`.
-    MeshRefinement = 210,
+    MeshRefinement = ModelParameters::MESH_REFINEMENT.value_reference,
     /// Parameter `max_increment_halvings`.
-    MaxIncrementHalvings = 211,
+    MaxIncrementHalvings = FmuSettings::MAX_INCREMENT_HALVINGS.value_reference,
     /// Parameter `linearised_steps` (haptic stepping).
-    LinearisedSteps = 212,
+    LinearisedSteps = FmuSettings::LINEARISED_STEPS.value_reference,
     /// Parameter `linearised_force_window`, N.
-    LinearisedForceWindow = 213,
+    LinearisedForceWindow = FmuSettings::LINEARISED_FORCE_WINDOW.value_reference,
     /// The family of continuous states `q[z].c` (Model Exchange), Pa:
     /// value references 1000 + k.
     ContinuousState = 1000,
@@ -402,9 +352,6 @@ impl Variable {
     }
 }
 
-/// Name of the enumeration type of the `material` parameter.
-pub const MATERIAL_TYPE: &str = "Material";
-
 /// Description of the [`MATERIAL_TYPE`] enumeration.
 pub const MATERIAL_TYPE_DESCRIPTION: &str = "Constitutive model of the tongue";
 
@@ -440,406 +387,158 @@ pub const MATERIAL_ITEMS: &[EnumerationItem] = &[
     },
 ];
 
-/// The default material, Mooney-Rivlin (the paper's Fig. 19), as its
-/// enumeration value.
-const MATERIAL_START: i32 = 2;
-
-const fn input(
-    id: VariableId,
-    name: &'static str,
-    unit: &'static str,
-    start: f64,
-    (min, max): (f64, f64),
-    description: &'static str,
-) -> Variable {
-    Variable {
-        id,
-        member: 0,
-        nominal: None,
-        name,
-        kind: VariableType::Real,
-        causality: Causality::Input,
-        variability: Variability::Continuous,
-        initial: None,
-        start: Some(Value::Real(start)),
-        unit: Some(unit),
-        display_unit: None,
-        min: Some(Value::Real(min)),
-        max: Some(Value::Real(max)),
-        description,
+const fn variable_type(kind: Kind) -> VariableType {
+    match kind {
+        Kind::Real => VariableType::Real,
+        Kind::Integer => VariableType::Integer,
+        Kind::Boolean => VariableType::Boolean,
+        Kind::String => VariableType::String,
+        Kind::Enumeration(declared_type) => VariableType::Enumeration { declared_type },
     }
 }
 
-const fn real_output(
-    id: VariableId,
-    name: &'static str,
-    unit: &'static str,
-    display_unit: Option<&'static str>,
-    min: Option<f64>,
-    description: &'static str,
-) -> Variable {
-    Variable {
+/// The variable of a parameter's declaration (causality `parameter`,
+/// variability `fixed`, `initial="exact"`).
+const fn parameter(id: VariableId, d: Declaration) -> Variable {
+    declared(
         id,
-        member: 0,
-        nominal: None,
-        name,
-        kind: VariableType::Real,
-        causality: Causality::Output,
-        variability: Variability::Continuous,
-        initial: Some(Initial::Calculated),
-        start: None,
-        unit: Some(unit),
-        display_unit,
-        min: match min {
-            Some(m) => Some(Value::Real(m)),
-            None => None,
-        },
-        max: None,
-        description,
-    }
+        Causality::Parameter,
+        Variability::Fixed,
+        Some(Initial::Exact),
+        d,
+    )
 }
 
-const fn discrete_output(
-    id: VariableId,
-    name: &'static str,
-    kind: VariableType,
-    min: Option<Value>,
-    description: &'static str,
-) -> Variable {
-    Variable {
-        id,
-        member: 0,
-        nominal: None,
-        name,
-        kind,
-        causality: Causality::Output,
-        variability: Variability::Discrete,
-        initial: Some(Initial::Calculated),
-        start: None,
-        unit: None,
-        display_unit: None,
-        min,
-        max: None,
-        description,
-    }
+/// The variable of the input's declaration (continuous, no `initial`).
+const fn input(id: VariableId, d: Declaration) -> Variable {
+    declared(id, Causality::Input, Variability::Continuous, None, d)
 }
 
-const fn parameter(
+const fn declared(
     id: VariableId,
-    name: &'static str,
-    kind: VariableType,
-    start: Value,
-    description: &'static str,
+    causality: Causality,
+    variability: Variability,
+    initial: Option<Initial>,
+    d: Declaration,
 ) -> Variable {
-    Variable {
-        id,
-        member: 0,
-        nominal: None,
-        name,
-        kind,
-        causality: Causality::Parameter,
-        variability: Variability::Fixed,
-        initial: Some(Initial::Exact),
-        start: Some(start),
-        unit: None,
-        display_unit: None,
-        min: None,
-        max: None,
-        description,
-    }
-}
-
-#[allow(clippy::too_many_arguments)]
-const fn real_parameter(
-    id: VariableId,
-    name: &'static str,
-    unit: &'static str,
-    display_unit: Option<&'static str>,
-    start: f64,
-    min: f64,
-    max: Option<f64>,
-    description: &'static str,
-) -> Variable {
-    let mut v = parameter(
-        id,
-        name,
-        VariableType::Real,
-        Value::Real(start),
-        description,
+    assert!(
+        id as u32 == d.value_reference,
+        "the VariableId is the declaration's"
     );
-    v.unit = Some(unit);
-    v.display_unit = display_unit;
-    v.min = Some(Value::Real(min));
-    v.max = match max {
-        Some(m) => Some(Value::Real(m)),
-        None => None,
-    };
-    v
+    Variable {
+        id,
+        member: 0,
+        nominal: None,
+        name: d.name,
+        kind: variable_type(d.kind),
+        causality,
+        variability,
+        initial,
+        start: Some(d.start),
+        unit: d.unit,
+        display_unit: d.display_unit,
+        min: d.xml_min(),
+        max: d.xml_max(),
+        description: d.description,
+    }
+}
+
+/// The variable of an output's declaration (`initial="calculated"`; a Real
+/// is continuous, the others discrete).
+const fn output(id: VariableId, d: OutputDeclaration) -> Variable {
+    assert!(
+        id as u32 == d.value_reference,
+        "the VariableId is the declaration's"
+    );
+    Variable {
+        id,
+        member: 0,
+        nominal: None,
+        name: d.name,
+        kind: variable_type(d.kind),
+        causality: Causality::Output,
+        variability: match d.kind {
+            Kind::Real => Variability::Continuous,
+            _ => Variability::Discrete,
+        },
+        initial: Some(Initial::Calculated),
+        start: None,
+        unit: d.unit,
+        display_unit: d.display_unit,
+        min: d.min,
+        max: None,
+        description: d.description,
+    }
 }
 
 /// The hand-written variables (inputs, outputs, parameters), sorted by
 /// value reference; [`VARIABLES`] appends the generated state families.
-/// The parameters' starts are the defaults of
-/// [`crate::model::ModelParameters`] (the paper's Fig. 19 case: Mooney-Rivlin,
-/// 3e6 dyn/cm², no prosthesis, driven by the built-in 35 N load curve:
-/// with the start values the default experiment is the paper's easy case,
-/// and a master that drives the input `blade_force` sets
-/// `use_builtin_load_curve = false`); their bounds are those of
-/// [`crate::model::ModelParameters::validate`] (where that range is open, the
-/// bound given here is the closed one and the end point itself is rejected
-/// at initialisation, as the description says).
+/// Each row is built from the one declaration of its variable: the input
+/// [`BLADE_FORCE`], the outputs of [`Outputs`], the parameters of
+/// [`ModelParameters`] and [`FmuSettings`] (whose `Default`s are the
+/// start values and whose `validate` checks the declared ranges). The
+/// start values are the paper's Fig. 19 case: Mooney-Rivlin, 3e6 dyn/cm²,
+/// no prosthesis, driven by the built-in 35 N load curve: with the start
+/// values the default experiment is the paper's easy case, and a master
+/// that drives the input `blade_force` sets `use_builtin_load_curve =
+/// false`. Where a range is open, the bound given in the XML is the end
+/// point and the end point itself is refused, as the description says.
 pub const SCALAR_VARIABLES: &[Variable] = &[
-    input(
-        VariableId::BladeForce,
-        "blade_force",
-        "N",
-        0.0,
-        (0.0, 1.0e4),
-        "Blade load at the current communication point, N: the total of the two follower \
-         face loads on the middle of the blade, normal to its face, pushing the tongue down. \
-         Ignored while use_builtin_load_curve is true (its start value): a master driving \
-         this input must set use_builtin_load_curve = false",
-    ),
-    real_output(
-        VariableId::View,
-        "view",
-        "m",
-        Some("cm"),
-        None,
-        "View of the vocal cords, m: signed distance from the posterior commissure to where \
-         the line of sight meets the cords line (positive: length of cords visible; \
-         negative: only the back of the larynx is seen; +inf: unobstructed)",
-    ),
-    real_output(
+    input(VariableId::BladeForce, BLADE_FORCE),
+    output(VariableId::View, Outputs::VIEW),
+    output(
         VariableId::BladeTipDisplacement,
-        "blade_tip_displacement",
-        "m",
-        Some("cm"),
-        Some(0.0),
-        "Displacement of the blade tip from its initial position, m",
+        Outputs::BLADE_TIP_DISPLACEMENT,
     ),
-    real_output(
+    output(
         VariableId::TongueMaxDisplacement,
-        "tongue_max_displacement",
-        "m",
-        Some("cm"),
-        Some(0.0),
-        "Largest nodal displacement of the tongue, m",
+        Outputs::TONGUE_MAX_DISPLACEMENT,
     ),
-    real_output(
-        VariableId::BladeAngle,
-        "blade_angle",
-        "rad",
-        Some("deg"),
-        None,
-        "Rotation of the blade about its pivot near the hyoid, rad (positive into the tongue)",
-    ),
-    real_output(
-        VariableId::ContactForce,
-        "contact_force",
-        "N",
-        None,
-        Some(0.0),
-        "Total blade-tongue contact force, N",
-    ),
-    real_output(
-        VariableId::MaxVonMises,
-        "max_von_mises",
-        "Pa",
-        Some("kPa"),
-        Some(0.0),
-        "Largest Gauss-point von Mises stress in the tongue, Pa",
-    ),
-    real_output(
-        VariableId::VolumeRatio,
-        "volume_ratio",
-        "1",
-        None,
-        Some(0.0),
-        "Tongue volume over its initial volume (nearly incompressible tissue: close to 1)",
-    ),
-    discrete_output(
-        VariableId::NewtonIterations,
-        "newton_iterations",
-        VariableType::Integer,
-        Some(Value::Integer(0)),
-        "Newton iterations of the last solved load increment",
-    ),
-    discrete_output(
-        VariableId::Converged,
-        "converged",
-        VariableType::Boolean,
-        None,
-        "The last load increment converged",
-    ),
-    discrete_output(
-        VariableId::ViewBeyondCords,
-        "view_beyond_cords",
-        VariableType::Boolean,
-        None,
-        "The line of sight passes beyond the anterior commissure (view longer than the cords: \
-         the paper's collapsed tongue); also true when unobstructed",
+    output(VariableId::BladeAngle, Outputs::BLADE_ANGLE),
+    output(VariableId::ContactForce, Outputs::CONTACT_FORCE),
+    output(VariableId::MaxVonMises, Outputs::MAX_VON_MISES),
+    output(VariableId::VolumeRatio, Outputs::VOLUME_RATIO),
+    output(VariableId::NewtonIterations, Outputs::NEWTON_ITERATIONS),
+    output(VariableId::Converged, Outputs::CONVERGED),
+    output(VariableId::ViewBeyondCords, Outputs::VIEW_BEYOND_CORDS),
+    parameter(VariableId::Material, ModelParameters::MATERIAL),
+    parameter(VariableId::Stiffness, ModelParameters::STIFFNESS),
+    parameter(VariableId::PoissonRatio, ModelParameters::POISSON_RATIO),
+    parameter(VariableId::MooneyRivlinC01Ratio, ModelParameters::C01_RATIO),
+    parameter(VariableId::RelaxationTime, ModelParameters::RELAXATION_TIME),
+    parameter(
+        VariableId::RelaxationLongTermRatio,
+        ModelParameters::LONG_TERM_RATIO,
     ),
     parameter(
-        VariableId::Material,
-        "material",
-        VariableType::Enumeration {
-            declared_type: MATERIAL_TYPE,
-        },
-        Value::Integer(MATERIAL_START),
-        "Constitutive model of the tongue: 1 linear, 2 Mooney-Rivlin, 3 viscoelastic",
-    ),
-    real_parameter(
-        VariableId::Stiffness,
-        "stiffness",
-        "Pa",
-        Some("dyn/cm2"),
-        3.0e5,
-        0.0,
-        Some(1.0e9),
-        "Small-strain Young's modulus of the tongue, Pa, > 0 (the paper's stiffness: 0 to \
-         14e6 dyn/cm2 = 1.4e6 Pa; Fig. 19: 3e6 dyn/cm2 = 3e5 Pa); the instantaneous modulus \
-         of the viscoelastic model",
-    ),
-    real_parameter(
-        VariableId::PoissonRatio,
-        "poisson_ratio",
-        "1",
-        None,
-        0.49,
-        -1.0,
-        Some(0.5),
-        "Poisson's ratio of the tongue, in (-1, 0.5) (paper: 0.49)",
-    ),
-    real_parameter(
-        VariableId::MooneyRivlinC01Ratio,
-        "mooney_rivlin_c01_ratio",
-        "1",
-        None,
-        0.1,
-        0.0,
-        Some(100.0),
-        "C01/C10 of the Mooney-Rivlin model (materials 2 and 3)",
-    ),
-    real_parameter(
-        VariableId::RelaxationTime,
-        "relaxation_time",
-        "s",
-        None,
-        11.0,
-        0.0,
-        Some(1.0e6),
-        "Relaxation time of the viscoelastic model, s, > 0 (paper: 1, 11 or 111 s; material 3)",
-    ),
-    real_parameter(
-        VariableId::RelaxationLongTermRatio,
-        "relaxation_long_term_ratio",
-        "1",
-        None,
-        0.7,
-        0.0,
-        Some(1.0),
-        "Long-term ratio g_inf of the relaxation function g_inf + (1 - g_inf) exp(-t/tau) \
-         (material 3)",
-    ),
-    real_parameter(
         VariableId::ProsthesisThickness,
-        "prosthesis_thickness",
-        "m",
-        Some("cm"),
-        0.0,
-        0.0,
-        Some(0.05),
-        "Thickness of a prosthesis on the upper incisors, m: 0 for the easy case, 0.015 for \
-         the paper's difficult case",
+        ModelParameters::PROSTHESIS_THICKNESS,
     ),
     parameter(
         VariableId::UseBuiltinLoadCurve,
-        "use_builtin_load_curve",
-        VariableType::Boolean,
-        Value::Boolean(true),
-        "true (the start value): the blade load is the paper's load curve, peak_force * f(t) \
-         at the communication time t, rising to the peak at 11 s and back to 0 at 17 s, and \
-         the input blade_force is ignored, so that a run with no input connected is the \
-         paper's 17-s manoeuvre; false: the load is the input blade_force. A master that \
-         drives blade_force must set use_builtin_load_curve = false",
+        FmuSettings::USE_BUILTIN_LOAD_CURVE,
     ),
-    real_parameter(
-        VariableId::PeakForce,
-        "peak_force",
-        "N",
-        None,
-        35.0,
-        0.0,
-        None,
-        "Peak of the built-in load curve, N, > 0 (paper, Fig. 19: 35 N, the start value: the \
-         easy case; its range: 20 to 52 N); used only when use_builtin_load_curve is true",
-    ),
+    parameter(VariableId::PeakForce, FmuSettings::PEAK_FORCE),
+    parameter(VariableId::PatientFile, FmuSettings::PATIENT_FILE),
+    parameter(VariableId::MeshRefinement, ModelParameters::MESH_REFINEMENT),
     parameter(
-        VariableId::PatientFile,
-        "patient_file",
-        VariableType::String,
-        Value::String(""),
-        "Patient file (JSON, SI units, as printed by `larynx patient`); empty: the embedded \
-         default subject of the paper",
+        VariableId::MaxIncrementHalvings,
+        FmuSettings::MAX_INCREMENT_HALVINGS,
     ),
-    {
-        let mut v = parameter(
-            VariableId::MeshRefinement,
-            "mesh_refinement",
-            VariableType::Integer,
-            Value::Integer(1),
-            "Mesh refinement factor of the tongue (1: 7 x 8 x 5 = 280 bricks; each factor \
-             multiplies the divisions in every direction)",
-        );
-        v.min = Some(Value::Integer(1));
-        v.max = Some(Value::Integer(6));
-        v
-    },
-    {
-        let mut v = parameter(
-            VariableId::MaxIncrementHalvings,
-            "max_increment_halvings",
-            VariableType::Integer,
-            Value::Integer(MAX_INCREMENT_HALVINGS_START),
-            "Co-Simulation: most successive halvings of the load increment within one \
-             fmi2DoStep (the solver's increment cutting; the smallest increment is the \
-             communication step / 2^n). A step that would need more returns fmi2Discard with \
-             the last communication point's state kept, so that the master can retry with \
-             smaller steps. 0: every step in one increment",
-        );
-        v.min = Some(Value::Integer(0));
-        v.max = Some(Value::Integer(30));
-        v
-    },
-    {
-        let mut v = parameter(
-            VariableId::LinearisedSteps,
-            "linearised_steps",
-            VariableType::Integer,
-            Value::Integer(0),
-            "Co-Simulation, haptic-rate stepping: at most this many consecutive steps are the              linearisation about the last fully solved equilibrium, u = u_r + du/dF (F - F_r),              outputs to first order likewise (from the finite-element tangent; microseconds              per step), before a step is solved in full again; a step whose blade force is              farther than linearised_force_window from F_r is always solved in full. Elastic              materials only (a viscoelastic tongue is always solved). 0: every step is solved              in full",
-        );
-        v.min = Some(Value::Integer(0));
-        v.max = Some(Value::Integer(100_000));
-        v
-    },
-    real_parameter(
+    parameter(VariableId::LinearisedSteps, FmuSettings::LINEARISED_STEPS),
+    parameter(
         VariableId::LinearisedForceWindow,
-        "linearised_force_window",
-        "N",
-        None,
-        0.5,
-        0.0,
-        Some(1e4),
-        "Haptic-rate stepping: the largest |F - F_r| a linearised step may take (see \
-         linearised_steps), N",
+        FmuSettings::LINEARISED_FORCE_WINDOW,
     ),
 ];
 
-/// Start of `max_increment_halvings`: the solver's default
-/// ([`crate::engine::solver::SolverSettings::max_cuts`]).
-pub const MAX_INCREMENT_HALVINGS_START: i32 = 12;
+/// The declaration of every settable scalar (the input and the
+/// parameters), in value-reference order.
+pub fn declarations() -> impl Iterator<Item = &'static Declaration> {
+    std::iter::once(&BLADE_FORCE)
+        .chain(ModelParameters::DECLARATIONS)
+        .chain(FmuSettings::DECLARATIONS)
+}
 
 /// Description of every continuous state.
 pub const STATE_DESCRIPTION: &str =

@@ -1,0 +1,12 @@
+//! The registry of the units this shared object serves: `fmi2Instantiate`
+//! picks the unit whose GUID the importer passes.
+
+use crate::fmi2::generic::UnitType;
+
+/// Every unit of the shared object.
+pub const UNITS: &[UnitType] = &[crate::fmi2::laryngoscopy::UNIT];
+
+/// The unit with `guid`.
+pub fn by_guid(guid: &str) -> Option<&'static UnitType> {
+    UNITS.iter().find(|u| u.guid == guid)
+}
