@@ -929,3 +929,230 @@ fn lookups_for_the_c_layer() {
     assert!(by_value_reference(BaseType::Real, 1000 + n).is_none());
     assert!(by_value_reference(BaseType::Integer, 1000).is_none());
 }
+
+// ---------------------------------------------------------------------------
+// (f) One declaration per variable: a row reaches the XML, the struct's
+// Default and the range check.
+
+/// The (min, max) a Real row refuses just outside, and whether each bound
+/// itself is accepted.
+fn real_probe(lo: f64, hi: f64, open: (bool, bool)) -> [(f64, bool); 4] {
+    // the neighbouring doubles (f64::next_up/next_down need Rust 1.86)
+    let step = |x: f64, up: bool| {
+        if x == 0.0 {
+            let tiny = f64::from_bits(1);
+            return if up { tiny } else { -tiny };
+        }
+        let b = x.to_bits();
+        f64::from_bits(if (x > 0.0) == up { b + 1 } else { b - 1 })
+    };
+    [
+        (lo, !open.0),
+        (step(lo, false), false),
+        (hi, !open.1),
+        (step(hi, true), false),
+    ]
+}
+
+#[test]
+fn each_declaration_reaches_xml_default_and_validation() {
+    use laryngoscopy::fmi2::settings::{FmuSettings, BLADE_FORCE};
+    use laryngoscopy::fmi2::variables::declarations;
+    use laryngoscopy::model::{Declaration, Range, Scalar};
+
+    let root = generated();
+    let svs = scalar_variables(&root);
+    let model_default = ModelParameters::default();
+    let settings_default = FmuSettings::default();
+    let mut seen = 0;
+    for d in declarations() {
+        seen += 1;
+        // the XML: name, value reference, start, min, max, unit,
+        // display unit and description are the row's
+        let sv = svs
+            .iter()
+            .find(|s| s.name == d.name)
+            .unwrap_or_else(|| panic!("{} is in the XML", d.name));
+        assert_eq!(sv.vr, d.value_reference, "{}", d.name);
+        let xml_sv = root
+            .child("ModelVariables")
+            .unwrap()
+            .children_named("ScalarVariable")
+            .nth(sv.index - 1)
+            .unwrap();
+        assert_eq!(xml_sv.req("description"), d.description, "{}", d.name);
+        assert_eq!(
+            sv.ty.attr("start"),
+            Some(d.start.to_string().as_str()),
+            "{}",
+            d.name
+        );
+        let opt = |v: Option<laryngoscopy::model::Value>| v.map(|x| x.to_string());
+        assert_eq!(
+            sv.ty.attr("min").map(str::to_string),
+            opt(d.xml_min()),
+            "{} min",
+            d.name
+        );
+        assert_eq!(
+            sv.ty.attr("max").map(str::to_string),
+            opt(d.xml_max()),
+            "{} max",
+            d.name
+        );
+        assert_eq!(sv.ty.attr("unit"), d.unit, "{} unit", d.name);
+        assert_eq!(
+            sv.ty.attr("displayUnit"),
+            d.display_unit,
+            "{} displayUnit",
+            d.name
+        );
+        // the Default of the declared struct is the start value
+        let start = Scalar::from(d.start);
+        let default = model_default
+            .get(d.name)
+            .or_else(|| settings_default.get(d.name));
+        if d.name != BLADE_FORCE.name {
+            assert_eq!(default.as_ref(), Some(&start), "{} default", d.name);
+        }
+        d.check(&start)
+            .unwrap_or_else(|e| panic!("{}: start refused: {e}", d.name));
+        // the check accepts the closed bounds and refuses just outside,
+        // naming the variable; the struct's validate agrees
+        let probes: Vec<(Scalar, bool)> = match d.range {
+            Range::Real { min, max, open, .. } => real_probe(min, max, open)
+                .into_iter()
+                .map(|(x, ok)| (Scalar::Real(x), ok))
+                .chain([(Scalar::Real(f64::NAN), false)])
+                .collect(),
+            Range::Integer { min, max } => vec![
+                (Scalar::Integer(min), true),
+                (Scalar::Integer(min - 1), false),
+                (Scalar::Integer(max), true),
+                (Scalar::Integer(max + 1), false),
+            ],
+            Range::Enumeration { .. } => vec![
+                (Scalar::Integer(1), true),
+                (Scalar::Integer(3), true),
+                (Scalar::Integer(0), false),
+                (Scalar::Integer(4), false),
+            ],
+            Range::Any => vec![],
+        };
+        for (value, ok) in probes {
+            let direct = d.check(&value);
+            assert_eq!(direct.is_ok(), ok, "{}: {value:?}", d.name);
+            if let Err(e) = &direct {
+                let msg = e.to_string();
+                assert!(msg.contains(d.name), "{msg} names {}", d.name);
+                match d.range {
+                    Range::Real { min, max, .. } => assert!(
+                        msg.contains(&format!("{min}, {max}")),
+                        "{msg} gives the range"
+                    ),
+                    Range::Integer { min, max } => assert!(
+                        msg.contains(&format!("[{min}, {max}]")),
+                        "{msg} gives the range"
+                    ),
+                    _ => {}
+                }
+            }
+            if d.name == BLADE_FORCE.name {
+                continue;
+            }
+            let mut p = model_default.clone();
+            let mut s = settings_default.clone();
+            let via_struct = match p.set(d.name, &value) {
+                Ok(true) => p.validate(),
+                Ok(false) => s.set(d.name, &value).map(|found| assert!(found)),
+                Err(e) => Err(e),
+            };
+            assert_eq!(
+                via_struct.is_ok(),
+                ok,
+                "{} via the struct: {value:?}",
+                d.name
+            );
+        }
+    }
+    assert_eq!(
+        seen,
+        1 + ModelParameters::DECLARATIONS.len() + FmuSettings::DECLARATIONS.len()
+    );
+    assert_eq!(seen, 15, "the input and the 14 parameters");
+    let _: &Declaration = &ModelParameters::STIFFNESS;
+}
+
+#[test]
+fn descriptions_are_single_spaced_lines() {
+    let root = generated();
+    let mut descriptions = vec![root.req("description").to_string()];
+    let mut walk = vec![&root];
+    while let Some(e) = walk.pop() {
+        if let Some(d) = e.attr("description") {
+            descriptions.push(d.to_string());
+        }
+        walk.extend(e.children.iter());
+    }
+    assert!(descriptions.len() > SCALAR_VARIABLES.len());
+    for d in descriptions {
+        assert!(
+            !d.contains("  ") && !d.contains('\n') && !d.contains('\t'),
+            "a description with a run of spaces or a line break: {d:?}"
+        );
+    }
+}
+
+#[test]
+fn outputs_are_listed_once() {
+    use laryngoscopy::model::Outputs;
+    // the CSV columns of `larynx simulate` (scripts depend on them)
+    let columns: Vec<&str> = Outputs::COLUMNS.iter().map(|c| c.csv).collect();
+    assert_eq!(
+        columns.join(","),
+        "time_s,blade_force_n,view_m,view_beyond_cords,blade_angle_rad,\
+         blade_tip_displacement_m,tongue_max_displacement_m,contact_force_n,\
+         max_von_mises_pa,volume_ratio,max_penetration_m,newton_iterations,converged"
+    );
+    // every FMU output is a column, and the getter reads that field
+    let outputs: Vec<_> = VARIABLES
+        .iter()
+        .filter(|v| v.causality == laryngoscopy::fmi2::variables::Causality::Output)
+        .collect();
+    assert_eq!(outputs.len(), Outputs::FMU_OUTPUTS.len());
+    let o = Outputs {
+        view_m: 1.0,
+        blade_tip_displacement_m: 2.0,
+        tongue_max_displacement_m: 3.0,
+        blade_angle_rad: 4.0,
+        contact_force_n: 5.0,
+        max_von_mises_pa: 6.0,
+        volume_ratio: 7.0,
+        newton_iterations: 8,
+        converged: true,
+        view_beyond_cords: true,
+        ..Outputs::default()
+    };
+    for v in outputs {
+        let col = Outputs::COLUMNS
+            .iter()
+            .find(|c| c.fmu == Some(v.name))
+            .unwrap_or_else(|| panic!("{} is a column", v.name));
+        let value = o.by_value_reference(v.value_reference()).unwrap();
+        let expected = match col.csv {
+            "view_m" => Scalar::Real(1.0),
+            "blade_tip_displacement_m" => Scalar::Real(2.0),
+            "tongue_max_displacement_m" => Scalar::Real(3.0),
+            "blade_angle_rad" => Scalar::Real(4.0),
+            "contact_force_n" => Scalar::Real(5.0),
+            "max_von_mises_pa" => Scalar::Real(6.0),
+            "volume_ratio" => Scalar::Real(7.0),
+            "newton_iterations" => Scalar::Integer(8),
+            "converged" | "view_beyond_cords" => Scalar::Boolean(true),
+            other => panic!("{other} is not an FMU output"),
+        };
+        assert_eq!(value, expected, "{}", v.name);
+        assert_eq!(col.unit, v.unit.or(col.unit), "{}", v.name);
+    }
+    use laryngoscopy::model::Scalar;
+}

@@ -14,15 +14,15 @@ impl Model {
         }
     }
 
-    /// Serialises a snapshot (JSON; the FMU wraps it in its own versioned,
-    /// GUID-tagged container).
+    /// Serialises a snapshot (postcard, the serde binary format of the
+    /// FMU's versioned, GUID-tagged FMU-state envelope).
     pub fn snapshot_bytes(&self) -> Vec<u8> {
-        serde_json::to_vec(&self.snapshot()).expect("serialisable")
+        postcard::to_stdvec(&self.snapshot()).expect("serialisable")
     }
 
     /// Restores a snapshot from [`Model::snapshot_bytes`]; checks its sizes.
     pub fn restore_bytes(&mut self, bytes: &[u8]) -> Result<()> {
-        let snap: Snapshot = serde_json::from_slice(bytes).map_err(|e| {
+        let snap: Snapshot = postcard::from_bytes(bytes).map_err(|e| {
             Error::invalid(
                 "FMU state",
                 format!("{} bytes", bytes.len()),

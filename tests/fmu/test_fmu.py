@@ -36,6 +36,9 @@ OK, WARNING, DISCARD, ERROR, FATAL = 0, 1, 2, 3, 4
 VR = {
     "blade_force": 1,
     "view": 100,
+    "blade_tip_displacement": 101,
+    "blade_angle": 103,
+    "contact_force": 104,
     "volume_ratio": 106,
     "newton_iterations": 107,
     "converged": 108,
@@ -257,7 +260,7 @@ def test_serialized_state_continues_in_fresh_instance(unzipdir, md):
     s.fmu.freeFMUstate(st)
     a = run_curve(s, 8, 17, curve_35)
     s.free()
-    assert bytes(blob[:8]) == b"LARYNXST"
+    assert bytes(blob[:8]) == b"FMI2STAT"
 
     t = Slave(unzipdir, md, "two")
     t.init()
@@ -363,23 +366,33 @@ def test_parameter_is_fixed_after_initialisation(unzipdir, md):
 
 
 def test_directional_derivative_matches_finite_difference(unzipdir, md):
+    """fmi2GetDirectionalDerivative of the outputs with respect to the input
+    blade_force at the current state equals the central difference of full
+    solves at +-0.05 N about the current load, to 1e-3 relative (as the
+    library's output_derivatives_match_finite_differences_of_full_solves;
+    the default material is elastic, so the equilibrium at a load does not
+    depend on the path to it)."""
     s = Slave(unzipdir, md)
     s.init()
     run_curve(s, 0, 5, curve_35)
-    d = s.fmu.getDirectionalDerivative([101], [1], [1.0])[0]
+    f = curve_35(4)  # the load of the current state: set before the step 4 -> 5
+    names = ["view", "blade_tip_displacement", "blade_angle", "contact_force"]
+    vrs = [VR[n] for n in names]
+    d = s.fmu.getDirectionalDerivative(vrs, [VR["blade_force"]], [1.0])
     st = s.fmu.getFMUstate()
-    f = curve_35(5)
+    h = 0.05
     vals = []
-    for df in (-0.01, 0.01):
+    for df in (-h, h):
         s.fmu.setFMUstate(st)
-        s.fmu.setReal([1], [f + df])
+        s.fmu.setReal([VR["blade_force"]], [f + df])
         assert s.do_step(5.0, 1.0) == OK
-        vals.append(s.fmu.getReal([101])[0])
-    s.fmu.setFMUstate(st)
-    s.fmu.setReal([1], [f])
-    assert s.do_step(5.0, 1.0) == OK
-    # the derivative is of the current state with respect to its load
-    assert np.isfinite(d) and d > 0
+        vals.append(s.fmu.getReal(vrs))
+    s.fmu.freeFMUstate(st)
+    for name, di, lo, hi in zip(names, d, vals[0], vals[1]):
+        fd = (hi - lo) / (2 * h)
+        assert np.isfinite(di) and fd != 0, name
+        assert abs(di - fd) <= 1e-3 * abs(fd), f"{name}: tangent {di:e}, finite difference {fd:e}"
+    assert d[1] > 0, "the blade tip moves with the load"
     s.free()
 
 

@@ -111,6 +111,9 @@ impl Logger {
 }
 
 /// Hands one message to a logger callback (NUL bytes become spaces).
+// `env` is the importer's opaque pointer, handed back to its own callback
+// (FMI 2.0's contract), never dereferenced here.
+#[allow(clippy::not_unsafe_ptr_arg_deref)]
 pub fn log_to(
     logger: fmi2CallbackLogger,
     env: fmi2ComponentEnvironment,
