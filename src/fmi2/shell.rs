@@ -7,8 +7,9 @@
 //! a logged message), and one mapping of [`crate::Error`] to fmi2Status
 //! ([`map_error`]) — all in [`crate::fmi2::generic`]. `fmi2Instantiate`
 //! picks the unit by the GUID ([`crate::fmi2::units`]); every other
-//! function calls the unit's [`Unit`] methods. There is no global mutable
-//! state: the instance is a `Box<Component>` behind `fmi2Component`.
+//! function calls the unit's [`Unit`](crate::fmi2::generic::Unit) methods.
+//! There is no global mutable state: the instance is a `Box<Component>`
+//! behind `fmi2Component`.
 //!
 //! Both interfaces are implemented: `fmi2Instantiate` with
 //! `fmi2ModelExchange` creates a Model Exchange instance (continuous

@@ -67,7 +67,9 @@ pub struct EquilibriumKey {
 /// One FMU instance.
 #[derive(Debug)]
 pub struct Instance {
-    /// FMI state.
+    /// The FMI state as the generic layer last passed it (with each
+    /// `fmi2Set*`, [`crate::fmi2::generic::Unit::set`]; the generic layer
+    /// owns the state machine): whether parameters may still change.
     pub state: State,
     /// Folder of the unzipped `resources/`, if known.
     pub resources: Option<PathBuf>,

@@ -1,7 +1,7 @@
 //! The laryngoscopy unit (model identifier `Laryngoscopy`): its variables
 //! ([`variables`]), FMU-only settings ([`settings`]), model description
 //! ([`model_description`]) and instance ([`instance`]), and its
-//! [`Unit`](crate::fmi2::generic::Unit) implementation for the generic
+//! [`Unit`] implementation for the generic
 //! layer.
 
 pub mod instance;
