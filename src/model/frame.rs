@@ -26,7 +26,8 @@ pub struct Frame {
     pub element_volume_ratio: Vec<f64>,
     /// Blade surface (tongue side) as a grid of points, `blade_rows` × 2.
     pub blade_points: Vec<[f64; 3]>,
-    /// The lateral-view document (see `scripts/plot_lateral.py`).
+    /// The lateral-view document (drawn by `larynx figures lateral`; schema in
+    /// the binary's `figures::lateral` module).
     pub lateral: serde_json::Value,
 }
 
@@ -199,17 +200,34 @@ impl Model {
 }
 
 /// Writes a frame's tongue and blade as VTU files `tongue_NNNN.vtu`,
-/// `blade_NNNN.vtu` in `dir`; returns their paths.
+/// `blade_NNNN.vtu` in `dir`; returns their paths. The tongue's file carries
+/// the frame's [`Outputs`] as VTK field data ([`Outputs::values`]: one-tuple
+/// arrays named like the CSV columns; reals Float64, integers and Booleans
+/// Int64).
 pub fn write_frame_vtu(
     dir: &std::path::Path,
     index: usize,
     elements: &[[usize; 8]],
     f: &Frame,
 ) -> Result<(std::path::PathBuf, std::path::PathBuf)> {
-    use crate::engine::vtu::{write_unstructured_grid, Cell, DataArray};
+    use crate::engine::vtu::{
+        write_unstructured_grid, write_unstructured_grid_with_fields, Cell, DataArray, FieldArray,
+    };
+    use crate::model::Scalar;
+    let fields: Vec<FieldArray> = f
+        .outputs
+        .values()
+        .into_iter()
+        .filter_map(|(name, v)| match v {
+            Scalar::Real(x) => Some(FieldArray::real(name, x)),
+            Scalar::Integer(i) => Some(FieldArray::integer(name, i64::from(i))),
+            Scalar::Boolean(b) => Some(FieldArray::integer(name, i64::from(b))),
+            Scalar::String(_) => None,
+        })
+        .collect();
     let tongue = dir.join(format!("tongue_{index:04}.vtu"));
     let cells: Vec<Cell> = elements.iter().map(|e| Cell::Hexahedron(*e)).collect();
-    write_unstructured_grid(
+    write_unstructured_grid_with_fields(
         &tongue,
         &f.positions,
         &cells,
@@ -218,6 +236,7 @@ pub fn write_frame_vtu(
             DataArray::scalar("von_mises_pa", f.element_von_mises.clone()),
             DataArray::scalar("volume_ratio", f.element_volume_ratio.clone()),
         ],
+        &fields,
     )?;
     let blade = dir.join(format!("blade_{index:04}.vtu"));
     let quads: Vec<Cell> = (0..BLADE_SHELLS)

@@ -113,7 +113,7 @@ impl Combine for usize {
 
 /// Declares [`Outputs`] once: the struct (its serde names are the CSV
 /// columns, in field order), each FMU output's [`OutputDeclaration`],
-/// [`Outputs::COLUMNS`], [`Outputs::combine`] and
+/// [`Outputs::COLUMNS`], [`Outputs::combine`], [`Outputs::values`] and
 /// [`Outputs::by_value_reference`].
 macro_rules! declare_outputs {
     (@fmu) => { None };
@@ -157,6 +157,12 @@ macro_rules! declare_outputs {
                 $S {
                     $( $field: Combine::combine(self.$field, other.$field, &f), )*
                 }
+            }
+
+            /// Every column's name (= the CSV header) and value, in field
+            /// order: the VTU field data of a frame.
+            pub fn values(&self) -> Vec<(&'static str, Scalar)> {
+                vec![$( (stringify!($field), Field::to_scalar(&self.$field)), )*]
             }
 
             /// The value of the FMU output with value reference `vr`.

@@ -2,7 +2,7 @@
 //! otherwise. Range checks are clap's ([`crate::ranges`]); errors are mapped
 //! once to exit codes ([`CliError::exit_code`]).
 
-use crate::error::{csv_err, exit, io_err, CliError, CliResult, EXIT_CODES_HELP};
+use crate::error::{csv_err, exit, io_err, CliResult, EXIT_CODES_HELP};
 use crate::ranges::{int, real, End::Closed, End::Open};
 use clap::{Parser, Subcommand, ValueEnum};
 use laryngoscopy::engine::block::{Block, BlockRow, BlockSpec};
@@ -67,6 +67,47 @@ pub enum Command {
     /// next to it, the cross-check files <name>_in.csv, <name>_ref.csv and
     /// <name>_ref.opt.
     Package(PackageArgs),
+    /// Draws the summary figures of `scripts/run` from the CSV files of
+    /// earlier runs (PNG, drawn in Rust with an embedded font).
+    #[command(subcommand)]
+    Figures(FiguresCommand),
+}
+
+/// Subcommands of `larynx figures`.
+#[derive(Debug, Subcommand)]
+pub enum FiguresCommand {
+    /// The view of the cords against time of `larynx simulate` runs: reads
+    /// OUT/RUN/timeseries.csv for each RUN, writes OUT/views.png and prints
+    /// each run's best view.
+    Views {
+        /// The folder that holds the runs' folders.
+        out: PathBuf,
+        /// The runs (folder names inside OUT).
+        #[arg(required = true)]
+        runs: Vec<String>,
+    },
+    /// Lateral views from the frame documents that `larynx simulate` writes
+    /// (OUT/frames/frame_NNNN.json): one frame, or several side by side
+    /// with --panels; the last argument is the PNG to write.
+    Lateral {
+        /// Draw the frames side by side (like lateral_sequence.png).
+        #[arg(long)]
+        panels: bool,
+        /// Mirror the sagittal axis so that the patient's anterior is up.
+        #[arg(long)]
+        anterior_up: bool,
+        /// The frame documents, then the PNG to write.
+        #[arg(required = true, num_args = 2..)]
+        files: Vec<String>,
+    },
+    /// The tongue block: reads the CSVs of `larynx block` in DIR
+    /// (neo_hookean_follower.csv, neo_hookean_dead.csv,
+    /// mooney_rivlin_follower.csv, viscoelastic.csv), writes
+    /// DIR/tongue_block.png and prints the top-centre displacements.
+    Block {
+        /// The folder of the block's CSVs.
+        dir: PathBuf,
+    },
 }
 
 /// Arguments of `larynx package`.
@@ -511,6 +552,33 @@ pub fn run(cli: Cli) -> CliResult<()> {
             println!("{}", laryngoscopy::model::anatomy::Patient::default_json());
             Ok(())
         }
+        Command::Figures(FiguresCommand::Views { out, runs }) => {
+            let png = crate::figures::views_cli(&out, &runs)?;
+            println!("figure: {}", png.display());
+            Ok(())
+        }
+        Command::Figures(FiguresCommand::Lateral {
+            panels,
+            anterior_up,
+            files,
+        }) => {
+            let mut args: Vec<String> = vec![];
+            if panels {
+                args.push("--panels".into());
+            }
+            if anterior_up {
+                args.push("--anterior-up".into());
+            }
+            args.extend(files);
+            let png = crate::figures::lateral_cli(&args)?;
+            println!("figure: {}", png.display());
+            Ok(())
+        }
+        Command::Figures(FiguresCommand::Block { dir }) => {
+            let png = crate::figures::block_cli(&dir)?;
+            println!("figure: {}", png.display());
+            Ok(())
+        }
     }
 }
 
@@ -612,83 +680,6 @@ pub fn simulate_plan(
     Ok((patient, params, curve, times))
 }
 
-/// The scalar outputs of a frame as VTK field data, named and ordered as
-/// the columns of timeseries.csv. Nothing lists the fields again: the names,
-/// the order and the values come from serialising
-/// [`laryngoscopy::model::Outputs`] as a CSV record (the header and the
-/// shortest round-trip numbers, `inf` and `NaN` included), the types from
-/// its JSON form (Booleans and integers as `Int64`, Booleans 0/1; the rest
-/// `Float64`).
-pub fn output_fields(
-    o: &laryngoscopy::model::Outputs,
-) -> CliResult<Vec<laryngoscopy::engine::vtu::FieldArray>> {
-    use laryngoscopy::engine::vtu::FieldArray;
-    let here = Path::new("(outputs as CSV)");
-    let bytes = csv_bytes([o])?;
-    let mut r = csv::Reader::from_reader(bytes.as_slice());
-    let header = r.headers().map_err(csv_err(here))?.clone();
-    let record = r
-        .records()
-        .next()
-        .transpose()
-        .map_err(csv_err(here))?
-        .unwrap_or_default();
-    let format = |detail: String| CliError::Format {
-        what: "the outputs as VTK field data".into(),
-        detail,
-    };
-    let json = serde_json::to_value(o).map_err(|e| format(format!("as JSON: {e}")))?;
-    header
-        .iter()
-        .zip(record.iter())
-        .map(|(name, cell)| match &json[name] {
-            serde_json::Value::Bool(b) => Ok(FieldArray::integer(name, i64::from(*b))),
-            serde_json::Value::Number(n) if !n.is_f64() => n
-                .as_i64()
-                .map(|i| FieldArray::integer(name, i))
-                .ok_or_else(|| format(format!("`{name}` = {n} exceeds Int64"))),
-            // reals (JSON writes the non-finite ones as null: the CSV cell is exact)
-            _ => cell
-                .parse()
-                .map(|x| FieldArray::real(name, x))
-                .map_err(|_| format(format!("`{name}` = {cell} is not a scalar"))),
-        })
-        .collect()
-}
-
-/// Writes tongue_NNNN.vtu (with the frame's outputs as field data) and
-/// blade_NNNN.vtu into `dir`: the files of [`laryngoscopy::model::write_frame_vtu`]
-/// plus the `<FieldData>`.
-fn write_frame_files(
-    dir: &Path,
-    index: usize,
-    elements: &[[usize; 8]],
-    f: &laryngoscopy::model::Frame,
-) -> CliResult<(PathBuf, PathBuf)> {
-    use laryngoscopy::engine::vtu::{
-        write_unstructured_grid, write_unstructured_grid_with_fields, Cell, DataArray,
-    };
-    let tongue = dir.join(format!("tongue_{index:04}.vtu"));
-    let cells: Vec<Cell> = elements.iter().map(|e| Cell::Hexahedron(*e)).collect();
-    write_unstructured_grid_with_fields(
-        &tongue,
-        &f.positions,
-        &cells,
-        &[DataArray::vector("displacement_m", &f.displacements)],
-        &[
-            DataArray::scalar("von_mises_pa", f.element_von_mises.clone()),
-            DataArray::scalar("volume_ratio", f.element_volume_ratio.clone()),
-        ],
-        &output_fields(&f.outputs)?,
-    )?;
-    let blade = dir.join(format!("blade_{index:04}.vtu"));
-    let quads: Vec<Cell> = (0..laryngoscopy::model::BLADE_SHELLS)
-        .map(|k| Cell::Quad([2 * k, 2 * k + 1, 2 * k + 3, 2 * k + 2]))
-        .collect();
-    write_unstructured_grid(&blade, &f.blade_points, &quads, &[], &[])?;
-    Ok((tongue, blade))
-}
-
 /// `larynx simulate`: run, print, then write everything (nothing is written
 /// if the run fails).
 pub fn simulate(a: &SimulateArgs) -> CliResult<()> {
@@ -774,7 +765,8 @@ pub fn simulate(a: &SimulateArgs) -> CliResult<()> {
         let mut blade_pvd = vec![];
         for (k, f) in frames.iter().enumerate() {
             let o = f.outputs;
-            let (tv, bv) = write_frame_files(&stage.join("vtu"), k, model.elements(), f)?;
+            let (tv, bv) =
+                laryngoscopy::model::write_frame_vtu(&stage.join("vtu"), k, model.elements(), f)?;
             tongue_pvd.push((o.time_s, tv));
             blade_pvd.push((o.time_s, bv));
             let json = stage.join("frames").join(format!("frame_{k:04}.json"));
@@ -801,18 +793,31 @@ pub fn simulate(a: &SimulateArgs) -> CliResult<()> {
             &[],
         )?;
         laryngoscopy::engine::vtu::write_pvd(&stage.join("vtu").join("blade.pvd"), &blade_pvd)?;
+        if !a.no_figures {
+            lateral_figures(&stage, &frames)?;
+        }
         Ok(())
     };
     if let Err(e) = write() {
         let _ = std::fs::remove_dir_all(&stage);
         return Err(e);
     }
-    for name in ["timeseries.csv", "vtu", "frames"] {
+    for name in [
+        "timeseries.csv",
+        "vtu",
+        "frames",
+        "lateral.png",
+        "lateral_sequence.png",
+    ] {
+        let src = stage.join(name);
+        if !src.exists() {
+            continue; // the figures with --no-figures
+        }
         let dst = out.join(name);
         if dst.is_dir() {
             std::fs::remove_dir_all(&dst).map_err(io_err(&dst))?;
         }
-        std::fs::rename(stage.join(name), &dst).map_err(io_err(&dst))?;
+        std::fs::rename(&src, &dst).map_err(io_err(&dst))?;
     }
     let _ = std::fs::remove_dir_all(&stage);
     println!(
@@ -822,21 +827,19 @@ pub fn simulate(a: &SimulateArgs) -> CliResult<()> {
         out.display()
     );
     if !a.no_figures {
-        figures(out, &frames);
+        println!(
+            "figures: {}/lateral.png, {}/lateral_sequence.png",
+            out.display(),
+            out.display()
+        );
     }
     Ok(())
 }
 
-/// Draws the lateral views with scripts/plot_lateral.py (Python + matplotlib).
-fn figures(out: &std::path::Path, frames: &[laryngoscopy::model::Frame]) {
-    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
-    let script = root.join("scripts").join("plot_lateral.py");
-    let venv = root.join(".venv").join("bin").join("python");
-    let python = if venv.exists() {
-        venv
-    } else {
-        PathBuf::from("python3")
-    };
+/// Draws the lateral views into `dir` (Rust, [`crate::figures`]):
+/// `lateral.png`, the frame at the peak (11 s), and `lateral_sequence.png`,
+/// the frames at 2, 7 and 11 s side by side (the paper's Figs. 19 and 21).
+fn lateral_figures(dir: &Path, frames: &[laryngoscopy::model::Frame]) -> CliResult<()> {
     let frame_at = |t: f64| -> usize {
         frames
             .iter()
@@ -848,44 +851,11 @@ fn figures(out: &std::path::Path, frames: &[laryngoscopy::model::Frame]) {
             })
             .map_or(0, |x| x.0)
     };
-    let json = |k: usize| out.join("frames").join(format!("frame_{k:04}.json"));
     let peak = frame_at(laryngoscopy::model::loading::PEAK_TIME);
-    let runs = [
-        vec![
-            json(peak).into_os_string(),
-            out.join("lateral.png").into_os_string(),
-        ],
-        vec![
-            "--panels".into(),
-            json(frame_at(2.0)).into_os_string(),
-            json(frame_at(7.0)).into_os_string(),
-            json(peak).into_os_string(),
-            out.join("lateral_sequence.png").into_os_string(),
-        ],
-    ];
-    for args in runs {
-        let status = std::process::Command::new(&python)
-            .arg(&script)
-            .args(&args)
-            .status();
-        match status {
-            Ok(s) if s.success() => {}
-            _ => {
-                eprintln!(
-                    "larynx: warning: could not draw the figure (needs Python with matplotlib; scripts/run sets up .venv): {} {} {:?}",
-                    python.display(),
-                    script.display(),
-                    args
-                );
-                return;
-            }
-        }
-    }
-    println!(
-        "figures: {}/lateral.png, {}/lateral_sequence.png",
-        out.display(),
-        out.display()
-    );
+    crate::figures::lateral_png(&frames[peak].lateral, &dir.join("lateral.png"))?;
+    let seq = [frame_at(2.0), frame_at(7.0), peak].map(|k| &frames[k].lateral);
+    crate::figures::lateral_sequence_png(&seq, &dir.join("lateral_sequence.png"))?;
+    Ok(())
 }
 
 /// `larynx study`: the paper's grid (or every n-th run of it) on all cores.
@@ -1091,26 +1061,16 @@ mod tests {
     }
 
     #[test]
-    fn the_outputs_become_field_data_named_as_the_csv_columns() {
-        use laryngoscopy::engine::vtu::FieldValue;
+    fn the_outputs_field_data_is_named_as_the_csv_columns() {
         let o = laryngoscopy::model::Outputs {
             time_s: 11.0,
-            view_m: f64::INFINITY,
             view_beyond_cords: true,
             newton_iterations: 7,
-            converged: true,
             ..Default::default()
         };
-        let fields = output_fields(&o).unwrap();
         let csv = String::from_utf8(csv_bytes([o]).unwrap()).unwrap();
         let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
-        let names: Vec<&str> = fields.iter().map(|f| f.name.as_str()).collect();
+        let names: Vec<&str> = o.values().iter().map(|(n, _)| *n).collect();
         assert_eq!(names, header);
-        let get = |n: &str| fields.iter().find(|f| f.name == n).unwrap().value;
-        assert_eq!(get("time_s"), FieldValue::Float64(11.0));
-        assert_eq!(get("view_m"), FieldValue::Float64(f64::INFINITY));
-        assert_eq!(get("view_beyond_cords"), FieldValue::Int64(1));
-        assert_eq!(get("newton_iterations"), FieldValue::Int64(7));
-        assert_eq!(get("converged"), FieldValue::Int64(1));
     }
 }

@@ -57,14 +57,9 @@ pub enum CliError {
         /// How to point the tool to it.
         hint: String,
     },
-    /// An output could not be formed (a value that does not fit its format).
-    #[error("{what}: {detail}")]
-    Format {
-        /// The output.
-        what: String,
-        /// What is wrong.
-        detail: String,
-    },
+    /// A figure could not be drawn or written.
+    #[error("figure: {0}")]
+    Figure(#[from] crate::figures::FigureError),
     /// An FMI 2.0 function returned a status other than fmi2OK.
     #[error("{call} returned status {status}")]
     FmuCall {
@@ -92,7 +87,7 @@ impl CliError {
                 Error::Io { .. } => exit::IO,
             },
             CliError::NotFound { .. } => exit::USAGE,
-            CliError::Format { .. } => exit::IO,
+            CliError::Figure(_) => exit::IO,
             CliError::ExternalTool { .. } => exit::EXTERNAL_TOOL,
             CliError::FmuCall { .. } => exit::FMU_CALL,
         }

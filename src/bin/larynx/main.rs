@@ -17,7 +17,6 @@
 mod bench;
 mod cli;
 mod error;
-#[allow(dead_code, unused_imports)]
 mod figures;
 mod package;
 mod ranges;

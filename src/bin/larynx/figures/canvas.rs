@@ -611,14 +611,6 @@ impl Axes {
         )
     }
 
-    /// Data coordinates of a pixel position.
-    pub fn data(&self, q: P) -> P {
-        (
-            self.xr.0 + (q.0 - self.x0) / self.w * (self.xr.1 - self.xr.0),
-            self.yr.0 + (self.y0 + self.h - q.1) / self.h * (self.yr.1 - self.yr.0),
-        )
-    }
-
     pub fn pxs(&self, pts: &[P]) -> Vec<P> {
         pts.iter().map(|&p| self.px(p)).collect()
     }

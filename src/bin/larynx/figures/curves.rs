@@ -236,7 +236,7 @@ pub fn views_png(runs: &[ViewRun], path: &Path) -> Result<Vec<ViewSummary>, Figu
     Ok(summary)
 }
 
-/// The command line of `scripts/plot_views.py`: `OUT RUN...`; reads
+/// The command line of `larynx figures views` (formerly `scripts/plot_views.py`): `OUT RUN...`; reads
 /// `OUT/<RUN>/timeseries.csv`, writes `OUT/views.png`, prints the table of
 /// best views and returns the figure's path.
 pub fn views_cli<S: AsRef<str>>(out: &Path, runs: &[S]) -> Result<PathBuf, FigureError> {
@@ -471,7 +471,7 @@ pub fn block_png(curves: &BlockCurves, path: &Path) -> Result<BlockSummary, Figu
     Ok(summary)
 }
 
-/// The command line of `scripts/plot_block.py`: `[DIR]` (default
+/// The command line of `larynx figures block` (formerly `scripts/plot_block.py`): `[DIR]` (default
 /// `out/block`); writes `DIR/tongue_block.png`, prints the displacements
 /// and returns the figure's path.
 pub fn block_cli(dir: &Path) -> Result<PathBuf, FigureError> {

@@ -50,6 +50,7 @@ const C_SIGHT: u32 = 0xe67e22;
 /// Alpha of the tongue's fill (without stresses) over the white background.
 pub(crate) const TONGUE_ALPHA: f64 = 0.85;
 /// The tongue's fill colour as it appears over white.
+#[cfg(test)]
 pub(crate) fn tongue_fill_on_white() -> (u8, u8, u8) {
     let c = rgb(C_TONGUE);
     let m = |v: u8| (TONGUE_ALPHA * v as f64 + (1.0 - TONGUE_ALPHA) * 255.0).round() as u8;
@@ -357,7 +358,7 @@ pub fn lateral_panels_png(
     draw(&frames, path, anterior_up)
 }
 
-/// The command line of `scripts/plot_lateral.py`: `[--panels]
+/// The command line of `larynx figures lateral` (formerly `scripts/plot_lateral.py`): `[--panels]
 /// [--anterior-up] FRAME.json... OUT.png`; returns the figure's path.
 pub fn lateral_cli<S: AsRef<str>>(args: &[S]) -> Result<PathBuf, FigureError> {
     let mut panels = false;

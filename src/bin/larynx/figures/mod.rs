@@ -33,13 +33,13 @@ mod tests;
 
 use std::path::{Path, PathBuf};
 
+// The whole API is used by the tests; the binary uses a part of it.
+#[cfg_attr(not(test), allow(unused_imports))]
 pub use curves::{
-    block_cli, block_png, read_block_dir, read_views, views_cli, views_png, BlockCurves, BlockRun,
-    BlockSummary, ViewRun, ViewSummary, BLOCK_FILES,
+    block_cli, block_png, read_block_dir, read_views, views_cli, views_png, BLOCK_FILES,
 };
-pub use lateral::{
-    lateral_cli, lateral_panels_png, lateral_png, lateral_sequence_png, LateralFrame,
-};
+#[cfg_attr(not(test), allow(unused_imports))]
+pub use lateral::{lateral_cli, lateral_panels_png, lateral_png, lateral_sequence_png};
 
 /// What went wrong while reading the data of a figure or drawing it.
 #[derive(Debug, thiserror::Error)]
