@@ -707,7 +707,7 @@ fn study_section(report: &crate::study::StudyReport, total: usize, command: &str
     let scale = total as f64 / n.max(1) as f64;
     let full = report.wall_s * scale;
     let mut b = format!(
-        "The paper's study as a grid (`src/study.rs`, `larynx study`): 5 material configurations × \
+        "The paper's study as a grid (`src/bin/larynx/study.rs`, `larynx study`): 5 material configurations × \
          8 peak forces (20–52 N) × 2 cases (easy, 1.5 cm prosthesis) × 10 stiffnesses (1e6 … 1e7 \
          dyn/cm² = 1e5 … 1e6 Pa) = {total} runs, each the 17-s curve in 1-s steps, 280 bricks, the \
          view read at 11 s; {} worker threads (`std::thread::scope`, one shared work counter). \
@@ -1482,7 +1482,7 @@ pub fn hex8_flops() -> usize {
 
 /// Column counts of the Cholesky factor of the block's tangent (pattern of
 /// the element couplings of the free dofs, AMD ordering as in
-/// `src/linsolve.rs`): returns (Σ c_j², Σ c_j, storage length).
+/// `src/engine/linsolve.rs`): returns (Σ c_j², Σ c_j, storage length).
 pub fn block_factor_counts(block: &Block) -> Result<(f64, usize, usize)> {
     use faer::sparse::linalg::cholesky::{
         factorize_symbolic_cholesky, SymbolicCholeskyRaw, SymmetricOrdering,
@@ -1644,7 +1644,7 @@ fn flops_section(rows: &[FlopRow], peak1: f64, peak_all: f64, threads: usize) ->
          {} per element ({}); surface loads and the solve's vector work are not counted.\n\
          * **Factorisation**: Σ_j c_j² over the columns of the Cholesky factor, c_j = entries of \
          column j (diagonal included), from the symbolic factor of the same pattern and AMD \
-         ordering as `src/linsolve.rs` (supernodal column counts, relaxed supernodes included: the \
+         ordering as `src/engine/linsolve.rs` (supernodal column counts, relaxed supernodes included: the \
          work faer does); its storage is checked against the solver's.\n\n\
          | refinement | equations | assembly (Mflop) | assembly (GFLOP/s) | factorisation (Mflop) | factorisation (GFLOP/s) | iteration (GFLOP/s) | fraction of 1-core peak | factor storage: reconstructed / solver |\n\
          |---:|---:|---:|---:|---:|---:|---:|---:|---|\n",
@@ -2066,7 +2066,7 @@ mod tests {
         })
         .unwrap();
         // The bench reports whether the storage equals the solver's (it
-        // does while src/linsolve.rs keeps faer's AMD ordering).
+        // does while src/engine/linsolve.rs keeps faer's AMD ordering).
         let (flops, entries, storage) = block_factor_counts(&block).unwrap();
         assert!(entries <= storage && flops > entries as f64);
     }
