@@ -553,8 +553,7 @@ pub fn run(cli: Cli) -> CliResult<()> {
             Ok(())
         }
         Command::Figures(FiguresCommand::Views { out, runs }) => {
-            let png = crate::figures::views_cli(&out, &runs)?;
-            println!("figure: {}", png.display());
+            crate::figures::views_cli(&out, &runs)?; // prints the table and the figure's path
             Ok(())
         }
         Command::Figures(FiguresCommand::Lateral {
@@ -575,8 +574,7 @@ pub fn run(cli: Cli) -> CliResult<()> {
             Ok(())
         }
         Command::Figures(FiguresCommand::Block { dir }) => {
-            let png = crate::figures::block_cli(&dir)?;
-            println!("figure: {}", png.display());
+            crate::figures::block_cli(&dir)?; // prints the displacements and the figure's path
             Ok(())
         }
     }
