@@ -5,11 +5,15 @@
 //! the FMU-state envelope ([`envelope`]), the component behind
 //! `fmi2Component` with the `call` wrapper, the one mapping of
 //! [`crate::Error`] to fmi2Status and the pointer conversions
-//! ([`component`]), and the [`unit::Unit`] trait of what each unit
-//! provides. The 44 exported functions ([`crate::fmi2::shell`]) are written
+//! ([`component`]), the [`unit::Unit`] trait of what each unit
+//! provides, and the model description of a unit as data with the one
+//! `modelDescription.xml` generator ([`description`]: the
+//! [`description::Variable`] row, [`description::UnitDescription`],
+//! [`description::model_description_xml`]). The 44 exported functions ([`crate::fmi2::shell`]) are written
 //! once against these.
 
 pub mod component;
+pub mod description;
 pub mod envelope;
 pub mod logging;
 pub mod types;

@@ -1,6 +1,11 @@
 //! The model variables of the FMU: one static table, [`VARIABLES`], from
 //! which `modelDescription.xml` is generated and through which the C layer
 //! maps a value reference of `fmi2Get*`/`fmi2Set*` to a field of the model.
+//! Each [`Variable`] is a generic row of
+//! [`crate::fmi2::generic::description`] (where the attribute types
+//! [`VariableType`], [`Causality`], [`Variability`] and [`Initial`] live,
+//! re-exported here) with the unit's [`VariableId`]; [`rows`] hands the rows
+//! to [`crate::fmi2::model_description::unit_description`].
 //!
 //! # Value references
 //! Value references are unique over all types (FMI 2.0 only requires them
@@ -40,10 +45,11 @@
 //! [`interface_fingerprint`].
 //!
 //! # Units
-//! Values crossing the FMI API are in SI units ([`Variable::unit`]); the
-//! display unit ([`Variable::display_unit`]) is only a hint to the importer's
-//! user interface (cm for lengths, deg for angles, kPa for stresses, dyn/cm²
-//! for the stiffness as in the paper).
+//! Values crossing the FMI API are in SI units
+//! ([`description::Variable::unit`]); the display unit
+//! ([`description::Variable::display_unit`]) is only a hint to the
+//! importer's user interface (cm for lengths, deg for angles, kPa for
+//! stresses, dyn/cm² for the stiffness as in the paper).
 //!
 //! # The FMI 2.0 rules followed
 //! * An `input` has a `start` and no `initial` attribute.
@@ -64,131 +70,11 @@ use crate::model::{Declaration, Kind, MaterialKind, ModelParameters, OutputDecla
 use std::fmt::Write as _;
 use std::sync::LazyLock;
 
+use crate::fmi2::generic::description::{self, interface_fingerprint as fingerprint};
+pub use crate::fmi2::generic::description::{
+    Causality, EnumerationItem, EnumerationType, Initial, Variability, VariableType,
+};
 pub use crate::fmi2::generic::BaseType;
-
-/// The type element of a ScalarVariable.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum VariableType {
-    /// `<Real>`.
-    Real,
-    /// `<Integer>`.
-    Integer,
-    /// `<Boolean>`.
-    Boolean,
-    /// `<String>`.
-    String,
-    /// `<Enumeration declaredType=...>`: the name of a `SimpleType` of
-    /// `<TypeDefinitions>` (here always [`MATERIAL_TYPE`]).
-    Enumeration {
-        /// Name of the enumeration type.
-        declared_type: &'static str,
-    },
-}
-
-impl VariableType {
-    /// The element name in `modelDescription.xml`.
-    pub const fn as_str(self) -> &'static str {
-        match self {
-            VariableType::Real => "Real",
-            VariableType::Integer => "Integer",
-            VariableType::Boolean => "Boolean",
-            VariableType::String => "String",
-            VariableType::Enumeration { .. } => "Enumeration",
-        }
-    }
-
-    /// The API family the variable is accessed through.
-    pub const fn base_type(self) -> BaseType {
-        match self {
-            VariableType::Real => BaseType::Real,
-            VariableType::Integer | VariableType::Enumeration { .. } => BaseType::Integer,
-            VariableType::Boolean => BaseType::Boolean,
-            VariableType::String => BaseType::String,
-        }
-    }
-}
-
-/// FMI 2.0 causality.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum Causality {
-    /// Independent parameter, set by the importer before initialisation.
-    Parameter,
-    /// Parameter computed by the FMU from other parameters.
-    CalculatedParameter,
-    /// Input, set by the importer.
-    Input,
-    /// Output, computed by the FMU.
-    Output,
-    /// Local variable (exposed for inspection only).
-    Local,
-    /// The independent variable (time).
-    Independent,
-}
-
-impl Causality {
-    /// The attribute value in `modelDescription.xml`.
-    pub const fn as_str(self) -> &'static str {
-        match self {
-            Causality::Parameter => "parameter",
-            Causality::CalculatedParameter => "calculatedParameter",
-            Causality::Input => "input",
-            Causality::Output => "output",
-            Causality::Local => "local",
-            Causality::Independent => "independent",
-        }
-    }
-}
-
-/// FMI 2.0 variability.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum Variability {
-    /// Never changes.
-    Constant,
-    /// Fixed after initialisation.
-    Fixed,
-    /// Changes only at events (ME) or communication points (CS) when set by
-    /// the importer.
-    Tunable,
-    /// Changes only at events (ME) or communication points (CS).
-    Discrete,
-    /// May change at any time (Real only).
-    Continuous,
-}
-
-impl Variability {
-    /// The attribute value in `modelDescription.xml`.
-    pub const fn as_str(self) -> &'static str {
-        match self {
-            Variability::Constant => "constant",
-            Variability::Fixed => "fixed",
-            Variability::Tunable => "tunable",
-            Variability::Discrete => "discrete",
-            Variability::Continuous => "continuous",
-        }
-    }
-}
-
-/// FMI 2.0 `initial` attribute.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum Initial {
-    /// Initialised with the start value.
-    Exact,
-    /// The start value is a guess of an iteration.
-    Approx,
-    /// Computed from other variables during initialisation (no start value).
-    Calculated,
-}
-
-impl Initial {
-    /// The attribute value in `modelDescription.xml`.
-    pub const fn as_str(self) -> &'static str {
-        match self {
-            Initial::Exact => "exact",
-            Initial::Approx => "approx",
-            Initial::Calculated => "calculated",
-        }
-    }
-}
 
 pub use crate::model::{Value, MATERIAL_TYPE};
 
@@ -279,7 +165,11 @@ impl VariableId {
     }
 }
 
-/// One ScalarVariable of `modelDescription.xml`.
+/// One ScalarVariable of this unit: the generic row of
+/// [`crate::fmi2::generic::description::Variable`] (value reference, name,
+/// type, causality, ..., read through `Deref`) with the unit's own identity
+/// ([`VariableId`] and the member of a family), which the C layer matches
+/// on.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Variable {
     /// Identity; its discriminant is the value reference (of a family: of
@@ -288,50 +178,27 @@ pub struct Variable {
     /// The member of a family (state k), 0 otherwise; added to the value
     /// reference.
     pub member: u32,
-    /// Name (flat naming convention).
-    pub name: &'static str,
-    /// Type element.
-    pub kind: VariableType,
-    /// Causality.
-    pub causality: Causality,
-    /// Variability.
-    pub variability: Variability,
-    /// The `initial` attribute, written explicitly wherever FMI 2.0 allows
-    /// it; `None` for inputs (where it is not allowed).
-    pub initial: Option<Initial>,
-    /// Start value: present exactly for inputs and for `initial="exact"` or
-    /// `"approx"`.
-    pub start: Option<Value>,
-    /// Unit (Real only), a `<Unit>` of
-    /// [`crate::fmi2::model_description::UNITS`].
-    pub unit: Option<&'static str>,
-    /// Display unit (Real only), a `<DisplayUnit>` of [`Variable::unit`].
-    pub display_unit: Option<&'static str>,
-    /// Lower bound (Real, Integer and Enumeration only).
-    pub min: Option<Value>,
-    /// Upper bound (Real, Integer and Enumeration only).
-    pub max: Option<Value>,
-    /// Nominal value (Real only; the continuous states).
-    pub nominal: Option<f64>,
-    /// Description.
-    pub description: &'static str,
+    /// The row of `modelDescription.xml`.
+    pub row: description::Variable,
+}
+
+impl std::ops::Deref for Variable {
+    type Target = description::Variable;
+    fn deref(&self) -> &description::Variable {
+        &self.row
+    }
 }
 
 impl Variable {
     /// The value reference.
     pub const fn value_reference(&self) -> u32 {
-        self.id.value_reference() + self.member
+        self.row.value_reference
     }
 
     /// For a state derivative, the index of its state.
     pub fn derivative_of(&self) -> Option<usize> {
         (self.id == VariableId::StateDerivative)
             .then(|| SCALAR_VARIABLES.len() + self.member as usize + 1)
-    }
-
-    /// The API family the variable is accessed through.
-    pub const fn base_type(&self) -> BaseType {
-        self.kind.base_type()
     }
 
     /// The 1-based ScalarVariable index: the position in `<ModelVariables>`,
@@ -355,17 +222,6 @@ impl Variable {
 /// Description of the [`MATERIAL_TYPE`] enumeration.
 pub const MATERIAL_TYPE_DESCRIPTION: &str = "Constitutive model of the tongue";
 
-/// One `<Item>` of an enumeration type.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct EnumerationItem {
-    /// Item name.
-    pub name: &'static str,
-    /// Item value (unique in the enumeration).
-    pub value: i32,
-    /// Description.
-    pub description: &'static str,
-}
-
 /// The items of [`MATERIAL_TYPE`]; each value is [`MaterialKind::code`].
 pub const MATERIAL_ITEMS: &[EnumerationItem] = &[
     EnumerationItem {
@@ -386,6 +242,16 @@ pub const MATERIAL_ITEMS: &[EnumerationItem] = &[
             "Mooney-Rivlin with one Prony term (relaxation_time, relaxation_long_term_ratio)",
     },
 ];
+
+/// The `<SimpleType>` [`MATERIAL_TYPE`] of `<TypeDefinitions>`.
+pub const MATERIAL_ENUMERATION: EnumerationType = EnumerationType {
+    name: MATERIAL_TYPE,
+    description: MATERIAL_TYPE_DESCRIPTION,
+    items: MATERIAL_ITEMS,
+};
+
+/// The enumeration types of the unit.
+pub const TYPE_DEFINITIONS: &[EnumerationType] = &[MATERIAL_ENUMERATION];
 
 const fn variable_type(kind: Kind) -> VariableType {
     match kind {
@@ -428,18 +294,22 @@ const fn declared(
     Variable {
         id,
         member: 0,
-        nominal: None,
-        name: d.name,
-        kind: variable_type(d.kind),
-        causality,
-        variability,
-        initial,
-        start: Some(d.start),
-        unit: d.unit,
-        display_unit: d.display_unit,
-        min: d.xml_min(),
-        max: d.xml_max(),
-        description: d.description,
+        row: description::Variable {
+            value_reference: d.value_reference,
+            name: d.name,
+            kind: variable_type(d.kind),
+            causality,
+            variability,
+            initial,
+            start: Some(d.start),
+            unit: d.unit,
+            display_unit: d.display_unit,
+            min: d.xml_min(),
+            max: d.xml_max(),
+            nominal: None,
+            description: d.description,
+            derivative: None,
+        },
     }
 }
 
@@ -453,21 +323,25 @@ const fn output(id: VariableId, d: OutputDeclaration) -> Variable {
     Variable {
         id,
         member: 0,
-        nominal: None,
-        name: d.name,
-        kind: variable_type(d.kind),
-        causality: Causality::Output,
-        variability: match d.kind {
-            Kind::Real => Variability::Continuous,
-            _ => Variability::Discrete,
+        row: description::Variable {
+            value_reference: d.value_reference,
+            name: d.name,
+            kind: variable_type(d.kind),
+            causality: Causality::Output,
+            variability: match d.kind {
+                Kind::Real => Variability::Continuous,
+                _ => Variability::Discrete,
+            },
+            initial: Some(Initial::Calculated),
+            start: None,
+            unit: d.unit,
+            display_unit: d.display_unit,
+            min: d.min,
+            max: None,
+            nominal: None,
+            description: d.description,
+            derivative: None,
         },
-        initial: Some(Initial::Calculated),
-        start: None,
-        unit: d.unit,
-        display_unit: d.display_unit,
-        min: d.min,
-        max: None,
-        description: d.description,
     }
 }
 
@@ -556,39 +430,40 @@ fn family() -> Vec<Variable> {
     let n = state_count();
     let mut out = Vec::with_capacity(2 * n);
     for k in 0..n {
+        let vr = VariableId::ContinuousState as u32 + k as u32;
         out.push(Variable {
             id: VariableId::ContinuousState,
             member: k as u32,
-            name: Box::leak(state_name(k).into_boxed_str()),
-            kind: VariableType::Real,
-            causality: Causality::Local,
-            variability: Variability::Continuous,
-            initial: Some(Initial::Exact),
-            start: Some(Value::Real(0.0)),
-            unit: Some("Pa"),
-            display_unit: Some("kPa"),
-            min: None,
-            max: None,
-            nominal: Some(STATE_NOMINAL),
-            description: STATE_DESCRIPTION,
+            row: description::Variable::new(
+                vr,
+                Box::leak(state_name(k).into_boxed_str()),
+                VariableType::Real,
+                Causality::Local,
+                Variability::Continuous,
+                STATE_DESCRIPTION,
+            )
+            .with_initial(Initial::Exact)
+            .with_start(Value::Real(0.0))
+            .with_unit("Pa")
+            .with_display_unit("kPa")
+            .with_nominal(STATE_NOMINAL),
         });
     }
     for k in 0..n {
         out.push(Variable {
             id: VariableId::StateDerivative,
             member: k as u32,
-            name: Box::leak(format!("der({})", state_name(k)).into_boxed_str()),
-            kind: VariableType::Real,
-            causality: Causality::Local,
-            variability: Variability::Continuous,
-            initial: Some(Initial::Calculated),
-            start: None,
-            unit: Some("Pa/s"),
-            display_unit: None,
-            min: None,
-            max: None,
-            nominal: None,
-            description: DERIVATIVE_DESCRIPTION,
+            row: description::Variable::new(
+                VariableId::StateDerivative as u32 + k as u32,
+                Box::leak(format!("der({})", state_name(k)).into_boxed_str()),
+                VariableType::Real,
+                Causality::Local,
+                Variability::Continuous,
+                DERIVATIVE_DESCRIPTION,
+            )
+            .with_initial(Initial::Calculated)
+            .with_unit("Pa/s")
+            .with_derivative_of(VariableId::ContinuousState as u32 + k as u32),
         });
     }
     out
@@ -661,31 +536,12 @@ pub fn material_from_value(value: i32) -> crate::Result<MaterialKind> {
 /// importer rely on the XML's start without setting it): an XML with other
 /// starts than the binary's is not compatible with it.
 pub fn interface_fingerprint() -> u64 {
-    let mut text = String::new();
-    for v in VARIABLES.iter() {
-        let declared = match v.kind {
-            VariableType::Enumeration { declared_type } => declared_type,
-            _ => "",
-        };
-        let start = v.start.map(|s| s.to_string()).unwrap_or_default();
-        let _ = writeln!(
-            text,
-            "{} {} {} {} {} {} {:?}",
-            v.value_reference(),
-            v.name,
-            v.kind.as_str(),
-            declared,
-            v.causality.as_str(),
-            v.variability.as_str(),
-            start
-        );
-    }
-    for item in MATERIAL_ITEMS {
-        let _ = writeln!(text, "{MATERIAL_TYPE} {} {}", item.name, item.value);
-    }
-    text.bytes().fold(0xcbf2_9ce4_8422_2325_u64, |h, b| {
-        (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3)
-    })
+    fingerprint(VARIABLES.iter().map(|v| &v.row), TYPE_DEFINITIONS)
+}
+
+/// The generic rows of [`VARIABLES`], in `<ModelVariables>` order.
+pub fn rows() -> Vec<description::Variable> {
+    VARIABLES.iter().map(|v| v.row).collect()
 }
 
 /// The variables as a Markdown table (for the FMU's documentation): name,
