@@ -28,6 +28,22 @@
 //! sagittal plane cannot carry a lateral load, so this model applies the
 //! loads normal to the blade face only (a lateral degree of freedom of the
 //! blade and its flange are listed extensions).
+//!
+//! # Rooms
+//! * [`anatomy`] — the patient (JSON, units in the field names);
+//! * [`loading`] — the load curves;
+//! * [`view`] — the view of the cords;
+//! * `parameters` — [`ModelParameters`] and the material, each field declared
+//!   once with its FMU variable (name, value reference, unit, start, range);
+//! * `build` — [`Model::new`]: the mesh, the boundary conditions, the blade;
+//! * `step` — [`Model::step`], linearised (haptic) stepping, the output
+//!   derivatives;
+//! * `state` — snapshots: get, set, serialise (postcard), restore;
+//! * `outputs` — [`Outputs`], declared once (the FMU getters, the CSV
+//!   columns, the VTU field data), computed from a converged state;
+//! * `frame` — [`Frame`]: fields and documents for export and figures, VTU
+//!   files, the larynx shells;
+//! * [`exchange`] — the Model Exchange form (continuous states).
 
 mod build;
 mod frame;
