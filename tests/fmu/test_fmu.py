@@ -285,6 +285,42 @@ def test_serialized_state_continues_in_fresh_instance(unzipdir, md):
     t.free()
 
 
+def test_bit_flipped_serialized_states_are_refused(unzipdir, md):
+    """State integrity: 400 single-bit flips at random positions of a real
+    serialised state (seeded), each refused by fmi2DeSerializeFMUstate with
+    fmi2Error and a logged reason naming the checksum; the intact blob
+    still opens. (CRC-32 trailer of the envelope; the envelope's own test
+    flips every bit of a small blob.)"""
+    s = Slave(unzipdir, md, "source")
+    s.init()
+    run_curve(s, 0, 5, curve_35)
+    st = s.fmu.getFMUstate()
+    raw = bytes(s.fmu.serializeFMUstate(st))
+    s.fmu.freeFMUstate(st)
+    s.free()
+    u = Slave(unzipdir, md, "target")
+    u.init()
+    f_de = u.dll.fmi2DeSerializeFMUstate
+    f_de.argtypes = [c_void_p, ctypes.c_char_p, c_size_t, ctypes.POINTER(c_void_p)]
+    rng = np.random.default_rng(20261218)
+    positions = rng.choice(8 * len(raw), size=400, replace=False)
+    for p in positions:
+        bad = bytearray(raw)
+        bad[p // 8] ^= 1 << (p % 8)
+        out = c_void_p()
+        u.messages.clear()
+        status = f_de(u.c, bytes(bad), len(bad), byref(out))
+        assert status == ERROR, f"bit {p} flipped: status {status}"
+        text = " ".join(m for _, _, m in u.messages)
+        assert "CRC-32" in text or "FMI2STAT" in text, text
+        u.fmu.reset()
+        u.initialise()
+    out = c_void_p()
+    assert f_de(u.c, raw, len(raw), byref(out)) == OK
+    u.fmu.freeFMUstate(out)
+    u.free()
+
+
 def test_reset_then_rerun_is_identical(unzipdir, md):
     s = Slave(unzipdir, md)
     s.init()

@@ -403,33 +403,3 @@ fn block_figure_from_csvs() {
     std::fs::remove_file(t.join("viscoelastic.csv")).unwrap();
     assert!(matches!(block_cli(&t.0), Err(FigureError::Read { .. })));
 }
-
-/// Draws the real figures from `LARYNX_FIGURES_DATA` (an `out/` of
-/// scripts/run) into `LARYNX_FIGURES_KEEP` — to look at them.
-#[test]
-#[ignore = "needs LARYNX_FIGURES_DATA and LARYNX_FIGURES_KEEP"]
-fn real_figures() {
-    let data = PathBuf::from(std::env::var_os("LARYNX_FIGURES_DATA").unwrap());
-    let keep = PathBuf::from(std::env::var_os("LARYNX_FIGURES_KEEP").unwrap());
-    let runs = [
-        "easy_mr_35N_3e6",
-        "difficult_mr_35N_3e6",
-        "difficult_mr_52N_3e6",
-    ];
-    let frame = |run: &str, k: usize| -> Value {
-        let p = data
-            .join(run)
-            .join("frames")
-            .join(format!("frame_{k:04}.json"));
-        serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
-    };
-    for run in runs {
-        let (f2, f7, f11) = (frame(run, 2), frame(run, 7), frame(run, 11));
-        lateral_png(&f11, &keep.join(format!("{run}_lateral.png"))).unwrap();
-        lateral_sequence_png(&[&f2, &f7, &f11], &keep.join(format!("{run}_sequence.png"))).unwrap();
-    }
-    let v = read_views(&data, &runs).unwrap();
-    views_png(&v, &keep.join("views.png")).unwrap();
-    let b = read_block_dir(&data.join("block")).unwrap();
-    block_png(&b, &keep.join("tongue_block.png")).unwrap();
-}
