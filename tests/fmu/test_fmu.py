@@ -321,6 +321,32 @@ def test_bit_flipped_serialized_states_are_refused(unzipdir, md):
     u.free()
 
 
+def test_a_set_input_that_is_ignored_is_said_once(unzipdir, md):
+    """With the built-in load curve on (the start value), a blade_force the
+    master sets is ignored: the first step that ignores it returns
+    fmi2Warning and logs a warning naming use_builtin_load_curve, once per
+    instance; with the curve off, the same calls are silent and fmi2OK."""
+    s = Slave(unzipdir, md, "builtin")
+    s.init(builtin=True)
+    s.fmu.setDebugLogging(True, ["logStatusWarning"])
+    assert s.set_real(VR["blade_force"], 10.0) == OK
+    assert s.do_step(0.0, 1.0) == WARNING
+    warnings = [m for st, _, m in s.messages if st == WARNING]
+    assert len(warnings) == 1 and "use_builtin_load_curve" in warnings[0], s.messages
+    assert s.set_real(VR["blade_force"], 20.0) == OK
+    assert s.do_step(1.0, 1.0) == OK, "once per instance"
+    assert len([m for st, _, m in s.messages if st == WARNING]) == 1
+    s.free()
+
+    t = Slave(unzipdir, md, "driven")
+    t.init(builtin=False)
+    t.fmu.setDebugLogging(True, ["logStatusWarning"])
+    assert t.set_real(VR["blade_force"], 10.0) == OK
+    assert t.do_step(0.0, 1.0) == OK
+    assert not [m for st, _, m in t.messages if st >= WARNING], t.messages
+    t.free()
+
+
 def test_reset_then_rerun_is_identical(unzipdir, md):
     s = Slave(unzipdir, md)
     s.init()

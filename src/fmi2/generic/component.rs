@@ -84,7 +84,18 @@ pub fn call(
         return fmi2Error;
     }
     match catch_unwind(AssertUnwindSafe(|| body(comp))) {
-        Ok(Ok(status)) => status,
+        Ok(Ok(status)) => {
+            let warnings = comp.unit.take_warnings();
+            for w in &warnings {
+                comp.log
+                    .log(fmi2Warning, CAT_WARNING, &format!("{function}: {w}"));
+            }
+            if warnings.is_empty() || status != fmi2OK {
+                status
+            } else {
+                fmi2Warning
+            }
+        }
         Ok(Err(e)) => {
             let status = map_error(function, &e);
             if status == fmi2Discard {

@@ -59,6 +59,13 @@ pub trait Unit: Send {
     /// `fmi2Set*`: sets the variable of type `base` with value reference
     /// `vr` (checked; unchanged on error); `state` is the FMI state.
     fn set(&mut self, base: BaseType, vr: u32, value: Scalar, state: State) -> Result<()>;
+    /// Warnings of the last call (something asked for and not done as
+    /// asked, e.g. an input that is ignored): the generic layer logs each
+    /// (status fmi2Warning, category logStatusWarning) and returns
+    /// fmi2Warning instead of fmi2OK.
+    fn take_warnings(&mut self) -> Vec<String> {
+        Vec::new()
+    }
     /// `fmi2DoStep` (Co-Simulation).
     fn do_step(&mut self, t: f64, h: f64) -> Result<()> {
         let _ = (t, h);

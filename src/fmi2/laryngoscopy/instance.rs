@@ -89,7 +89,20 @@ pub struct Instance {
     pub interface: Interface,
     /// Model Exchange: the key of the equilibrium the model holds.
     me_key: Option<EquilibriumKey>,
+    /// The importer has set `blade_force`.
+    input_set: bool,
+    /// The warning that a set `blade_force` is ignored has been given
+    /// (once per instance).
+    warned_ignored_input: bool,
+    /// Warnings for the generic layer to log ([`Instance::take_warnings`]).
+    warnings: Vec<String>,
 }
+
+/// The warning given once per instance when a set `blade_force` is ignored.
+pub const IGNORED_INPUT_WARNING: &str = "the input blade_force is set but ignored: \
+    use_builtin_load_curve is true (its start value), so the load is the built-in curve \
+    peak_force * f(t); set use_builtin_load_curve = false to drive the load with blade_force \
+    (this warning is given once per instance)";
 
 /// A variable of base type `base` with value reference `vr`, or an error
 /// naming the value reference.
@@ -144,6 +157,23 @@ impl Instance {
             model: None,
             interface,
             me_key: None,
+            input_set: false,
+            warned_ignored_input: false,
+            warnings: Vec::new(),
+        }
+    }
+
+    /// The warnings since the last call, for the generic layer to log.
+    pub fn take_warnings(&mut self) -> Vec<String> {
+        std::mem::take(&mut self.warnings)
+    }
+
+    /// At a step that uses the load: a `blade_force` the importer set is
+    /// ignored while the built-in curve is on; say so, once per instance.
+    fn note_ignored_input(&mut self) {
+        if self.input_set && self.settings.use_builtin_load_curve && !self.warned_ignored_input {
+            self.warned_ignored_input = true;
+            self.warnings.push(IGNORED_INPUT_WARNING.to_string());
         }
     }
 
@@ -212,6 +242,7 @@ impl Instance {
                 BLADE_FORCE.check(&value)?;
                 if let Scalar::Real(x) = value {
                     self.blade_force = x;
+                    self.input_set = true;
                 }
                 Ok(())
             }
@@ -479,6 +510,8 @@ impl Instance {
                 ));
             }
         }
+        self.note_ignored_input();
+        self.note_ignored_input();
         let force = self.force_at(t_end);
         let model = self.model.as_mut().ok_or_else(no_model)?;
         model.step(t_end - self.offset, force)?;
@@ -689,6 +722,33 @@ mod tests {
             assert!(o.converged);
         }
         assert!(fmu.model.as_ref().unwrap().outputs().blade_angle_rad > 0.0);
+    }
+
+    /// A `blade_force` set while the built-in curve is on is ignored, and
+    /// the first step that ignores it says so, once per instance; a driven
+    /// instance says nothing.
+    #[test]
+    fn an_ignored_input_gives_one_warning_per_instance() {
+        let mut fmu = Instance::new(None);
+        fmu.setup_experiment(0.0, Some(17.0)).unwrap();
+        fmu.state = State::InitializationMode;
+        fmu.exit_initialization().unwrap();
+        fmu.state = State::StepComplete;
+        fmu.do_step(0.0, 1.0).unwrap();
+        assert!(fmu.take_warnings().is_empty(), "nothing set, nothing said");
+        fmu.set(VariableId::BladeForce.variable(), Scalar::Real(10.0))
+            .unwrap();
+        fmu.do_step(1.0, 1.0).unwrap();
+        assert_eq!(fmu.take_warnings(), vec![IGNORED_INPUT_WARNING.to_string()]);
+        assert!(IGNORED_INPUT_WARNING.contains("use_builtin_load_curve"));
+        fmu.do_step(2.0, 1.0).unwrap();
+        assert!(fmu.take_warnings().is_empty(), "once per instance");
+        let mut driven = initialised(Interface::CoSimulation);
+        driven
+            .set(VariableId::BladeForce.variable(), Scalar::Real(10.0))
+            .unwrap();
+        driven.do_step(0.0, 1.0).unwrap();
+        assert!(driven.take_warnings().is_empty());
     }
 
     /// With the start values (no input set) the instance runs the paper's

@@ -55,6 +55,10 @@ impl Unit for Instance {
         self.state = state;
         Instance::set(self, variable(base, vr)?, value)
     }
+    fn take_warnings(&mut self) -> Vec<String> {
+        Instance::take_warnings(self)
+    }
+
     fn do_step(&mut self, t: f64, h: f64) -> Result<()> {
         Instance::do_step(self, t, h)
     }
