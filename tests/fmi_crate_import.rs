@@ -26,7 +26,7 @@ use fmi::fmi2::schema::{
     Causality as SchemaCausality, Fmi2ModelDescription, ScalarVariable, ScalarVariableElement,
 };
 use fmi::traits::FmiImport;
-use laryngoscopy::fmi2::instance::{output, Scalar};
+use laryngoscopy::fmi2::instance::Scalar;
 use laryngoscopy::fmi2::model_description::{
     CAPABILITIES, DEFAULT_EXPERIMENT, GUID, LOG_CATEGORIES, MODEL_IDENTIFIER, UNITS,
 };
@@ -542,7 +542,10 @@ fn expected(o: &Outputs) -> Vec<Scalar> {
     VARIABLES
         .iter()
         .filter(|v| v.causality == Causality::Output)
-        .map(|v| output(o, v.id))
+        .map(|v| {
+            o.by_value_reference(v.value_reference())
+                .expect("every output variable is declared in Outputs")
+        })
         .collect()
 }
 

@@ -286,15 +286,20 @@ enum Cell {
 
 /// The outputs in `<ModelVariables>` order, Booleans as 0/1.
 fn output_cells(o: &Outputs) -> Vec<Cell> {
-    use laryngoscopy::fmi2::instance::{output, Scalar};
+    use laryngoscopy::model::Scalar;
     VARIABLES
         .iter()
         .filter(|v| v.causality == Causality::Output)
-        .map(|v| match output(o, v.id) {
-            Scalar::Real(x) => Cell::Real(x),
-            Scalar::Integer(i) => Cell::Integer(i64::from(i)),
-            Scalar::Boolean(b) => Cell::Integer(i64::from(b)),
-            Scalar::String(s) => Cell::Text(s),
+        .map(|v| {
+            match o
+                .by_value_reference(v.value_reference())
+                .expect("every output variable is declared in Outputs")
+            {
+                Scalar::Real(x) => Cell::Real(x),
+                Scalar::Integer(i) => Cell::Integer(i64::from(i)),
+                Scalar::Boolean(b) => Cell::Integer(i64::from(b)),
+                Scalar::String(s) => Cell::Text(s),
+            }
         })
         .collect()
 }

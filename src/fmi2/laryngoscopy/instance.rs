@@ -672,12 +672,6 @@ impl Instance {
     }
 }
 
-/// The value of output `id` in `o` (`Real(NaN)` if `id` is not an output).
-pub fn output(o: &Outputs, id: VariableId) -> Scalar {
-    o.by_value_reference(id.value_reference())
-        .unwrap_or(Scalar::Real(f64::NAN))
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;

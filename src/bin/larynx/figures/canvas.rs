@@ -28,6 +28,20 @@ pub(crate) fn lw(pt: f64) -> f64 {
 
 pub(crate) type P = (f64, f64);
 
+/// The bounding box (x_min, x_max, y_min, y_max) of points (infinite and
+/// inverted for none).
+pub(crate) fn bounding_box(points: impl IntoIterator<Item = P>) -> (f64, f64, f64, f64) {
+    points.into_iter().fold(
+        (
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+        ),
+        |(x0, x1, y0, y1), p| (x0.min(p.0), x1.max(p.0), y0.min(p.1), y1.max(p.1)),
+    )
+}
+
 pub(crate) fn rgb(hex: u32) -> RGBColor {
     RGBColor((hex >> 16) as u8, (hex >> 8) as u8, hex as u8)
 }
@@ -226,18 +240,7 @@ impl<'a> Canvas<'a> {
         butt: bool,
     ) -> Result<(), FigureError> {
         let hw = 0.5 * width.max(1.0);
-        let (mut x0, mut x1, mut y0, mut y1) = (
-            f64::INFINITY,
-            f64::NEG_INFINITY,
-            f64::INFINITY,
-            f64::NEG_INFINITY,
-        );
-        for p in pts {
-            x0 = x0.min(p.0);
-            x1 = x1.max(p.0);
-            y0 = y0.min(p.1);
-            y1 = y1.max(p.1);
-        }
+        let (x0, x1, y0, y1) = bounding_box(pts.iter().copied());
         let (xa, ya) = (
             ((x0 - hw - 1.0).floor() as i64).max(0),
             ((y0 - hw - 1.0).floor() as i64).max(0),

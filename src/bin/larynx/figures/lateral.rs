@@ -31,8 +31,8 @@ use serde::Deserialize;
 use serde_json::Value;
 
 use super::canvas::{
-    font_px, inside, legend, legend_row_h, legend_size, lw, opaque, rgb, rgba, viridis, Axes,
-    Canvas, Handle, LineStyle, Marker, P, TICK_PT,
+    bounding_box, font_px, inside, legend, legend_row_h, legend_size, lw, opaque, rgb, rgba,
+    viridis, Axes, Canvas, Handle, LineStyle, Marker, P, TICK_PT,
 };
 use super::FigureError;
 
@@ -400,19 +400,12 @@ pub fn lateral_cli<S: AsRef<str>>(args: &[S]) -> Result<PathBuf, FigureError> {
 
 /// Common limits (cm, z mirrored by `zsign`) of everything drawn, padded.
 fn bounds(frames: &[LateralFrame], zsign: f64) -> (f64, f64, f64, f64) {
-    let (mut x0, mut x1, mut y0, mut y1) = (
-        f64::INFINITY,
-        f64::NEG_INFINITY,
-        f64::INFINITY,
-        f64::NEG_INFINITY,
+    let (x0, x1, y0, y1) = bounding_box(
+        frames
+            .iter()
+            .flat_map(|f| f.points())
+            .map(|p| (p[0] * CM, zsign * p[1] * CM)),
     );
-    for p in frames.iter().flat_map(|f| f.points()) {
-        let (x, y) = (p[0] * CM, zsign * p[1] * CM);
-        x0 = x0.min(x);
-        x1 = x1.max(x);
-        y0 = y0.min(y);
-        y1 = y1.max(y);
-    }
     let pad = 0.06 * (x1 - x0).max(y1 - y0) + 0.2;
     (x0 - pad, x1 + pad, y0 - pad, y1 + pad)
 }
@@ -830,18 +823,7 @@ fn densify(poly: &[P], vals: &[f64], step: f64) -> (Vec<P>, Vec<f64>) {
 /// .vtu output).
 fn stress_fill(c: &Canvas, ax: &Axes, poly: &[P], kpa: &[f64], hi: f64) -> Result<(), FigureError> {
     let (bp, bv) = densify(poly, kpa, 2.0);
-    let (mut x0, mut x1, mut y0, mut y1) = (
-        f64::INFINITY,
-        f64::NEG_INFINITY,
-        f64::INFINITY,
-        f64::NEG_INFINITY,
-    );
-    for p in poly {
-        x0 = x0.min(p.0);
-        x1 = x1.max(p.0);
-        y0 = y0.min(p.1);
-        y1 = y1.max(p.1);
-    }
+    let (x0, x1, y0, y1) = bounding_box(poly.iter().copied());
     let clip = |a: f64, lo: f64, hi: f64| a.clamp(lo, hi) as i32;
     let (xa, xb) = (
         clip(x0.floor(), ax.x0, ax.x0 + ax.w),
