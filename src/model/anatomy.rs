@@ -95,14 +95,35 @@ pub struct Tongue {
     /// Bricks along the dorsum, across, and from dorsum to base: 7 × 8 × 5 =
     /// 280 (paper §3).
     pub elements: [usize; 3],
-    /// Fraction of the front face, from the base up, attached to the
-    /// mandible (genioglossus attachment): 2/3.
-    pub front_attached_fraction: f64,
-    /// Fraction of the length, from the front, over which the lateral faces
-    /// are attached to the mandible: 0.6.
-    pub lateral_attached_length_fraction: f64,
-    /// Fraction of the depth, from the base up, of the lateral attachment: 0.5.
-    pub lateral_attached_depth_fraction: f64,
+    /// The genioglossus attachment to the mandible (the genial tubercles, at
+    /// the lower front): the front face of the tongue is attached where it
+    /// lies at z ≥ this, m (z grows from the incisor–larynx line towards the
+    /// floor of the mouth). The paper: "tongue-mandible attachment (front
+    /// edge ...)".
+    pub genioglossus_from_z_m: f64,
+    /// The lateral attachment to the mandible (the paper's "lateral parts";
+    /// anatomically the sides of the tongue are not fixed to bone, only its
+    /// floor is held by the mylohyoid and hyoglossus): the lateral faces are
+    /// attached where x ≤ this and z ≥ [`Tongue::lateral_attachment_from_z_m`], m.
+    /// A value below the tongue's front (e.g. −1) means no lateral attachment.
+    pub lateral_attachment_to_x_m: f64,
+    /// Lower (inferior) part of the lateral faces that is attached: z ≥ this, m.
+    pub lateral_attachment_from_z_m: f64,
+    /// Width of the edge of the attachment regions, m. 0: the nodes inside a
+    /// region are fixed (Dirichlet), the nodes outside free. > 0: every node
+    /// of the front and lateral faces is held by a linear spring to its
+    /// reference position with stiffness `attachment_stiffness_n_per_m` × w,
+    /// w a C¹ smoothstep that rises from 0 to 1 across this width about the
+    /// region's boundary, so that the attachment, and every result, is a
+    /// continuous function of the region's coordinates (and nearly
+    /// independent of where the mesh's node rows fall).
+    pub attachment_transition_m: f64,
+    /// Stiffness of the elastic attachment of one node at mesh refinement 1,
+    /// N/m (divided by r² at refinement r, as the nodal area is); used when
+    /// `attachment_transition_m` > 0. Large against the tissue's nodal
+    /// stiffness (E h ≈ 3e5 Pa × 7.5 mm ≈ 2e3 N/m), so that attached nodes
+    /// are nearly fixed.
+    pub attachment_stiffness_n_per_m: f64,
 }
 
 /// The Macintosh-type blade: a rigid circular arc concentric with the dorsum.
@@ -179,9 +200,11 @@ impl Default for Patient {
                 base_anterior_m: [-0.001, 0.066],
                 base_posterior_m: [0.061, 0.064],
                 elements: [7, 8, 5],
-                front_attached_fraction: 2.0 / 3.0,
-                lateral_attached_length_fraction: 0.6,
-                lateral_attached_depth_fraction: 0.5,
+                genioglossus_from_z_m: 0.024,
+                lateral_attachment_to_x_m: 0.040,
+                lateral_attachment_from_z_m: 0.034,
+                attachment_transition_m: 0.0,
+                attachment_stiffness_n_per_m: 1.0e5,
             },
             blade: Blade {
                 radius_m: 0.0645,
@@ -324,23 +347,40 @@ impl Patient {
                 ));
             }
         }
+        check_range(
+            "ligament.attach_from_fraction",
+            self.ligament.attach_from_fraction,
+            0.0,
+            1.0,
+            (false, false),
+        )?;
         for (f, v) in [
-            ("tongue.front_attached_fraction", t.front_attached_fraction),
+            ("tongue.genioglossus_from_z_m", t.genioglossus_from_z_m),
             (
-                "tongue.lateral_attached_length_fraction",
-                t.lateral_attached_length_fraction,
+                "tongue.lateral_attachment_to_x_m",
+                t.lateral_attachment_to_x_m,
             ),
             (
-                "tongue.lateral_attached_depth_fraction",
-                t.lateral_attached_depth_fraction,
-            ),
-            (
-                "ligament.attach_from_fraction",
-                self.ligament.attach_from_fraction,
+                "tongue.lateral_attachment_from_z_m",
+                t.lateral_attachment_from_z_m,
             ),
         ] {
-            check_range(f, v, 0.0, 1.0, (false, false))?;
+            check_range(f, v, -1.0, 1.0, (false, false))?;
         }
+        check_range(
+            "tongue.attachment_transition_m",
+            t.attachment_transition_m,
+            0.0,
+            0.05,
+            (false, false),
+        )?;
+        check_range(
+            "tongue.attachment_stiffness_n_per_m",
+            t.attachment_stiffness_n_per_m,
+            0.0,
+            1e9,
+            (true, false),
+        )?;
         let b = &self.blade;
         positive("blade.radius_m", b.radius_m, 1.0)?;
         if b.radius_m < t.dorsum_radius_m {

@@ -13,6 +13,12 @@ use crate::model::anatomy::Patient;
 use nalgebra::Vector3;
 use std::sync::Arc;
 
+/// C¹ smoothstep: 0 for s ≤ 0, 1 for s ≥ 1, 3s² − 2s³ between.
+fn smoothstep(s: f64) -> f64 {
+    let s = s.clamp(0.0, 1.0);
+    s * s * (3.0 - 2.0 * s)
+}
+
 impl Model {
     /// Builds the model for a patient and parameters, at t = 0 unloaded.
     pub fn new(patient: Patient, params: ModelParameters) -> Result<Self> {
@@ -49,26 +55,64 @@ impl Model {
         problem.formulation = Formulation::MeanDilatation;
         let frac = |a: usize, b: usize| a as f64 / b as f64;
         let eps = 1e-9;
-        // Tongue-mandible attachment.
+        // Tongue-mandible attachment: the genioglossus region of the front
+        // face and the lateral regions, in the patient frame's coordinates.
         let mut fixed = vec![];
-        for k in 0..=n[2] {
-            for j in 0..=n[1] {
-                if frac(k, n[2]) >= 1.0 - t.front_attached_fraction - eps {
-                    fixed.push(grid.id(0, j, k));
+        let mut held = vec![];
+        {
+            let ramp = |into: f64| -> f64 {
+                // weight of a node `into` metres inside a region boundary
+                if t.attachment_transition_m == 0.0 {
+                    if into >= -eps {
+                        1.0
+                    } else {
+                        0.0
+                    }
+                } else {
+                    smoothstep(into / t.attachment_transition_m + 0.5)
+                }
+            };
+            let mut weight = vec![0.0f64; problem.mesh.nodes.len()];
+            for k in 0..=n[2] {
+                for j in 0..=n[1] {
+                    let id = grid.id(0, j, k);
+                    let z = problem.mesh.nodes[id].z;
+                    weight[id] = weight[id].max(ramp(z - t.genioglossus_from_z_m));
+                }
+                for i in 0..=n[0] {
+                    for j in [0, n[1]] {
+                        let id = grid.id(i, j, k);
+                        let x = &problem.mesh.nodes[id];
+                        let w = ramp(t.lateral_attachment_to_x_m - x.x)
+                            * ramp(x.z - t.lateral_attachment_from_z_m);
+                        weight[id] = weight[id].max(w);
+                    }
                 }
             }
-            for i in 0..=n[0] {
-                if frac(i, n[0]) <= t.lateral_attached_length_fraction + eps
-                    && frac(k, n[2]) >= 1.0 - t.lateral_attached_depth_fraction - eps
-                {
-                    fixed.push(grid.id(i, 0, k));
-                    fixed.push(grid.id(i, n[1], k));
+            for (id, &w) in weight.iter().enumerate() {
+                if w <= 0.0 {
+                    continue;
+                }
+                if t.attachment_transition_m == 0.0 {
+                    fixed.push(id);
+                } else {
+                    held.push((id, w));
                 }
             }
         }
-        fixed.sort_unstable();
-        fixed.dedup();
-        problem.dirichlet.push(Dirichlet::fixed(&fixed, &[0, 1, 2]));
+        if !fixed.is_empty() {
+            problem.dirichlet.push(Dirichlet::fixed(&fixed, &[0, 1, 2]));
+        }
+        let k_node = t.attachment_stiffness_n_per_m / (r * r) as f64;
+        for &(id, w) in &held {
+            let x = problem.mesh.nodes[id];
+            problem.add(Spring {
+                a: Anchor::Ground(x),
+                b: Anchor::Node(id),
+                stiffness: k_node * w,
+                kind: SpringKind::Linear,
+            });
+        }
         // Ligament from the condyles to the posterior lateral dorsum.
         let lig = &patient.ligament;
         for (j, side) in [(0, -1.0), (n[1], 1.0)] {
