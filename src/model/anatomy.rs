@@ -181,8 +181,47 @@ pub struct Mandible {
     pub penalty_n_per_m: f64,
 }
 
+/// Names of the built-in patients ([`Patient::builtin`]); the first is the default.
+pub const BUILTIN_PATIENTS: [&str; 1] = ["plausible-v1"];
+
 impl Default for Patient {
     fn default() -> Self {
+        Self::plausible_v1()
+    }
+}
+
+impl Patient {
+    /// A built-in patient by name (see [`BUILTIN_PATIENTS`]).
+    pub fn builtin(name: &str) -> Option<Patient> {
+        match name {
+            "plausible-v1" => Some(Self::plausible_v1()),
+            _ => None,
+        }
+    }
+
+    /// A patient file, or a built-in patient's name when no such file
+    /// exists. Errors name the file or list the built-in names.
+    pub fn from_file_or_builtin(path: &Path) -> Result<Self> {
+        if !path.exists() {
+            if let Some(p) = path.to_str().and_then(Self::builtin) {
+                return Ok(p);
+            }
+            return Err(Error::invalid(
+                "patient",
+                path.display(),
+                format!(
+                    "an existing patient file (JSON) or a built-in patient: {}",
+                    BUILTIN_PATIENTS.join(", ")
+                ),
+            ));
+        }
+        Self::from_file(path)
+    }
+
+    /// The plausible adult geometry of the first sessions (attachments as
+    /// fixed nodes: two thirds of the front face, the lateral faces over
+    /// the front 4 cm and below 3.4 cm), before calibration.
+    pub fn plausible_v1() -> Self {
         Self {
             name: "paper subject (Rodrigues, Gillies & Charters), plausible geometry".into(),
             incisor_point_m: [0.0, 0.0],

@@ -9,7 +9,7 @@ use crate::engine::problem::{Anchor, BodyForce, Curve, Dirichlet, Problem, Sprin
 use crate::engine::rigid::RigidBody;
 use crate::engine::solver::{Solver, SolverSettings};
 use crate::error::{Error, Result};
-use crate::model::anatomy::Patient;
+use crate::model::anatomy::{dist, Patient};
 use nalgebra::Vector3;
 use std::sync::Arc;
 
@@ -176,8 +176,8 @@ impl Model {
             problem.add(c.clone());
         }
         let incisor = patient.incisor_with_prosthesis(params.prosthesis_thickness_m);
-        problem.add(ArcContact {
-            point: Anchor::Ground(p3(incisor)),
+        let incisor_contact = |point: [f64; 2]| ArcContact {
+            point: Anchor::Ground(p3(point)),
             body: 0,
             centre,
             radius: bl.radius_m + bl.thickness_m,
@@ -185,7 +185,9 @@ impl Model {
             half_width: f64::INFINITY,
             side: Side::Outside,
             penalty: bl.incisor_penalty_n_per_m,
-        });
+        };
+        let incisor_id = problem.interactions.len();
+        problem.add(incisor_contact(incisor));
         // Seven low-stiffness axial springs from the blade edges to the tongue periphery.
         for s in 0..bl.springs {
             let f = (s as f64 + 0.5) / bl.springs as f64;
@@ -243,6 +245,36 @@ impl Model {
             (0.0, 0.0),
             (1.0, 0.0),
         );
+        // The difficult case: a prosthesis tip that reaches into the blade's
+        // unloaded position pushes the blade, inserted under it, into the
+        // tongue before any load (the tongue starts pre-compressed and the
+        // blade's range is limited). The tip is moved out from the bare
+        // incisor edge (which the validation keeps clear of the blade) in
+        // steps of at most 1 mm, each an equilibrium at t = 0.
+        let depth = bl.radius_m + bl.thickness_m - dist(incisor, t.dorsum_centre_m);
+        if params.prosthesis_thickness_m > 0.0 && depth > 0.0 {
+            let steps = ((params.prosthesis_thickness_m / 1e-3).ceil() as usize).max(2);
+            for k in 1..=steps {
+                let s = k as f64 / steps as f64;
+                let tip = patient.incisor_with_prosthesis(s * params.prosthesis_thickness_m);
+                solver.problem.interactions[incisor_id] = Arc::new(incisor_contact(tip));
+                solver.advance(0.0).map_err(|e| {
+                    Error::invalid(
+                        "prosthesis_thickness",
+                        params.prosthesis_thickness_m,
+                        format!(
+                            "a prosthesis under which the blade can be inserted: with \
+                             prosthesis_direction_deg = {} the tip reaches {:.1} mm into \
+                             the unloaded blade and the tongue does not give way to it \
+                             ({e})",
+                            patient.prosthesis_direction_deg,
+                            depth * 1e3
+                        ),
+                    )
+                })?;
+                solver.commit();
+            }
+        }
         let state = State {
             time: 0.0,
             scales: solver.convergence_scales(),

@@ -50,8 +50,18 @@ pub enum Command {
     /// the frames; writes timeseries.csv, VTU files (ParaView: open
     /// tongue.pvd) and PNG lateral views into --out.
     Simulate(SimulateArgs),
-    /// Prints the embedded default patient file (JSON, SI units) to start a new one from.
-    Patient,
+    /// Prints the embedded default patient file (JSON, SI units) to start a
+    /// new one from, or a built-in patient by --name.
+    Patient {
+        /// A built-in patient (plausible-v1, ...); default: the embedded default.
+        #[arg(long)]
+        name: Option<String>,
+    },
+    /// Fits the anatomically uncertain patient fields (attachment regions,
+    /// ligament stiffness, mandible clearance) to the paper's Mooney-Rivlin
+    /// easy-case points, from several starts; writes fits.csv,
+    /// calibration.md and patient-calibrated.json into --out.
+    Calibrate(CalibrateArgs),
     /// The benchmarks of issue 5, written into BENCHMARKS.md: whole
     /// laryngoscopy runs, doStep latency through the FMU, the 800-run study,
     /// scaling with the refinement, the tongue block against FElupe (from
@@ -200,6 +210,26 @@ pub enum StiffnessUnit {
     DynPerCm2,
     /// Pa.
     Pa,
+}
+
+/// Arguments of `larynx calibrate`.
+#[derive(Debug, clap::Args)]
+pub struct CalibrateArgs {
+    /// Number of starting points (the prior centres, then a Halton spread over the bounds).
+    #[arg(long, default_value_t = 6, value_parser = int(1..=64))]
+    pub starts: usize,
+    /// Mesh refinement factor of the fitted model.
+    #[arg(long, default_value_t = 1, value_parser = int(1..=3))]
+    pub refine: usize,
+    /// Threads for the runs of one evaluation.
+    #[arg(long, default_value_t = 2, value_parser = int(1..=64))]
+    pub threads: usize,
+    /// The paper's reading of the blade's fixed point of rotation.
+    #[arg(long, value_enum, default_value_t = crate::calibrate::PivotReading::Hyoid)]
+    pub pivot: crate::calibrate::PivotReading,
+    /// Output directory.
+    #[arg(long)]
+    pub out: PathBuf,
 }
 
 /// Arguments of `larynx simulate`.
@@ -548,8 +578,36 @@ pub fn run(cli: Cli) -> CliResult<()> {
             println!("wrote {}", p.out.display());
             Ok(())
         }
-        Command::Patient => {
-            println!("{}", laryngoscopy::model::anatomy::Patient::default_json());
+        Command::Patient { name } => {
+            use laryngoscopy::model::anatomy::{Patient, BUILTIN_PATIENTS};
+            match name {
+                None => println!("{}", Patient::default_json()),
+                Some(n) => {
+                    let p = Patient::builtin(&n).ok_or_else(|| {
+                        Error::invalid(
+                            "--name",
+                            &n,
+                            format!("one of {}", BUILTIN_PATIENTS.join(", ")),
+                        )
+                    })?;
+                    println!(
+                        "{}",
+                        serde_json::to_string_pretty(&p).expect("serialisable")
+                    );
+                }
+            }
+            Ok(())
+        }
+        Command::Calibrate(a) => {
+            crate::calibrate::calibrate(
+                &a.out,
+                &crate::calibrate::CalibrateSettings {
+                    starts: a.starts,
+                    refinement: a.refine,
+                    threads: a.threads,
+                    pivot: a.pivot,
+                },
+            )?;
             Ok(())
         }
         Command::Figures(FiguresCommand::Views { out, runs }) => {
@@ -621,7 +679,7 @@ pub fn simulate_plan(
         }
     };
     let patient = match &a.patient {
-        Some(p) => laryngoscopy::model::anatomy::Patient::from_file(p)?,
+        Some(p) => laryngoscopy::model::anatomy::Patient::from_file_or_builtin(p)?,
         None => laryngoscopy::model::anatomy::Patient::default(),
     };
     let params = ModelParameters {
@@ -873,7 +931,7 @@ pub fn study(a: &StudyArgs) -> CliResult<()> {
         settings.threads = a.threads;
     }
     if let Some(p) = &a.patient {
-        settings.patient = laryngoscopy::model::anatomy::Patient::from_file(p)?;
+        settings.patient = laryngoscopy::model::anatomy::Patient::from_file_or_builtin(p)?;
     }
     let mut runs = every_nth(&StudyGrid::paper().runs(), a.stride, a.offset);
     if let Some(n) = a.runs {

@@ -15,6 +15,7 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 mod bench;
+mod calibrate;
 mod cli;
 mod error;
 mod figures;

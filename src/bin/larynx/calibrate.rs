@@ -1,0 +1,812 @@
+//! `larynx calibrate`: fits the anatomically uncertain patient fields to the
+//! paper's Mooney-Rivlin easy-case points, with bounds and priors declared
+//! before fitting, from several starts, and reports the fit, its residuals,
+//! the parameter correlations and the spread of the equally good fits.
+//!
+//! # What is fitted, and to what
+//! * **Data** ([`TARGETS`]): the three Mooney-Rivlin easy-case views the
+//!   paper reports, read at the peak (11 s) of its load curve: Fig. 19 (35 N,
+//!   3e6 dyn/cm², 1.59 cm), Fig. 16 (28 N, 4e6, 0.10 cm) and the 52 N, 4e6
+//!   point of §5 (2.0 cm). They lie on one line, view ≈ −2.12 + 0.317 F/E.
+//!   These are calibration *inputs*: they never count as agreement.
+//! * **Stiffness reading.** The paper's "stiffness" is taken as Young's
+//!   modulus E = 6(C10 + C01) (incompressible limit), the reading that its
+//!   stiffness references support (rubber 8e6, elastin 6e6 dyn/cm² are
+//!   Young's moduli); it is also the softest of the three readings (E,
+//!   μ = 2(C10 + C01), C10), so the model's excess stiffness cannot come from
+//!   it: it is not fitted.
+//! * **Fields** ([`FIELDS`]): the attachment regions (genioglossus and
+//!   lateral), the ligament stiffness and the mandible-floor clearance, each
+//!   within plausible bounds and with a Gaussian prior (centre, width)
+//!   declared here. The attachments are elastic with a C¹ edge of
+//!   [`TRANSITION_M`], so that the views are continuous in the region
+//!   coordinates. The pivot stays at its default (the "about the hyoid
+//!   point" reading); the prosthesis direction has no effect on the easy case
+//!   and is not fitted.
+//! * **Objective**: Σ ((view − target)/σ)² + Σ ((p − p₀)/s)², σ = 0.05 cm
+//!   (the paper's reading of its figures), minimised by Levenberg-Marquardt
+//!   (the `levenberg-marquardt` crate) in unbounded coordinates u with
+//!   p = lo + (hi − lo)(1 + sin u)/2, Jacobians by central differences
+//!   (runs in parallel threads).
+//! * Three points cannot fix five fields: every start that ends within the
+//!   data's tolerance (all three views within 0.2 cm) is an equally good fit.
+//!   Their spread is reported, and the predictions of other runs (the
+//!   difficult case, linear) across that set.
+
+use crate::error::CliResult;
+use laryngoscopy::error::{Error, Result};
+use laryngoscopy::model::anatomy::Patient;
+use laryngoscopy::model::loading::paper_curve;
+use laryngoscopy::model::{MaterialKind, Model, ModelParameters};
+use levenberg_marquardt::{LeastSquaresProblem, LevenbergMarquardt};
+use nalgebra::{storage::Owned, DMatrix, DVector, Dyn};
+use std::fmt::Write as _;
+use std::path::Path;
+
+/// A paper point the fit is calibrated to (an input, never agreement).
+#[derive(Debug, Clone, Copy)]
+pub struct Target {
+    /// Where the paper gives it.
+    pub source: &'static str,
+    /// Peak force, N.
+    pub peak_force_n: f64,
+    /// Stiffness, dyn/cm².
+    pub stiffness_dyn_cm2: f64,
+    /// The paper's view at the peak, cm.
+    pub view_cm: f64,
+}
+
+/// The paper's Mooney-Rivlin easy-case points.
+pub const TARGETS: [Target; 3] = [
+    Target {
+        source: "Fig. 19",
+        peak_force_n: 35.0,
+        stiffness_dyn_cm2: 3e6,
+        view_cm: 1.59,
+    },
+    Target {
+        source: "Fig. 16 (Mooney-Rivlin bar)",
+        peak_force_n: 28.0,
+        stiffness_dyn_cm2: 4e6,
+        view_cm: 0.10,
+    },
+    Target {
+        source: "§5 (52 N, 4e6: 2 cm, beyond the cords)",
+        peak_force_n: 52.0,
+        stiffness_dyn_cm2: 4e6,
+        view_cm: 2.0,
+    },
+];
+
+/// Standard deviation of a view read from the paper's figures, cm.
+pub const SIGMA_VIEW_CM: f64 = 0.05;
+/// A fit is "equally good" when every view is within this of its target, cm.
+pub const GOOD_FIT_CM: f64 = 0.2;
+/// Edge width of the elastic attachment regions, m (about one element).
+pub const TRANSITION_M: f64 = 0.008;
+
+/// A fitted patient field with its bounds and prior, declared before fitting.
+#[derive(Debug, Clone, Copy)]
+pub struct Field {
+    /// Patient field name.
+    pub name: &'static str,
+    /// Lower and upper bounds.
+    pub bounds: (f64, f64),
+    /// Prior centre and width (Gaussian).
+    pub prior: (f64, f64),
+    /// Why these bounds and prior.
+    pub why: &'static str,
+    set: fn(&mut Patient, f64),
+}
+
+/// The fitted fields.
+pub const FIELDS: [Field; 5] = [
+    Field {
+        name: "tongue.genioglossus_from_z_m",
+        bounds: (0.024, 0.060),
+        prior: (0.040, 0.018),
+        why: "the genioglossus arises from the genial tubercles at the lower front of the \
+              mandible: the lower 1 to 6 cm of the 6-cm front face (z from 0.6 to 6.6 cm); \
+              prior: the lower ~45 %",
+        set: |p, v| p.tongue.genioglossus_from_z_m = v,
+    },
+    Field {
+        name: "tongue.lateral_attachment_to_x_m",
+        bounds: (-0.010, 0.040),
+        prior: (0.0, 0.025),
+        why: "the sides of the tongue are not fixed to bone; the paper's 'lateral parts' \
+              allow a region near the front, at most the old 4 cm; prior: none (-1 cm \
+              = no lateral attachment) to 2.5 cm",
+        set: |p, v| p.tongue.lateral_attachment_to_x_m = v,
+    },
+    Field {
+        name: "tongue.lateral_attachment_from_z_m",
+        bounds: (0.034, 0.066),
+        prior: (0.050, 0.016),
+        why: "only the lower (inferior) part of the sides, the floor of the mouth \
+              (mylohyoid, hyoglossus): from 3.4 cm to the base at 6.6 cm",
+        set: |p, v| p.tongue.lateral_attachment_from_z_m = v,
+    },
+    Field {
+        name: "ligament.stiffness_n_per_m",
+        bounds: (0.0, 1000.0),
+        prior: (200.0, 400.0),
+        why: "the paper gives no value; 0 to 1000 N/m per side, small against the \
+              tongue (E h ~ 3e3 N/m)",
+        set: |p, v| p.ligament.stiffness_n_per_m = v,
+    },
+    Field {
+        name: "mandible.clearance_m",
+        bounds: (0.005, 0.025),
+        prior: (0.015, 0.010),
+        why: "space between the tongue base and the mandible's inner surface, 0.5 to 2.5 cm",
+        set: |p, v| p.mandible.clearance_m = v,
+    },
+];
+
+/// The paper's two readings of the blade's fixed point of rotation.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum PivotReading {
+    /// "Rotation of the blade about the hyoid point": the pivot of the
+    /// base patient, a few mm anterior of the blade tip.
+    Hyoid,
+    /// "One fixed point of rotation at the top": the blade's proximal end
+    /// (its sight-side surface at `blade.start_deg`), where it passes the
+    /// upper incisors.
+    Top,
+}
+
+impl PivotReading {
+    /// Sets the pivot of `p` for this reading.
+    pub fn apply(self, p: &mut Patient) {
+        if self == PivotReading::Top {
+            let b = &p.blade;
+            p.blade.pivot_m = p.arc_point(b.start_deg, b.radius_m + b.thickness_m);
+        }
+    }
+}
+
+/// The patient with the fitted fields set to `p` (and the elastic attachments).
+pub fn patient_with(base: &Patient, p: &[f64]) -> Patient {
+    let mut q = base.clone();
+    q.tongue.attachment_transition_m = TRANSITION_M;
+    for (f, &v) in FIELDS.iter().zip(p) {
+        (f.set)(&mut q, v);
+    }
+    q
+}
+
+/// View (cm) and blade angle (deg) at the peak (11 s) of the paper's curve.
+pub fn peak_view(
+    patient: &Patient,
+    material: MaterialKind,
+    stiffness_dyn_cm2: f64,
+    peak_force_n: f64,
+    prosthesis_m: f64,
+    refinement: usize,
+) -> Result<(f64, f64)> {
+    let params = ModelParameters {
+        material,
+        stiffness_pa: stiffness_dyn_cm2 * 0.1,
+        prosthesis_thickness_m: prosthesis_m,
+        mesh_refinement: refinement,
+        ..ModelParameters::default()
+    };
+    let curve = paper_curve(peak_force_n, 10)?;
+    let mut m = Model::new(patient.clone(), params)?;
+    let mut out = None;
+    for k in 1..=11 {
+        let t = k as f64;
+        out = Some(*m.step(t, curve.eval(t))?);
+    }
+    let o = out.expect("eleven steps");
+    Ok((o.view_m * 100.0, o.blade_angle_rad.to_degrees()))
+}
+
+/// Runs `jobs` on `threads` scoped threads, results in order.
+fn parallel<T: Send, F: Fn(usize) -> T + Sync>(n: usize, threads: usize, f: F) -> Vec<T> {
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let slots: Vec<std::sync::Mutex<Option<T>>> = (0..n).map(|_| Default::default()).collect();
+    std::thread::scope(|s| {
+        for _ in 0..threads.max(1).min(n.max(1)) {
+            s.spawn(|| loop {
+                let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                if i >= n {
+                    break;
+                }
+                *slots[i].lock().expect("slot") = Some(f(i));
+            });
+        }
+    });
+    slots
+        .into_iter()
+        .map(|m| m.into_inner().expect("slot").expect("filled"))
+        .collect()
+}
+
+fn to_p(u: &[f64]) -> Vec<f64> {
+    FIELDS
+        .iter()
+        .zip(u)
+        .map(|(f, &u)| f.bounds.0 + (f.bounds.1 - f.bounds.0) * 0.5 * (1.0 + u.sin()))
+        .collect()
+}
+
+fn to_u(p: &[f64]) -> Vec<f64> {
+    FIELDS
+        .iter()
+        .zip(p)
+        .map(|(f, &p)| {
+            let s = (2.0 * (p - f.bounds.0) / (f.bounds.1 - f.bounds.0) - 1.0).clamp(-1.0, 1.0);
+            s.asin()
+        })
+        .collect()
+}
+
+/// The calibration problem for the LM solver.
+struct Fit<'a> {
+    base: &'a Patient,
+    refinement: usize,
+    threads: usize,
+    u: DVector<f64>,
+    /// Views (cm) at `u`, or an error.
+    views: std::result::Result<Vec<f64>, String>,
+    evaluations: usize,
+}
+
+impl Fit<'_> {
+    fn views_at(&self, p: &[f64]) -> std::result::Result<Vec<f64>, String> {
+        let patient = patient_with(self.base, p);
+        let r = parallel(TARGETS.len(), self.threads, |i| {
+            let t = TARGETS[i];
+            peak_view(
+                &patient,
+                MaterialKind::MooneyRivlin,
+                t.stiffness_dyn_cm2,
+                t.peak_force_n,
+                0.0,
+                self.refinement,
+            )
+            .map(|v| v.0)
+        });
+        r.into_iter()
+            .collect::<Result<Vec<_>>>()
+            .map_err(|e| e.to_string())
+    }
+}
+
+/// Residual vector: the three views, then the priors.
+fn residual_vector(views: &[f64], p: &[f64]) -> DVector<f64> {
+    let mut r = vec![];
+    for (v, t) in views.iter().zip(&TARGETS) {
+        r.push((v - t.view_cm) / SIGMA_VIEW_CM);
+    }
+    for (f, &p) in FIELDS.iter().zip(p) {
+        r.push((p - f.prior.0) / f.prior.1);
+    }
+    DVector::from_vec(r)
+}
+
+impl LeastSquaresProblem<f64, Dyn, Dyn> for Fit<'_> {
+    type ResidualStorage = Owned<f64, Dyn>;
+    type JacobianStorage = Owned<f64, Dyn, Dyn>;
+    type ParameterStorage = Owned<f64, Dyn>;
+
+    fn set_params(&mut self, u: &DVector<f64>) {
+        self.u.copy_from(u);
+        let p = to_p(u.as_slice());
+        self.views = self.views_at(&p);
+        self.evaluations += 1;
+    }
+
+    fn params(&self) -> DVector<f64> {
+        self.u.clone()
+    }
+
+    fn residuals(&self) -> Option<DVector<f64>> {
+        let p = to_p(self.u.as_slice());
+        self.views.as_ref().ok().map(|v| residual_vector(v, &p))
+    }
+
+    fn jacobian(&self) -> Option<DMatrix<f64>> {
+        let n = FIELDS.len();
+        let h = 0.02; // in u (radians): ~1 % of a field's range
+        let points: Vec<Vec<f64>> = (0..2 * n)
+            .map(|k| {
+                let mut u = self.u.as_slice().to_vec();
+                u[k / 2] += if k % 2 == 0 { h } else { -h };
+                u
+            })
+            .collect();
+        let base = self.base;
+        let refinement = self.refinement;
+        // every (point, target) run in parallel
+        let runs = parallel(points.len() * TARGETS.len(), self.threads, |i| {
+            let (k, t) = (i / TARGETS.len(), TARGETS[i % TARGETS.len()]);
+            let patient = patient_with(base, &to_p(&points[k]));
+            peak_view(
+                &patient,
+                MaterialKind::MooneyRivlin,
+                t.stiffness_dyn_cm2,
+                t.peak_force_n,
+                0.0,
+                refinement,
+            )
+            .map(|v| v.0)
+            .ok()
+        });
+        let m = TARGETS.len() + n;
+        let mut j = DMatrix::zeros(m, n);
+        for c in 0..n {
+            let up: Option<Vec<f64>> = (0..TARGETS.len())
+                .map(|t| runs[(2 * c) * TARGETS.len() + t])
+                .collect();
+            let dn: Option<Vec<f64>> = (0..TARGETS.len())
+                .map(|t| runs[(2 * c + 1) * TARGETS.len() + t])
+                .collect();
+            let rp = residual_vector(&up?, &to_p(&points[2 * c]));
+            let rm = residual_vector(&dn?, &to_p(&points[2 * c + 1]));
+            j.set_column(c, &((rp - rm) / (2.0 * h)));
+        }
+        Some(j)
+    }
+}
+
+/// One start's result.
+#[derive(Debug, Clone)]
+pub struct FitResult {
+    /// Start index.
+    pub start: usize,
+    /// Starting fields.
+    pub from: Vec<f64>,
+    /// Fitted fields.
+    pub fields: Vec<f64>,
+    /// Views at the fit, cm.
+    pub views: Vec<f64>,
+    /// Objective (sum of squared residuals, data and priors).
+    pub objective: f64,
+    /// Data part of the objective (χ² of the three views).
+    pub chi2: f64,
+    /// Model evaluations (each three runs, plus the Jacobians' 30).
+    pub evaluations: usize,
+    /// LM's termination.
+    pub termination: String,
+    /// Correlation matrix of the fields (from (JᵀJ)⁻¹ at the fit), if regular.
+    pub correlation: Option<DMatrix<f64>>,
+    /// Standard deviations of the fields from (JᵀJ)⁻¹ (in field units).
+    pub std: Option<Vec<f64>>,
+}
+
+impl FitResult {
+    /// Every view within [`GOOD_FIT_CM`] of its target.
+    pub fn good(&self) -> bool {
+        self.views
+            .iter()
+            .zip(&TARGETS)
+            .all(|(v, t)| (v - t.view_cm).abs() <= GOOD_FIT_CM)
+    }
+}
+
+/// Starting points: the prior centres, then a deterministic spread over the
+/// bounds (a Halton sequence in bases 2, 3, 5, 7, 11).
+pub fn starts(n: usize) -> Vec<Vec<f64>> {
+    let halton = |mut i: usize, b: usize| {
+        let (mut f, mut r) = (1.0, 0.0);
+        while i > 0 {
+            f /= b as f64;
+            r += f * (i % b) as f64;
+            i /= b;
+        }
+        r
+    };
+    (0..n)
+        .map(|k| {
+            FIELDS
+                .iter()
+                .enumerate()
+                .map(|(d, f)| {
+                    if k == 0 {
+                        f.prior.0
+                    } else {
+                        let s = 0.1 + 0.8 * halton(k, [2, 3, 5, 7, 11][d]);
+                        f.bounds.0 + s * (f.bounds.1 - f.bounds.0)
+                    }
+                })
+                .collect()
+        })
+        .collect()
+}
+
+/// Fits from one start.
+pub fn fit_from(
+    base: &Patient,
+    start: usize,
+    from: &[f64],
+    refinement: usize,
+    threads: usize,
+) -> FitResult {
+    let u0 = DVector::from_vec(to_u(from));
+    let mut problem = Fit {
+        base,
+        refinement,
+        threads,
+        u: u0.clone(),
+        views: Err("not evaluated".into()),
+        evaluations: 0,
+    };
+    problem.set_params(&u0);
+    let (problem, report) = LevenbergMarquardt::new()
+        .with_patience(12)
+        .with_ftol(1e-6)
+        .with_xtol(1e-6)
+        .minimize(problem);
+    let p = to_p(problem.u.as_slice());
+    let views = problem.views.clone().unwrap_or_else(|_| vec![f64::NAN; 3]);
+    let chi2 = views
+        .iter()
+        .zip(&TARGETS)
+        .map(|(v, t)| ((v - t.view_cm) / SIGMA_VIEW_CM).powi(2))
+        .sum();
+    let objective = problem
+        .residuals()
+        .map(|r| r.norm_squared())
+        .unwrap_or(f64::NAN);
+    // covariance in field units: J_p = J_u / (dp/du)
+    let (correlation, std) = match problem.jacobian() {
+        Some(ju) => {
+            let mut jp = ju.clone();
+            for (c, (f, &u)) in FIELDS.iter().zip(problem.u.iter()).enumerate() {
+                let dpdu = (f.bounds.1 - f.bounds.0) * 0.5 * u.cos();
+                if dpdu.abs() > 1e-12 {
+                    let col = jp.column(c) / dpdu;
+                    jp.set_column(c, &col);
+                }
+            }
+            match (jp.transpose() * &jp).try_inverse() {
+                Some(cov) => {
+                    let sd: Vec<f64> = (0..cov.nrows())
+                        .map(|i| cov[(i, i)].max(0.0).sqrt())
+                        .collect();
+                    let corr = DMatrix::from_fn(cov.nrows(), cov.ncols(), |i, j| {
+                        cov[(i, j)] / (sd[i] * sd[j]).max(1e-300)
+                    });
+                    (Some(corr), Some(sd))
+                }
+                None => (None, None),
+            }
+        }
+        None => (None, None),
+    };
+    FitResult {
+        start,
+        from: from.to_vec(),
+        fields: p,
+        views,
+        objective,
+        chi2,
+        evaluations: problem.evaluations,
+        termination: format!("{:?}", report.termination),
+        correlation,
+        std,
+    }
+}
+
+/// Predictions of runs that are not calibration inputs, for one fit.
+pub const PREDICTIONS: [(&str, MaterialKind, f64, f64, f64); 4] = [
+    (
+        "difficult, Mooney-Rivlin, 52 N, 4.5e6",
+        MaterialKind::MooneyRivlin,
+        4.5e6,
+        52.0,
+        0.015,
+    ),
+    (
+        "easy, Mooney-Rivlin, 35 N, 4.5e6",
+        MaterialKind::MooneyRivlin,
+        4.5e6,
+        35.0,
+        0.0,
+    ),
+    (
+        "easy, linear, 35 N, 6.5e6",
+        MaterialKind::Linear,
+        6.5e6,
+        35.0,
+        0.0,
+    ),
+    (
+        "difficult, linear, 52 N, 6.5e6",
+        MaterialKind::Linear,
+        6.5e6,
+        52.0,
+        0.015,
+    ),
+];
+
+/// `larynx calibrate` settings.
+#[derive(Debug, Clone)]
+pub struct CalibrateSettings {
+    /// Number of starts.
+    pub starts: usize,
+    /// Mesh refinement.
+    pub refinement: usize,
+    /// Threads.
+    pub threads: usize,
+    /// The pivot reading.
+    pub pivot: PivotReading,
+}
+
+/// Runs the calibration; writes fits.csv, calibration.md and
+/// patient-calibrated.json into `out` (only after everything has run).
+pub fn calibrate(out: &Path, s: &CalibrateSettings) -> CliResult<Vec<FitResult>> {
+    if s.starts == 0 {
+        return Err(Error::invalid("--starts", 0, "an integer ≥ 1").into());
+    }
+    let mut base = Patient::builtin("plausible-v1").expect("built-in patient");
+    s.pivot.apply(&mut base);
+    let t0 = std::time::Instant::now();
+    let mut fits = vec![];
+    for (k, from) in starts(s.starts).iter().enumerate() {
+        let f = fit_from(&base, k, from, s.refinement, s.threads);
+        eprintln!(
+            "start {k}: views {:?} cm, chi2 {:.3}, objective {:.3}, {} evaluations, {}",
+            f.views
+                .iter()
+                .map(|v| (v * 1000.0).round() / 1000.0)
+                .collect::<Vec<_>>(),
+            f.chi2,
+            f.objective,
+            f.evaluations,
+            f.termination
+        );
+        fits.push(f);
+    }
+    let wall = t0.elapsed().as_secs_f64();
+    let best = fits
+        .iter()
+        .filter(|f| f.objective.is_finite())
+        .min_by(|a, b| a.objective.total_cmp(&b.objective))
+        .ok_or_else(|| Error::invalid("calibration", "every start failed", "a start that runs"))?
+        .clone();
+    let good: Vec<&FitResult> = fits.iter().filter(|f| f.good()).collect();
+    // predictions across the equally good fits (or the best if none is good)
+    let set: Vec<&FitResult> = if good.is_empty() {
+        vec![&best]
+    } else {
+        good.clone()
+    };
+    let preds: Vec<Vec<Option<(f64, f64)>>> = set
+        .iter()
+        .map(|f| {
+            let patient = patient_with(&base, &f.fields);
+            parallel(PREDICTIONS.len(), s.threads, |i| {
+                let (_, m, e, fp, pr) = PREDICTIONS[i];
+                peak_view(&patient, m, e, fp, pr, s.refinement).ok()
+            })
+        })
+        .collect();
+    let md = report(&fits, &best, &set, &preds, s, wall);
+    let mut csv = String::from("start,");
+    for f in FIELDS {
+        let _ = write!(csv, "from_{},", f.name);
+    }
+    for f in FIELDS {
+        let _ = write!(csv, "{},", f.name);
+    }
+    csv.push_str(
+        "view_fig19_cm,view_fig16_cm,view_52n_cm,chi2,objective,good,evaluations,termination\n",
+    );
+    for f in &fits {
+        let _ = write!(csv, "{},", f.start);
+        for v in f.from.iter().chain(&f.fields).chain(&f.views) {
+            let _ = write!(csv, "{v},");
+        }
+        let _ = writeln!(
+            csv,
+            "{},{},{},{},{}",
+            f.chi2,
+            f.objective,
+            f.good(),
+            f.evaluations,
+            f.termination
+        );
+    }
+    let mut patient = patient_with(&base, &best.fields);
+    patient.name = format!(
+        "calibrated (larynx calibrate, refinement {}, pivot {:?}): plausible-v1 with elastic attachments fitted to the paper's Mooney-Rivlin easy points",
+        s.refinement, s.pivot
+    );
+    std::fs::create_dir_all(out).map_err(|e| Error::Io {
+        path: out.to_path_buf(),
+        source: e,
+    })?;
+    for (name, text) in [
+        ("fits.csv", csv),
+        ("calibration.md", md),
+        (
+            "patient-calibrated.json",
+            serde_json::to_string_pretty(&patient).expect("serialisable"),
+        ),
+    ] {
+        let path = out.join(name);
+        std::fs::write(&path, text).map_err(|e| Error::Io { path, source: e })?;
+    }
+    println!("wrote {}", out.display());
+    Ok(fits)
+}
+
+fn report(
+    fits: &[FitResult],
+    best: &FitResult,
+    set: &[&FitResult],
+    preds: &[Vec<Option<(f64, f64)>>],
+    s: &CalibrateSettings,
+    wall: f64,
+) -> String {
+    let mut m = String::new();
+    let _ = writeln!(
+        m,
+        "# Calibration (larynx calibrate, refinement {})\n",
+        s.refinement
+    );
+    let _ = writeln!(
+        m,
+        "Command: `larynx calibrate --starts {} --refine {} --pivot {:?} --out DIR` ({:.0} s on {} threads).\n",
+        s.starts, s.refinement, s.pivot, wall, s.threads
+    );
+    m.push_str(
+        "Inputs (never agreement): the paper's Mooney-Rivlin easy-case views at the peak of \
+         its load curve. Stiffness = Young's modulus E = 6(C10 + C01) (see the module \
+         documentation of src/bin/larynx/calibrate.rs). Objective: sum of ((view - \
+         target)/0.05 cm)^2 plus the Gaussian priors below; Levenberg-Marquardt from every \
+         start, bounds by a sine map, central-difference Jacobians. Attachments elastic with \
+         an 8 mm edge.\n\n",
+    );
+    m.push_str("| field | bounds | prior (centre, width) | why |\n|---|---|---|---|\n");
+    for f in FIELDS {
+        let _ = writeln!(
+            m,
+            "| `{}` | {} to {} | {}, {} | {} |",
+            f.name, f.bounds.0, f.bounds.1, f.prior.0, f.prior.1, f.why
+        );
+    }
+    m.push_str("\n## Fits\n\n| start | ");
+    for f in FIELDS {
+        let _ = write!(m, "`{}` | ", f.name);
+    }
+    m.push_str("Fig. 19 (1.59) | Fig. 16 MR (0.10) | 52 N, 4e6 (2.0) | χ² | objective | within 0.2 cm |\n|");
+    for _ in 0..FIELDS.len() + 7 {
+        m.push_str("---|");
+    }
+    m.push('\n');
+    for f in fits {
+        let _ = write!(m, "| {} | ", f.start);
+        for v in &f.fields {
+            let _ = write!(m, "{v:.4} | ");
+        }
+        for v in &f.views {
+            let _ = write!(m, "{v:.3} | ");
+        }
+        let _ = writeln!(
+            m,
+            "{:.2} | {:.2} | {} |",
+            f.chi2,
+            f.objective,
+            if f.good() { "yes" } else { "no" }
+        );
+    }
+    let _ = writeln!(
+        m,
+        "\nBest (lowest objective): start {}; residuals (view − paper, cm): {}.\n",
+        best.start,
+        best.views
+            .iter()
+            .zip(&TARGETS)
+            .map(|(v, t)| format!("{} {:+.3}", t.source, v - t.view_cm))
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    if let (Some(c), Some(sd)) = (&best.correlation, &best.std) {
+        m.push_str("Standard deviations (from (JᵀJ)⁻¹ of data and priors) and correlations of the best fit:\n\n| field | sd |");
+        for k in 0..FIELDS.len() {
+            let _ = write!(m, " {} |", k + 1);
+        }
+        m.push_str("\n|---|---|");
+        for _ in 0..FIELDS.len() {
+            m.push_str("---|");
+        }
+        m.push('\n');
+        for (i, f) in FIELDS.iter().enumerate() {
+            let _ = write!(m, "| {} `{}` | {:.3e} |", i + 1, f.name, sd[i]);
+            for j in 0..FIELDS.len() {
+                let _ = write!(m, " {:+.2} |", c[(i, j)]);
+            }
+            m.push('\n');
+        }
+    }
+    let _ = writeln!(
+        m,
+        "\n## Predictions across the {} {} (not inputs)\n",
+        set.len(),
+        if set.len() == 1 && !set[0].good() {
+            "best fit (no fit is within 0.2 cm of all three points)"
+        } else {
+            "equally good fits"
+        }
+    );
+    m.push_str("| run | view min, max (cm) | blade angle min, max (deg) |\n|---|---|---|\n");
+    for (i, (name, ..)) in PREDICTIONS.iter().enumerate() {
+        let vals: Vec<(f64, f64)> = preds.iter().filter_map(|p| p[i]).collect();
+        if vals.is_empty() {
+            let _ = writeln!(m, "| {name} | failed | failed |");
+            continue;
+        }
+        let (vmin, vmax) = vals
+            .iter()
+            .fold((f64::MAX, f64::MIN), |a, v| (a.0.min(v.0), a.1.max(v.0)));
+        let (amin, amax) = vals
+            .iter()
+            .fold((f64::MAX, f64::MIN), |a, v| (a.0.min(v.1), a.1.max(v.1)));
+        let _ = writeln!(
+            m,
+            "| {name} | {vmin:.3}, {vmax:.3} | {amin:.2}, {amax:.2} |"
+        );
+    }
+    m
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_bound_map_round_trips_and_stays_inside_the_bounds() {
+        let p: Vec<f64> = FIELDS
+            .iter()
+            .map(|f| 0.3 * f.bounds.0 + 0.7 * f.bounds.1)
+            .collect();
+        let back = to_p(&to_u(&p));
+        for ((a, b), f) in p.iter().zip(&back).zip(&FIELDS) {
+            assert!(
+                (a - b).abs() <= 1e-12 * (f.bounds.1 - f.bounds.0),
+                "{a} {b}"
+            );
+        }
+        for u in [-10.0, -1.0, 0.0, 2.0, 100.0] {
+            for (v, f) in to_p(&[u; 5]).iter().zip(&FIELDS) {
+                assert!(*v >= f.bounds.0 && *v <= f.bounds.1);
+            }
+        }
+    }
+
+    #[test]
+    fn priors_lie_inside_their_bounds_and_starts_cover_the_box() {
+        for f in FIELDS {
+            assert!(f.bounds.0 < f.bounds.1 && f.prior.1 > 0.0, "{}", f.name);
+            assert!(
+                f.prior.0 >= f.bounds.0 && f.prior.0 <= f.bounds.1,
+                "{}",
+                f.name
+            );
+        }
+        let s = starts(8);
+        assert_eq!(s[0], FIELDS.iter().map(|f| f.prior.0).collect::<Vec<_>>());
+        for d in 0..FIELDS.len() {
+            let vals: Vec<f64> = s.iter().map(|p| p[d]).collect();
+            let (lo, hi) = vals
+                .iter()
+                .fold((f64::MAX, f64::MIN), |a, &v| (a.0.min(v), a.1.max(v)));
+            let b = FIELDS[d].bounds;
+            assert!(hi - lo > 0.4 * (b.1 - b.0), "field {d} spread {lo}..{hi}");
+        }
+    }
+
+    #[test]
+    fn the_targets_lie_on_the_papers_line() {
+        // view ≈ −2.12 + 0.317 F/E (E in 1e6 dyn/cm²) within 0.01 cm
+        for t in TARGETS {
+            let line = -2.12 + 0.317 * t.peak_force_n / (t.stiffness_dyn_cm2 / 1e6);
+            assert!((line - t.view_cm).abs() < 0.011, "{} {line}", t.source);
+        }
+    }
+}
