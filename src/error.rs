@@ -44,6 +44,24 @@ pub enum Error {
         /// Why the last attempt failed.
         reason: Divergence,
     },
+    /// The tongue gave way: a step from an equilibrium whose view already ran
+    /// past the cords found no equilibrium (the paper's "collapsed" tongue,
+    /// no longer carrying the load).
+    #[error(
+        "the tongue gives way at t = {time:.3} s ({force_n:.1} N): the last equilibrium's view \
+         ({view_cm:.2} cm, at {last_time:.3} s) is past the cords and no equilibrium carries \
+         more load (a collapse, not a numerical failure)"
+    )]
+    Collapse {
+        /// Time of the step that found no equilibrium.
+        time: f64,
+        /// Blade force it asked for, N.
+        force_n: f64,
+        /// Time of the last equilibrium.
+        last_time: f64,
+        /// View of the last equilibrium, cm.
+        view_cm: f64,
+    },
     /// The sparse factorisation failed.
     #[error("linear solver: {0}")]
     LinearSolver(String),

@@ -43,6 +43,10 @@ pub(crate) struct Linearisation {
     steps: usize,
 }
 
+/// Most increment cuts of a step that starts past the cords (see
+/// [`Error::Collapse`]).
+pub const COLLAPSE_CUTS: usize = 4;
+
 impl Model {
     /// Turns haptic-rate linearised stepping on or off (see
     /// [`LinearisedStepping`]); takes effect from the next full solve.
@@ -209,13 +213,32 @@ impl Model {
         // factorisation) is put back with the state, so that the
         // model continues exactly as if the step had not been tried
         s.checkpoint();
-        let (iters, u, h) = match s.advance(t_end) {
+        // Past the cords the tongue is near its collapse: a step that finds
+        // no equilibrium there is the tongue giving way, so a few cuts
+        // suffice to tell (instead of the full budget, a minute or more).
+        let past_cords = self.outputs.view_beyond_cords;
+        let settings = s.settings;
+        if past_cords {
+            s.settings.max_cuts = s.settings.max_cuts.min(COLLAPSE_CUTS);
+        }
+        let advanced = s.advance(t_end);
+        s.settings = settings;
+        let (iters, u, h) = match advanced {
             Ok(rep) => (rep.iterations(), s.u.clone(), s.history().to_vec()),
             Err(e) => {
                 s.set_state(t0, &self.state.u, &self.state.history)?;
                 s.set_convergence_scales(self.state.scales);
                 s.rollback()?;
-                return Err(e);
+                return Err(match e {
+                    Error::NoConvergence { time, .. } if past_cords => Error::Collapse {
+                        time,
+                        force_n: f0
+                            + (force_end - f0) * ((time - t0) / (t_end - t0)).clamp(0.0, 1.0),
+                        last_time: t0,
+                        view_cm: self.outputs.view_m * 100.0,
+                    },
+                    e => e,
+                });
             }
         };
         let old = std::mem::replace(

@@ -83,7 +83,9 @@ impl CliError {
                 | Error::Mesh(_)
                 | Error::NotInitialised(_)
                 | Error::Unsupported(_) => exit::USAGE,
-                Error::NoConvergence { .. } | Error::LinearSolver(_) => exit::NO_CONVERGENCE,
+                Error::NoConvergence { .. } | Error::Collapse { .. } | Error::LinearSolver(_) => {
+                    exit::NO_CONVERGENCE
+                }
                 Error::Io { .. } => exit::IO,
             },
             CliError::NotFound { .. } => exit::USAGE,

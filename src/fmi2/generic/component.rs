@@ -36,7 +36,7 @@ pub struct Component {
 /// Exchange) → fmi2Discard (the integrator may retry with a smaller step).
 pub fn map_error(function: &str, e: &Error) -> fmi2Status {
     match e {
-        Error::NoConvergence { .. } | Error::LinearSolver(_)
+        Error::NoConvergence { .. } | Error::Collapse { .. } | Error::LinearSolver(_)
             if function == "fmi2DoStep" || function == "fmi2GetDerivatives" =>
         {
             fmi2Discard
