@@ -1,5 +1,8 @@
-//! Finite-difference checks of the plane contact
-//! ([`laryngoscopy::engine::contact::PlaneContact`]): penalty energy
+//! Finite-difference checks of the contacts.
+//!
+//! # Plane contact
+//!
+//! [`laryngoscopy::engine::contact::PlaneContact`]: penalty energy
 //! ψ = ½ k ⟨−g⟩², g = (**x** − **p**) · **n**, force k g **n** and tangent
 //! k **n** **n**ᵀ where g ≤ 0, nothing where g > 0.
 //!
@@ -18,10 +21,31 @@
 //!   so that a surface that starts touching resists from the first
 //!   iteration): the tangent is the one-sided derivative of the force on the
 //!   penetrating side.
+//!
+//! # Arc contact with faded edges
+//!
+//! [`laryngoscopy::engine::contact::ArcContact`] with an edge band b: ψ =
+//! ½ k w ⟨−g⟩², w = S(t_y) S(t₀) S(t₁) the C² smoothstep of the position
+//! in the band at the lateral edges (t_y = (h − |ξ_y|)/b) and at the angular
+//! ends (t₀ = (φ − φ₀)R/b, t₁ = (φ₁ − φ)R/b). A node (3 dofs + the blade
+//! angle) and a ground point (the angle only) 2 mm into the surface, with
+//! the blade turned by 0.05 rad, at t = 0.2, 0.5 and 0.85 into the band at
+//! each lateral edge (ξ_y > 0 and < 0), at each angular end, and in a
+//! corner where a lateral and an angular band overlap. Central differences
+//! with h = 1e-8 (m or rad) of the energy → force and force → tangent;
+//! tolerance 1e-6 of the largest entry, checked separately for the node
+//! block and for the angle's row. The truncation error is about
+//! h² ψ‴/ψ′ ~ (h/b)² ≈ 2e-11 with b = 2.5 mm and the rounding ε ψ/h ≈ 1e-9
+//! of the force; the edge terms ½ k g² ∇w are of the size of the normal
+//! terms (g/b ≈ 1), so a wrong or missing derivative of w fails by orders
+//! of magnitude. Also checked: w equals S(t) of the placement, the tangent
+//! is symmetric, points clear of the band give exactly the hard-edged
+//! contact, and beyond the edge nothing.
 
-use laryngoscopy::engine::contact::PlaneContact;
-use laryngoscopy::engine::mesh::{Mesh, StructuredBlock};
-use laryngoscopy::engine::problem::{Configuration, Interaction, LocalContribution};
+use laryngoscopy::engine::contact::{ArcContact, PlaneContact, Side};
+use laryngoscopy::engine::mesh::{Mesh, Point, StructuredBlock};
+use laryngoscopy::engine::problem::{Anchor, Configuration, Interaction, LocalContribution};
+use laryngoscopy::engine::rigid::RigidBody;
 use nalgebra::Vector3;
 
 const H: f64 = 1e-8;
@@ -189,4 +213,412 @@ fn plane_contact_at_the_kink_has_the_stiffness_of_the_penetrating_side() {
     }
     let (ep, fp, kp) = evaluate(&mesh, &c, &up);
     assert_eq!((ep, fp, kp), (0.0, [0.0; 3], [0.0; 9]));
+}
+
+const BAND: f64 = 0.0025;
+
+fn blade() -> Vec<RigidBody> {
+    vec![RigidBody::new("blade", Point::new(0.08, 0.0, 0.03), vec![Vector3::y()]).unwrap()]
+}
+
+/// The blade's angle follows the 8 nodes' 24 displacements.
+static BODY_OFFSETS: [usize; 1] = [24];
+
+fn arc_config<'a>(mesh: &'a Mesh, bodies: &'a [RigidBody], u: &'a [f64]) -> Configuration<'a> {
+    assert_eq!(3 * mesh.n_nodes(), BODY_OFFSETS[0]);
+    Configuration {
+        time: 0.0,
+        mesh,
+        bodies,
+        u,
+        body_offsets: &BODY_OFFSETS,
+    }
+}
+
+/// (energy, force, tangent) of an arc contact at `u`.
+fn arc_evaluate(
+    mesh: &Mesh,
+    bodies: &[RigidBody],
+    c: &ArcContact,
+    u: &[f64],
+) -> (f64, Vec<f64>, Vec<f64>) {
+    let config = arc_config(mesh, bodies, u);
+    let m = c.dofs(&config).len();
+    let mut e = 0.0;
+    let mut f = vec![0.0; m];
+    let mut k = vec![0.0; m * m];
+    c.evaluate(
+        &config,
+        LocalContribution {
+            energy: &mut e,
+            force: &mut f,
+            tangent: Some(&mut k),
+        },
+    );
+    (e, f, k)
+}
+
+/// The node's state: displaced by (1, uy, −0.5) mm, the blade turned by 0.05 rad.
+fn arc_state(mesh: &Mesh, uy: f64) -> Vec<f64> {
+    let mut u = vec![0.0; 3 * mesh.n_nodes() + 1];
+    u[3 * NODE] = 0.001;
+    u[3 * NODE + 1] = uy;
+    u[3 * NODE + 2] = -0.0005;
+    u[3 * mesh.n_nodes()] = 0.05;
+    u
+}
+
+/// Body-frame (|d_xz|, ξ_y, φ) of the contact point at `u`, relative to the centre.
+fn body_frame_polar(
+    mesh: &Mesh,
+    bodies: &[RigidBody],
+    c: &ArcContact,
+    u: &[f64],
+) -> (f64, f64, f64) {
+    let config = arc_config(mesh, bodies, u);
+    let x = match c.point {
+        Anchor::Node(n) => config.node_position(n),
+        Anchor::Ground(p) => p,
+        Anchor::Body { .. } => unreachable!(),
+    };
+    let b = &bodies[0];
+    let q = b.rotation(&[-config.body_angles(0)[0]]);
+    let d = b.pivot + q * (x - b.pivot) - c.centre;
+    ((d.x * d.x + d.z * d.z).sqrt(), d.y, d.x.atan2(-d.z))
+}
+
+/// Where the point sits in the strip.
+#[derive(Debug, Clone, Copy)]
+enum Place {
+    /// t into the band of the lateral edge on the point's side.
+    Lateral(f64),
+    /// t into the band of the start φ₀.
+    Start(f64),
+    /// t into the band of the end φ₁.
+    End(f64),
+    /// t into both the lateral band and the end band.
+    Corner(f64),
+    /// Clear of every band by a margin.
+    Clear,
+}
+
+/// A contact with the point 2 mm into the surface, placed as `place` says.
+fn placed(
+    mesh: &Mesh,
+    bodies: &[RigidBody],
+    point: Anchor,
+    side: Side,
+    u: &[f64],
+    place: Place,
+    band: f64,
+) -> ArcContact {
+    let mut c = ArcContact {
+        point,
+        body: 0,
+        centre: Point::new(0.0, 0.0, 0.05),
+        radius: 0.05,
+        range: (-1.5, 1.5),
+        half_width: 0.05,
+        side,
+        penalty: 1e4,
+        edge_band: band,
+    };
+    let (dist, y, phi) = body_frame_polar(mesh, bodies, &c, u);
+    c.radius = match side {
+        Side::Inside => dist - 0.002,
+        Side::Outside => dist + 0.002,
+    };
+    let beta = BAND / c.radius;
+    let lateral = |t: f64| y.abs() + t * BAND;
+    match place {
+        Place::Lateral(t) => c.half_width = lateral(t),
+        Place::Start(t) => c.range = (phi - t * beta, phi + 1.0),
+        Place::End(t) => c.range = (phi - 1.0, phi + t * beta),
+        Place::Corner(t) => {
+            c.half_width = lateral(t);
+            c.range = (phi - 1.0, phi + (1.0 - t) * beta);
+        }
+        Place::Clear => {
+            c.half_width = y.abs() + 2.0 * BAND;
+            c.range = (phi - 2.0 * beta, phi + 2.0 * beta);
+        }
+    }
+    c
+}
+
+fn smoothstep(t: f64) -> f64 {
+    t * t * t * (10.0 - 15.0 * t + 6.0 * t * t)
+}
+
+/// Largest central-difference errors and entries, over the point's dofs
+/// (`node`) and over the angle's row and column (`angle`): (error of the
+/// force, error of the tangent, largest force, largest tangent entry).
+#[derive(Debug, Default)]
+struct Errors {
+    node: [f64; 4],
+    angle: [f64; 4],
+}
+
+fn arc_fd_errors(mesh: &Mesh, bodies: &[RigidBody], c: &ArcContact, u: &[f64]) -> Errors {
+    let dofs = c.dofs(&arc_config(mesh, bodies, u));
+    let m = dofs.len();
+    let a = m - 1; // the angle is last
+    let (_, f, k) = arc_evaluate(mesh, bodies, c, u);
+    let mut e = Errors::default();
+    for (j, &dj) in dofs.iter().enumerate() {
+        let mut up = u.to_vec();
+        let mut um = u.to_vec();
+        up[dj] += H;
+        um[dj] -= H;
+        let (ep, fp, _) = arc_evaluate(mesh, bodies, c, &up);
+        let (em, fm, _) = arc_evaluate(mesh, bodies, c, &um);
+        let block = |i: usize| if i == a || j == a { 1 } else { 0 };
+        let ef = ((ep - em) / (2.0 * H) - f[j]).abs();
+        let slot = if j == a { &mut e.angle } else { &mut e.node };
+        slot[0] = slot[0].max(ef);
+        slot[2] = slot[2].max(f[j].abs());
+        for i in 0..m {
+            let ek = ((fp[i] - fm[i]) / (2.0 * H) - k[i * m + j]).abs();
+            let slot = if block(i) == 1 {
+                &mut e.angle
+            } else {
+                &mut e.node
+            };
+            slot[1] = slot[1].max(ek);
+            slot[3] = slot[3].max(k[i * m + j].abs());
+        }
+    }
+    e
+}
+
+fn assert_arc_fd(mesh: &Mesh, bodies: &[RigidBody], c: &ArcContact, u: &[f64], what: &str) {
+    let e = arc_fd_errors(mesh, bodies, c, u);
+    eprintln!("{what}: {e:?}");
+    for (name, s) in [("node", e.node), ("angle", e.angle)] {
+        if s[2] == 0.0 && s[3] == 0.0 {
+            continue; // a ground point has no node block
+        }
+        assert!(s[2] > 0.0 && s[3] > 0.0, "{what}: {name} block is empty");
+        assert!(
+            s[0] < TOL * s[2],
+            "{what}: {name} force vs energy {:e} of {:e}",
+            s[0],
+            s[2]
+        );
+        assert!(
+            s[1] < TOL * s[3],
+            "{what}: {name} tangent vs force {:e} of {:e}",
+            s[1],
+            s[3]
+        );
+    }
+    let (_, _, k) = arc_evaluate(mesh, bodies, c, u);
+    let m = (k.len() as f64).sqrt() as usize;
+    let kmax = k.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+    for i in 0..m {
+        for j in 0..i {
+            assert!(
+                (k[i * m + j] - k[j * m + i]).abs() <= 1e-12 * kmax,
+                "{what}: tangent not symmetric at ({i}, {j})"
+            );
+        }
+    }
+}
+
+fn weight_of(mesh: &Mesh, bodies: &[RigidBody], c: &ArcContact, u: &[f64]) -> f64 {
+    c.gap(&arc_config(mesh, bodies, u)).weight
+}
+
+#[test]
+fn faded_arc_contact_of_a_node_matches_finite_differences_in_every_band() {
+    let mesh = mesh();
+    let bodies = blade();
+    // ξ_y = 0.02 + 0.0004 > 0 and 0.02 − 0.0304 < 0
+    for uy in [0.0004, -0.0304] {
+        let u = arc_state(&mesh, uy);
+        for t in [0.2, 0.5, 0.85] {
+            for place in [
+                Place::Lateral(t),
+                Place::Start(t),
+                Place::End(t),
+                Place::Corner(t),
+            ] {
+                let c = placed(
+                    &mesh,
+                    &bodies,
+                    Anchor::Node(NODE),
+                    Side::Inside,
+                    &u,
+                    place,
+                    BAND,
+                );
+                let info = c.gap(&arc_config(&mesh, &bodies, &u));
+                assert!(
+                    (info.gap + 0.002).abs() < 1e-12,
+                    "{place:?}: gap {}",
+                    info.gap
+                );
+                let expected = match place {
+                    Place::Corner(t) => smoothstep(t) * smoothstep(1.0 - t),
+                    _ => smoothstep(t),
+                };
+                assert!(
+                    (info.weight - expected).abs() < 1e-9,
+                    "{place:?}: weight {} != S(t) = {expected}",
+                    info.weight
+                );
+                assert!(
+                    (info.force - 1e4 * expected * 0.002).abs() < 1e-9,
+                    "{place:?}: force {}",
+                    info.force
+                );
+                assert_arc_fd(
+                    &mesh,
+                    &bodies,
+                    &c,
+                    &u,
+                    &format!("node, y {uy:+}, {place:?}"),
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn faded_arc_contact_of_a_ground_point_matches_finite_differences_at_the_ends() {
+    // the incisor's case: a fixed point outside the convex side, the angle its only dof
+    let mesh = mesh();
+    let bodies = blade();
+    let u = arc_state(&mesh, 0.0);
+    let point = Anchor::Ground(Point::new(-0.01, 0.0, -0.001));
+    for t in [0.2, 0.5, 0.85] {
+        for place in [Place::Start(t), Place::End(t)] {
+            let c = placed(&mesh, &bodies, point, Side::Outside, &u, place, BAND);
+            let w = weight_of(&mesh, &bodies, &c, &u);
+            assert!((w - smoothstep(t)).abs() < 1e-9, "{place:?}: weight {w}");
+            assert_arc_fd(&mesh, &bodies, &c, &u, &format!("ground, {place:?}"));
+        }
+    }
+}
+
+#[test]
+fn arc_contact_clear_of_the_band_is_the_hard_edged_contact_and_nothing_beyond_the_edge() {
+    let mesh = mesh();
+    let bodies = blade();
+    for uy in [0.0004, -0.0304] {
+        let u = arc_state(&mesh, uy);
+        let faded = placed(
+            &mesh,
+            &bodies,
+            Anchor::Node(NODE),
+            Side::Inside,
+            &u,
+            Place::Clear,
+            BAND,
+        );
+        let hard = ArcContact {
+            edge_band: 0.0,
+            ..faded.clone()
+        };
+        assert_eq!(weight_of(&mesh, &bodies, &faded, &u), 1.0);
+        assert_eq!(
+            arc_evaluate(&mesh, &bodies, &faded, &u),
+            arc_evaluate(&mesh, &bodies, &hard, &u),
+            "y {uy:+}: full strength away from the edges"
+        );
+        assert_arc_fd(&mesh, &bodies, &faded, &u, &format!("clear, y {uy:+}"));
+        // just beyond each edge: nothing, where the hard-edged contact also gives nothing
+        for place in [
+            Place::Lateral(-0.01),
+            Place::Start(-0.01),
+            Place::End(-0.01),
+        ] {
+            let c = placed(
+                &mesh,
+                &bodies,
+                Anchor::Node(NODE),
+                Side::Inside,
+                &u,
+                place,
+                BAND,
+            );
+            let (e, f, k) = arc_evaluate(&mesh, &bodies, &c, &u);
+            assert!(
+                e == 0.0 && f.iter().chain(&k).all(|v| *v == 0.0),
+                "y {uy:+}, {place:?}: beyond the edge"
+            );
+            assert_eq!(c.gap(&arc_config(&mesh, &bodies, &u)).gap, f64::INFINITY);
+        }
+    }
+}
+
+#[test]
+fn faded_arc_contact_energy_and_force_are_continuous_at_the_band_boundaries() {
+    // across t = 0 (the edge) and t = 1 (full strength) the energy, force and
+    // tangent change by O(δ³), O(δ²)·(1/b) and O(δ)·(1/b²) for a step δ in t
+    let mesh = mesh();
+    let bodies = blade();
+    let u = arc_state(&mesh, 0.0004);
+    let d = 1e-4;
+    for t in [0.0, 1.0] {
+        for place in [Place::Lateral as fn(f64) -> Place, Place::Start, Place::End] {
+            let below = placed(
+                &mesh,
+                &bodies,
+                Anchor::Node(NODE),
+                Side::Inside,
+                &u,
+                place(t - d),
+                BAND,
+            );
+            let above = placed(
+                &mesh,
+                &bodies,
+                Anchor::Node(NODE),
+                Side::Inside,
+                &u,
+                place(t + d),
+                BAND,
+            );
+            let (e0, f0, k0) = arc_evaluate(&mesh, &bodies, &below, &u);
+            let (e1, f1, k1) = arc_evaluate(&mesh, &bodies, &above, &u);
+            let full = arc_evaluate(
+                &mesh,
+                &bodies,
+                &placed(
+                    &mesh,
+                    &bodies,
+                    Anchor::Node(NODE),
+                    Side::Inside,
+                    &u,
+                    Place::Clear,
+                    BAND,
+                ),
+                &u,
+            );
+            let fmax = full.1.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+            let kmax = full.2.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+            let df = f0
+                .iter()
+                .zip(&f1)
+                .fold(0.0f64, |a, (x, y)| a.max((x - y).abs()));
+            let dk = k0
+                .iter()
+                .zip(&k1)
+                .fold(0.0f64, |a, (x, y)| a.max((x - y).abs()));
+            let what = format!("{:?}", place(t));
+            assert!(
+                (e0 - e1).abs() < 1e-9 * full.0,
+                "{what}: energy jumps {e0:e} → {e1:e}"
+            );
+            assert!(
+                df < 1e-5 * fmax,
+                "{what}: force jumps by {df:e} of {fmax:e}"
+            );
+            assert!(
+                dk < 1e-2 * kmax,
+                "{what}: tangent jumps by {dk:e} of {kmax:e}"
+            );
+        }
+    }
 }

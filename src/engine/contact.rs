@@ -17,6 +17,35 @@
 //!   (the incisor point above it).
 //! * [`PlaneContact`]: nodes against a fixed plane (the bony limit of the
 //!   mandible).
+//!
+//! # Edges of the arc strip
+//!
+//! A strip that ends abruptly makes the energy discontinuous: a penetrating
+//! node that crosses an edge loses ½ k g² at once, Newton cycles on nodes
+//! that sit at the edge, and the response jumps when the width moves an
+//! edge across a row of nodes. The penalty therefore fades over a band of
+//! width b ([`ArcContact::edge_band`]) inside the lateral edges and the
+//! angular ends (h = w/2 the half width):
+//!
+//! ψ = ½ k w ⟨−g⟩²,  w = S(t_y) S(t₀) S(t₁),
+//! t_y = (h − |ξ_y|)/b,  t₀ = (φ − φ₀)/β,  t₁ = (φ₁ − φ)/β,  β = b/R,
+//!
+//! with the C² smoothstep S(t) = t³(10 − 15t + 6t²) on [0, 1] (0 below, 1
+//! above; S′, S″ vanish at both ends). ξ_y and φ = atan2((ξ − c)ₓ, −(ξ − c)_z)
+//! are functions of the node position and the blade angle, so the force and
+//! tangent carry the derivatives of w:
+//!
+//! ∇ψ = k w g ∇g + ½ k g² ∇w,
+//! ∇²ψ = k w (∇g ∇gᵀ + g ∇²g) + k g (∇g ∇wᵀ + ∇w ∇gᵀ) + ½ k g² ∇²w,
+//!
+//! the exact second derivative of an energy, hence symmetric. ψ is C¹ in the
+//! dofs (the kink ⟨−g⟩² at g = 0 is the usual one of penalty contact) and its
+//! Hessian is continuous across the band's boundaries. Inside the band the
+//! contact is softer (penetration up to F/(k w)); the strip acts as if its
+//! edge were rounded over b, and the effective half width is about h − b/2.
+//! The force reported by [`ArcContact::gap`] is ∂ψ/∂(−g) = k w ⟨−g⟩; the
+//! tangential part ½ k g² ∇w pushes a penetrating point out of the band, a
+//! term of order g/b relative to the normal force.
 
 use crate::engine::mesh::Point;
 use crate::engine::problem::{Anchor, Configuration, Interaction, LocalContribution};
@@ -50,27 +79,194 @@ pub struct ArcContact {
     pub side: Side,
     /// Penalty stiffness k (N/m).
     pub penalty: f64,
+    /// Width b (m) of the band at the strip's lateral edges and, as arc
+    /// length b/R in angle, at its angular ends over which the penalty fades
+    /// smoothly to zero (see the module documentation); 0 gives hard edges.
+    pub edge_band: f64,
 }
 
-/// Gap, contact force and whether the point is inside the strip's footprint.
+/// Gap, edge weight and contact force of a contact point.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct GapInfo {
-    /// Signed gap (m), ≥ 0 admissible; +∞ outside the footprint.
+    /// Signed gap (m), ≥ 0 admissible; +∞ outside the footprint (where the
+    /// edge weight is zero).
     pub gap: f64,
-    /// Contact force magnitude k⟨−g⟩ (N).
+    /// Edge weight w ∈ (0, 1] of an [`ArcContact`] (1 away from the strip's
+    /// edges and for a [`PlaneContact`]); 0 outside the footprint.
+    pub weight: f64,
+    /// Contact force magnitude k w ⟨−g⟩ (N), the derivative of the penalty
+    /// energy with respect to the penetration −g.
     pub force: f64,
 }
 
+/// A scalar function of the local dofs q = [point dofs (0 or 3), angle]
+/// with its gradient and Hessian (m × m, row-major, m ≤ 4).
+#[derive(Debug, Clone, Copy)]
+struct Jet {
+    v: f64,
+    g: [f64; 4],
+    h: [f64; 16],
+}
+
+impl Jet {
+    fn constant(v: f64) -> Self {
+        Self {
+            v,
+            g: [0.0; 4],
+            h: [0.0; 16],
+        }
+    }
+
+    /// a f + c.
+    fn affine(&self, a: f64, c: f64) -> Self {
+        Self {
+            v: a * self.v + c,
+            g: self.g.map(|x| a * x),
+            h: self.h.map(|x| a * x),
+        }
+    }
+
+    /// The product f·o: ∇(fo) = f∇o + o∇f, ∇²(fo) = f∇²o + o∇²f + ∇f∇oᵀ + ∇o∇fᵀ.
+    fn mul(&self, o: &Jet, m: usize) -> Self {
+        let mut r = Self::constant(self.v * o.v);
+        for i in 0..m {
+            r.g[i] = self.v * o.g[i] + o.v * self.g[i];
+            for j in 0..m {
+                r.h[i * m + j] = self.v * o.h[i * m + j]
+                    + o.v * self.h[i * m + j]
+                    + self.g[i] * o.g[j]
+                    + o.g[i] * self.g[j];
+            }
+        }
+        r
+    }
+
+    /// The smoothstep of f: S(f), ∇S = S′∇f, ∇²S = S″∇f∇fᵀ + S′∇²f.
+    fn smoothstep(&self, m: usize) -> Self {
+        let (s, ds, dds) = smoothstep(self.v);
+        let mut r = Self::constant(s);
+        if ds == 0.0 && dds == 0.0 {
+            return r;
+        }
+        for i in 0..m {
+            r.g[i] = ds * self.g[i];
+            for j in 0..m {
+                r.h[i * m + j] = dds * self.g[i] * self.g[j] + ds * self.h[i * m + j];
+            }
+        }
+        r
+    }
+}
+
+/// The C² smoothstep S(t) = t³(10 − 15t + 6t²) on [0, 1] (0 below, 1
+/// above) with S′ = 30t²(1 − t)² and S″ = 60t(1 − t)(1 − 2t): S′ and S″
+/// vanish at both ends, so the weighted energy has a continuous Hessian.
+fn smoothstep(t: f64) -> (f64, f64, f64) {
+    if t <= 0.0 {
+        (0.0, 0.0, 0.0)
+    } else if t >= 1.0 {
+        (1.0, 0.0, 0.0)
+    } else {
+        let u = 1.0 - t;
+        (
+            t * t * t * (10.0 - 15.0 * t + 6.0 * t * t),
+            30.0 * t * t * u * u,
+            60.0 * t * u * (1.0 - 2.0 * t),
+        )
+    }
+}
+
+/// Gap and edge weight of a point, each with its derivatives over
+/// [point dofs (0 or 3), angle].
 struct ArcGeometry {
-    gap: f64,
-    /// ∂g/∂q over [point dofs (0 or 3), angle]
-    grad: [f64; 4],
-    /// ∂²g/∂q² (4×4, row-major)
-    hess: [f64; 16],
+    gap: Jet,
+    weight: Jet,
     m: usize,
 }
 
+/// The body-frame map ξ(x, θ) = p + Q(θ)(x − p), Q = R(−θ), and its
+/// derivatives, to carry a function's ξ-derivatives to the local dofs.
+struct BodyFrame {
+    q: Matrix3<f64>,
+    dq: Matrix3<f64>,
+    xi_t: Vector3<f64>,
+    xi_tt: Vector3<f64>,
+    np: usize,
+}
+
+impl BodyFrame {
+    /// f(ξ) with ∇_ξ f = `gx` and ∇²_ξ f = `hx` as a jet over q = [x, θ]:
+    /// ∇_x f = Qᵀ∇_ξ f, ∇_θ f = ∇_ξ f · ξ_θ, ∇²_xx f = Qᵀ ∇²_ξ f Q,
+    /// ∇²_xθ f = Qᵀ ∇²_ξ f ξ_θ + Q_θᵀ ∇_ξ f, ∇²_θθ f = ξ_θᵀ ∇²_ξ f ξ_θ + ∇_ξ f · ξ_θθ.
+    fn jet(&self, v: f64, gx: &Vector3<f64>, hx: &Matrix3<f64>) -> Jet {
+        let np = self.np;
+        let m = np + 1;
+        let mut r = Jet::constant(v);
+        if np == 3 {
+            let g = self.q.transpose() * gx;
+            let hxx = self.q.transpose() * hx * self.q;
+            let hxt = self.q.transpose() * (hx * self.xi_t) + self.dq.transpose() * gx;
+            for i in 0..3 {
+                r.g[i] = g[i];
+                for j in 0..3 {
+                    r.h[i * m + j] = hxx[(i, j)];
+                }
+                r.h[i * m + 3] = hxt[i];
+                r.h[3 * m + i] = hxt[i];
+            }
+        }
+        r.g[np] = gx.dot(&self.xi_t);
+        r.h[np * m + np] = self.xi_t.dot(&(hx * self.xi_t)) + gx.dot(&self.xi_tt);
+        r
+    }
+}
+
 impl ArcContact {
+    /// The edge weight w = S(t_y) S(t₀) S(t₁) of a point at body-frame
+    /// lateral coordinate ξ_y and angle φ, with
+    /// t_y = (h − |ξ_y|)/b (h the half width), t₀ = (φ − φ₀)R/b, t₁ = (φ₁ − φ)R/b,
+    /// b = [`ArcContact::edge_band`]; `None` where it is zero.
+    fn weight(&self, frame: &BodyFrame, d: &Vector3<f64>, r2: f64) -> Option<Jet> {
+        let m = frame.np + 1;
+        let phi = d.x.atan2(-d.z);
+        let b = self.edge_band;
+        if b <= 0.0 {
+            // hard edges
+            let inside = phi >= self.range.0 && phi <= self.range.1 && d.y.abs() <= self.half_width;
+            return inside.then(|| Jet::constant(1.0));
+        }
+        let beta = b / self.radius;
+        let ty = (self.half_width - d.y.abs()) / b;
+        let (t0, t1) = ((phi - self.range.0) / beta, (self.range.1 - phi) / beta);
+        if ty <= 0.0 || t0 <= 0.0 || t1 <= 0.0 {
+            return None;
+        }
+        let mut w = Jet::constant(1.0);
+        if ty < 1.0 {
+            // ∇_ξ ξ_y = e_y, ∇²_ξ ξ_y = 0
+            let y = frame.jet(d.y, &Vector3::y(), &Matrix3::zeros());
+            let sy = if d.y < 0.0 { -1.0 } else { 1.0 };
+            w = y.affine(-sy / b, self.half_width / b).smoothstep(m);
+        }
+        if t0 < 1.0 || t1 < 1.0 {
+            // φ = atan2(d_x, −d_z): ∇_ξ φ = (−d_z, 0, d_x)/r²,
+            // ∇²_ξ φ = [[2d_x d_z, d_z² − d_x²], [d_z² − d_x², −2d_x d_z]]/r⁴ in (x, z)
+            let r4 = r2 * r2;
+            let gx = Vector3::new(-d.z, 0.0, d.x) / r2;
+            let off = (d.z * d.z - d.x * d.x) / r4;
+            let dia = 2.0 * d.x * d.z / r4;
+            let hx = Matrix3::new(dia, 0.0, off, 0.0, 0.0, 0.0, off, 0.0, -dia);
+            let p = frame.jet(phi, &gx, &hx);
+            if t0 < 1.0 {
+                w = w.mul(&p.affine(1.0 / beta, -self.range.0 / beta).smoothstep(m), m);
+            }
+            if t1 < 1.0 {
+                w = w.mul(&p.affine(-1.0 / beta, self.range.1 / beta).smoothstep(m), m);
+            }
+        }
+        (w.v > 0.0).then_some(w)
+    }
+
     fn geometry(&self, c: &Configuration) -> Option<ArcGeometry> {
         let body = &c.bodies[self.body];
         debug_assert_eq!(body.n_dofs(), 1, "ArcContact needs a hinged body");
@@ -92,54 +288,43 @@ impl ArcContact {
         if dist < 1e-12 {
             return None;
         }
-        let phi = d.x.atan2(-d.z);
-        if phi < self.range.0 || phi > self.range.1 || d.y.abs() > self.half_width {
-            return None;
-        }
+        // ∂Q/∂θ = −[a]× Q
+        let skew = Matrix3::new(0.0, -a.z, a.y, a.z, 0.0, -a.x, -a.y, a.x, 0.0);
+        let frame = BodyFrame {
+            q: q_mat,
+            dq: -skew * q_mat,
+            xi_t: -a.cross(&rho),           // ∂ξ/∂θ
+            xi_tt: a.cross(&a.cross(&rho)), // ∂²ξ/∂θ²
+            np,
+        };
+        let weight = self.weight(&frame, &d, dist * dist)?;
         let n = dp / dist;
         let s = match self.side {
             Side::Inside => -1.0,
             Side::Outside => 1.0,
         };
-        let gap = s * (dist - self.radius);
-        // derivatives of ξ
-        let xi_t = -a.cross(&rho); // ∂ξ/∂θ
-        let xi_tt = a.cross(&a.cross(&rho)); // ∂²ξ/∂θ²
+        // g = s (|d_xz| − R): ∇_ξ g = s n, ∇²_ξ g = s (P_xz − n nᵀ)/|d_xz|
         let proj = Matrix3::new(1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0);
-        let h = (proj - n * n.transpose()) / dist; // ∇²_ξ dist
-        let mut grad = [0.0; 4];
-        let mut hess = [0.0; 16];
-        let m = np + 1;
-        if np == 3 {
-            let gx = q_mat.transpose() * n;
-            let hxx = q_mat.transpose() * h * q_mat;
-            // ∂Q/∂θ = −[a]× Q
-            let skew = Matrix3::new(0.0, -a.z, a.y, a.z, 0.0, -a.x, -a.y, a.x, 0.0);
-            let dq = -skew * q_mat;
-            let hxt = q_mat.transpose() * (h * xi_t) + dq.transpose() * n;
-            for i in 0..3 {
-                grad[i] = s * gx[i];
-                for j in 0..3 {
-                    hess[i * m + j] = s * hxx[(i, j)];
-                }
-                hess[i * m + 3] = s * hxt[i];
-                hess[3 * m + i] = s * hxt[i];
-            }
-        }
-        grad[np] = s * n.dot(&xi_t);
-        hess[np * m + np] = s * (xi_t.dot(&(h * xi_t)) + n.dot(&xi_tt));
-        Some(ArcGeometry { gap, grad, hess, m })
+        let h = (proj - n * n.transpose()) / dist;
+        let gap = frame.jet(s * (dist - self.radius), &(n * s), &(h * s));
+        Some(ArcGeometry {
+            gap,
+            weight,
+            m: np + 1,
+        })
     }
 
-    /// Gap and contact force at a configuration.
+    /// Gap, edge weight and contact force at a configuration.
     pub fn gap(&self, c: &Configuration) -> GapInfo {
         match self.geometry(c) {
             Some(g) => GapInfo {
-                gap: g.gap,
-                force: self.penalty * (-g.gap).max(0.0),
+                gap: g.gap.v,
+                weight: g.weight.v,
+                force: self.penalty * g.weight.v * (-g.gap.v).max(0.0),
             },
             None => GapInfo {
                 gap: f64::INFINITY,
+                weight: 0.0,
                 force: 0.0,
             },
         }
@@ -157,23 +342,31 @@ impl Interaction for ArcContact {
     }
 
     fn evaluate(&self, c: &Configuration, out: LocalContribution) {
-        let Some(g) = self.geometry(c) else { return };
+        let Some(geo) = self.geometry(c) else { return };
+        let g = &geo.gap;
         // g = 0 counts as active (zero force, full stiffness), so that a
         // surface that starts touching resists from the first iteration.
-        if g.gap > 0.0 {
+        if g.v > 0.0 {
             return;
         }
         let k = self.penalty;
-        let m = g.m;
-        *out.energy += 0.5 * k * g.gap * g.gap;
+        let m = geo.m;
+        // P = ½ k g²: ∇P = k g ∇g, ∇²P = k (∇g ∇gᵀ + g ∇²g); ψ = w P
+        let mut pen = Jet::constant(0.5 * k * g.v * g.v);
         for i in 0..m {
-            out.force[i] += k * g.gap * g.grad[i];
+            pen.g[i] = k * g.v * g.g[i];
+            for j in 0..m {
+                pen.h[i * m + j] = k * (g.g[i] * g.g[j] + g.v * g.h[i * m + j]);
+            }
+        }
+        let psi = pen.mul(&geo.weight, m);
+        *out.energy += psi.v;
+        for i in 0..m {
+            out.force[i] += psi.g[i];
         }
         if let Some(t) = out.tangent {
-            for i in 0..m {
-                for j in 0..m {
-                    t[i * m + j] += k * (g.grad[i] * g.grad[j] + g.gap * g.hess[i * m + j]);
-                }
+            for i in 0..m * m {
+                t[i] += psi.h[i];
             }
         }
     }
@@ -199,6 +392,7 @@ impl PlaneContact {
         let g = (c.node_position(self.node) - self.point).dot(&self.normal);
         GapInfo {
             gap: g,
+            weight: 1.0,
             force: self.penalty * (-g).max(0.0),
         }
     }
@@ -260,6 +454,7 @@ mod tests {
                 half_width: 0.05,
                 side: Side::Inside,
                 penalty: 1e4,
+                edge_band: 0.0,
             },
             ArcContact {
                 point: Anchor::Ground(Point::new(-0.01, 0.0, -0.001)),
@@ -270,6 +465,7 @@ mod tests {
                 half_width: 0.05,
                 side: Side::Outside,
                 penalty: 1e4,
+                edge_band: 0.0,
             },
         ];
         for mut contact in cases {

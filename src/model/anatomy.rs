@@ -135,6 +135,20 @@ pub struct Blade {
     pub contact_penalty_n_per_m: f64,
     /// Penalty stiffness of the blade against the incisor point, N/m.
     pub incisor_penalty_n_per_m: f64,
+    /// Width of the band at the blade's lateral edges and angular ends over
+    /// which the contact penalty fades smoothly to zero, m (0: hard edges;
+    /// see `engine::contact`), at most half the width: 2.5 mm, about the
+    /// rounding of a blade's edge, a third of the 7.5 mm node spacing across
+    /// the default mesh, and small enough that the default 2 cm blade keeps
+    /// full contact on the rows at |y| ≤ 7.5 mm at every refinement (the
+    /// default runs are unchanged but for the edge rows). Missing in a
+    /// patient file: the default.
+    #[serde(default = "default_contact_edge_band_m")]
+    pub contact_edge_band_m: f64,
+}
+
+fn default_contact_edge_band_m() -> f64 {
+    0.0025
 }
 
 /// Ligament from the base of the skull (condyles) to the dorsum towards the hyoid.
@@ -195,6 +209,7 @@ impl Default for Patient {
                 spring_stiffness_n_per_m: 10.0,
                 contact_penalty_n_per_m: 2.0e5,
                 incisor_penalty_n_per_m: 1.0e6,
+                contact_edge_band_m: default_contact_edge_band_m(),
             },
             ligament: Ligament {
                 condyle_m: [0.020, 0.050, -0.030],
@@ -408,6 +423,15 @@ impl Patient {
             "blade.incisor_penalty_n_per_m",
             b.incisor_penalty_n_per_m,
             1e12,
+        )?;
+        // the band fits in half the strip, laterally and along the arc
+        let half_arc = 0.5 * b.radius_m * (b.end_deg - b.start_deg).to_radians();
+        check_range(
+            "blade.contact_edge_band_m",
+            b.contact_edge_band_m,
+            0.0,
+            (0.5 * b.width_m).min(half_arc),
+            (false, false),
         )?;
         if !self.ligament.condyle_m.iter().all(|v| v.is_finite()) {
             return Err(Error::invalid(

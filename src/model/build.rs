@@ -125,6 +125,7 @@ impl Model {
                     half_width: 0.5 * bl.width_m,
                     side: Side::Inside,
                     penalty: bl.contact_penalty_n_per_m / (r * r) as f64,
+                    edge_band: bl.contact_edge_band_m,
                 });
             }
         }
@@ -141,6 +142,7 @@ impl Model {
             half_width: f64::INFINITY,
             side: Side::Outside,
             penalty: bl.incisor_penalty_n_per_m,
+            edge_band: bl.contact_edge_band_m,
         });
         // Seven low-stiffness axial springs from the blade edges to the tongue periphery.
         for s in 0..bl.springs {

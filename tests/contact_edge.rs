@@ -1,0 +1,196 @@
+//! The blade's contact without hard edges (`engine::contact`, the edge band
+//! `blade.contact_edge_band_m`): whole runs of the model to the peak of the
+//! paper's load curve (35 N at 11 s in 1-s steps, as `larynx simulate`;
+//! Mooney-Rivlin, E = 3e6 dyn/cm² = 3e5 Pa), through the public
+//! [`Model`] API.
+//!
+//! * The view at the peak changes by less than 0.05 cm when the blade's
+//!   width changes by 1 mm, around the default 2 cm (19, 20, 21 mm) and
+//!   around 3 cm, where the half width of 15 mm puts the outer rows of the
+//!   tongue (6 cm wide, 8 divisions, 7.5 mm apart) exactly on the edge
+//!   (29, 30, 31 mm). With hard edges the 30 mm blade did not converge
+//!   (Newton cycled on the edge row) and 31 mm jumped by 0.2 cm.
+//! * The 3 cm blade converges and presses the tongue; the row on its edges,
+//!   where the penalty has faded, sinks into the edge band (1.8 mm with the
+//!   2.5 mm default) but no deeper than the band.
+//! * A blade 1.5 mm above the dorsum (radius 1.5 mm more than the dorsum's)
+//!   closes the gap under load: no contact unloaded, the load carried by
+//!   contact at the peak, the blade turned forward by a few degrees.
+//! * Refinement 3 (ignored, slow): the default run converges, with rows
+//!   exactly at the default blade's edge.
+
+use laryngoscopy::model::anatomy::Patient;
+use laryngoscopy::model::loading::paper_curve;
+use laryngoscopy::model::{MaterialKind, Model, ModelParameters, Outputs};
+
+/// 0.05 cm.
+const VIEW_TOL: f64 = 5e-4;
+
+fn params(refinement: usize) -> ModelParameters {
+    ModelParameters {
+        material: MaterialKind::MooneyRivlin,
+        stiffness_pa: 3e5,
+        mesh_refinement: refinement,
+        ..ModelParameters::default()
+    }
+}
+
+/// Outputs at t = 0 and at the peak (11 s), in 1-s steps.
+fn to_peak(patient: Patient, refinement: usize) -> (Outputs, Outputs) {
+    let curve = paper_curve(35.0, 20).unwrap();
+    let mut m = Model::new(patient, params(refinement)).unwrap();
+    let start = *m.outputs();
+    for k in 1..=11 {
+        let t = k as f64;
+        if let Err(e) = m.step(t, curve.eval(t)) {
+            panic!("t = {t} s: {e}");
+        }
+    }
+    let peak = *m.outputs();
+    assert!(peak.converged);
+    assert!((peak.blade_force_n - 35.0).abs() < 1e-9);
+    (start, peak)
+}
+
+fn with_width(width_m: f64) -> Patient {
+    let mut p = Patient::default();
+    p.blade.width_m = width_m;
+    p
+}
+
+#[test]
+fn view_at_the_peak_is_continuous_in_the_blade_width() {
+    for widths in [[0.019, 0.020, 0.021], [0.029, 0.030, 0.031]] {
+        let views: Vec<f64> = widths
+            .iter()
+            .map(|&w| to_peak(with_width(w), 1).1.view_m)
+            .collect();
+        eprintln!("widths {widths:?} m: views {views:?} m");
+        for k in 1..3 {
+            let d = (views[k] - views[k - 1]).abs();
+            assert!(
+                d < VIEW_TOL,
+                "width {} → {} m: view {} → {} m (change {d:e} m)",
+                widths[k - 1],
+                widths[k],
+                views[k - 1],
+                views[k]
+            );
+        }
+    }
+}
+
+#[test]
+fn a_three_centimetre_blade_converges_and_presses_the_tongue() {
+    let (_, peak) = to_peak(with_width(0.030), 1);
+    eprintln!("{peak:?}");
+    // the contact carries most of the 35 N (the rest: the incisor and the springs)
+    assert!(
+        peak.contact_force_n > 0.5 * peak.blade_force_n,
+        "contact force {} N",
+        peak.contact_force_n
+    );
+    // the row on the edge, where the penalty has faded (w ≈ 0), follows the
+    // edge's rounding into the band but not through the blade
+    let band = Patient::default().blade.contact_edge_band_m;
+    assert!(
+        peak.max_penetration_m < band,
+        "penetration {} m, band {band} m",
+        peak.max_penetration_m
+    );
+    assert!(
+        peak.blade_angle_rad > 0.0 && peak.blade_angle_rad < 0.2,
+        "blade angle {} rad",
+        peak.blade_angle_rad
+    );
+}
+
+#[test]
+fn a_small_initial_gap_closes_under_load() {
+    let mut p = Patient::default();
+    p.blade.radius_m = p.tongue.dorsum_radius_m + 0.0015;
+    let (start, peak) = to_peak(p, 1);
+    let (_, touching) = to_peak(Patient::default(), 1);
+    eprintln!("gap 1.5 mm: {peak:?}\ntouching: {touching:?}");
+    assert_eq!(start.contact_force_n, 0.0, "open at t = 0");
+    assert!(
+        peak.contact_force_n > 0.5 * peak.blade_force_n,
+        "closed at the peak: contact force {} N",
+        peak.contact_force_n
+    );
+    assert!(peak.max_penetration_m < 1e-4, "{}", peak.max_penetration_m);
+    // turned forward onto the tongue by a little more than when touching
+    // (about 1.5 mm over a lever of several cm), not swung round its pivot
+    assert!(
+        peak.blade_angle_rad > touching.blade_angle_rad
+            && peak.blade_angle_rad < touching.blade_angle_rad + 0.05,
+        "blade angle {} rad (touching {} rad)",
+        peak.blade_angle_rad,
+        touching.blade_angle_rad
+    );
+    // the blade sits 1.5 mm higher: a view within 0.05 cm of the touching blade's
+    assert!(
+        (peak.view_m - touching.view_m).abs() < VIEW_TOL,
+        "view {} m (touching {} m)",
+        peak.view_m,
+        touching.view_m
+    );
+}
+
+/// Slow (about 2.5 min in release on one core): run with
+/// `cargo test --release --test contact_edge -- --ignored`.
+#[test]
+#[ignore]
+fn refinement_3_default_run_converges() {
+    let (_, peak) = to_peak(Patient::default(), 3);
+    let (_, coarse) = to_peak(Patient::default(), 1);
+    eprintln!("refinement 3: {peak:?}\nrefinement 1: {coarse:?}");
+    // rows at |y| = 10 mm sit on the 2 cm blade's edges: they sink into the
+    // faded band (1.4 mm), not through the blade
+    let band = Patient::default().blade.contact_edge_band_m;
+    assert!(
+        peak.max_penetration_m < band,
+        "penetration {} m, band {band} m",
+        peak.max_penetration_m
+    );
+    assert!(peak.contact_force_n > 0.5 * peak.blade_force_n);
+    // refining moves the view by a fraction of a millimetre (0.25 mm with
+    // `larynx simulate --refine 3`), not by a lost or spurious contact row
+    assert!(
+        (peak.view_m - coarse.view_m).abs() < 1e-3,
+        "view {} m (refinement 1: {} m)",
+        peak.view_m,
+        coarse.view_m
+    );
+}
+
+#[test]
+fn the_edge_band_is_validated_and_defaults_when_missing_from_a_patient_file() {
+    let mut p = Patient::default();
+    assert_eq!(p.blade.contact_edge_band_m, 0.0025);
+    // at most half the width (10 mm for the 2 cm blade), not negative; 0 = hard edges
+    for (band, ok) in [
+        (0.0, true),
+        (0.01, true),
+        (0.0101, false),
+        (-1e-4, false),
+        (f64::NAN, false),
+    ] {
+        p.blade.contact_edge_band_m = band;
+        match p.validate() {
+            Ok(()) => assert!(ok, "band {band} accepted"),
+            Err(e) => {
+                assert!(!ok, "band {band} refused: {e}");
+                assert!(e.to_string().contains("blade.contact_edge_band_m"), "{e}");
+            }
+        }
+    }
+    // a patient file written before the field existed
+    let mut json: serde_json::Value = serde_json::from_str(&Patient::default_json()).unwrap();
+    json["blade"]
+        .as_object_mut()
+        .unwrap()
+        .remove("contact_edge_band_m");
+    let old = Patient::from_json(&json.to_string()).unwrap();
+    assert_eq!(old, Patient::default());
+}
