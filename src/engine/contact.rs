@@ -46,6 +46,14 @@
 //! The force reported by [`ArcContact::gap`] is ∂ψ/∂(−g) = k w ⟨−g⟩; the
 //! tangential part ½ k g² ∇w pushes a penetrating point out of the band, a
 //! term of order g/b relative to the normal force.
+//!
+//! Known limit: in (g, t_y) the faded energy is not convex (the determinant
+//! of its Hessian is k² g² (w w″/2 − w′²)/b² < 0 near the edge), so a
+//! loaded row of nodes far into the band, where w is small, can be squeezed
+//! out sideways. With the default 2.5 mm band a 31.1 to 31.9 mm blade (the
+//! rows at |y| = 15 mm at t_y ≈ 0.2 to 0.4) does not converge at about 8 s
+//! of the paper's curve, with full Newton too; a 7.5 mm band converged at
+//! every width tried but changes the default runs.
 
 use crate::engine::mesh::Point;
 use crate::engine::problem::{Anchor, Configuration, Interaction, LocalContribution};
