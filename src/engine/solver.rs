@@ -740,6 +740,8 @@ impl Solver {
                     }
                 }
             }
+            // the line search never steps past the trust region either
+            let eta_max = eta;
             if qn {
                 self.rhs_old.copy_from_slice(self.assembler.residual());
             }
@@ -757,7 +759,7 @@ impl Solver {
                         }
                         let e = eta * s0 / (s0 - s_eta);
                         eta = if e.is_finite() && e > 0.0 {
-                            e.clamp(0.1 * eta, 1.0)
+                            e.clamp(0.1 * eta, eta_max)
                         } else {
                             0.5 * eta
                         };

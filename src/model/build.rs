@@ -169,6 +169,7 @@ impl Model {
                     half_width: 0.5 * bl.width_m,
                     side: Side::Inside,
                     penalty: bl.contact_penalty_n_per_m / (r * r) as f64,
+                    edge_band: bl.contact_edge_band_m,
                 });
             }
         }
@@ -185,6 +186,7 @@ impl Model {
             half_width: f64::INFINITY,
             side: Side::Outside,
             penalty: bl.incisor_penalty_n_per_m,
+            edge_band: bl.contact_edge_band_m,
         };
         let incisor_id = problem.interactions.len();
         problem.add(incisor_contact(incisor));
