@@ -600,10 +600,11 @@ fn variables_are_legal() {
             "volume_ratio",
             "newton_iterations",
             "converged",
-            "view_beyond_cords"
+            "view_beyond_cords",
+            "view_limited_by_wall"
         ]
     );
-    assert_eq!(of("parameter").len(), 14);
+    assert_eq!(of("parameter").len(), 15);
     for v in svs.iter().filter(|v| v.causality == "parameter") {
         assert_eq!(v.variability, "fixed", "{}", v.name);
     }
@@ -637,13 +638,15 @@ fn enumeration_type_matches_material_kind() {
         &[
             ("linear".to_string(), 1),
             ("mooney_rivlin".to_string(), 2),
-            ("viscoelastic".to_string(), 3)
+            ("viscoelastic".to_string(), 3),
+            ("st_venant_kirchhoff".to_string(), 4)
         ]
     );
     for (kind, (_, value)) in [
         MaterialKind::Linear,
         MaterialKind::MooneyRivlin,
         MaterialKind::Viscoelastic,
+        MaterialKind::StVenantKirchhoff,
     ]
     .into_iter()
     .zip(material)
@@ -651,7 +654,7 @@ fn enumeration_type_matches_material_kind() {
         assert_eq!(kind.code(), *value);
         assert_eq!(MaterialKind::from_code(*value).unwrap(), kind);
     }
-    assert_eq!(MATERIAL_ITEMS.len(), 3);
+    assert_eq!(MATERIAL_ITEMS.len(), 4);
     for v in svs.iter().filter(|v| v.ty.name == "Enumeration") {
         let dt = v.ty.req("declaredType");
         let items = declared
@@ -1033,9 +1036,9 @@ fn each_declaration_reaches_xml_default_and_validation() {
             ],
             Range::Enumeration { .. } => vec![
                 (Scalar::Integer(1), true),
-                (Scalar::Integer(3), true),
+                (Scalar::Integer(4), true),
                 (Scalar::Integer(0), false),
-                (Scalar::Integer(4), false),
+                (Scalar::Integer(5), false),
             ],
             Range::Any => vec![],
         };
@@ -1079,7 +1082,7 @@ fn each_declaration_reaches_xml_default_and_validation() {
         seen,
         1 + ModelParameters::DECLARATIONS.len() + FmuSettings::DECLARATIONS.len()
     );
-    assert_eq!(seen, 15, "the input and the 14 parameters");
+    assert_eq!(seen, 16, "the input and the 15 parameters");
     let _: &Declaration = &ModelParameters::STIFFNESS;
 }
 
@@ -1112,7 +1115,8 @@ fn outputs_are_listed_once() {
         columns.join(","),
         "time_s,blade_force_n,view_m,view_beyond_cords,blade_angle_rad,\
          blade_tip_displacement_m,tongue_max_displacement_m,contact_force_n,\
-         max_von_mises_pa,volume_ratio,max_penetration_m,newton_iterations,converged"
+         max_von_mises_pa,volume_ratio,max_penetration_m,newton_iterations,converged,\
+         view_limited_by_wall"
     );
     // every FMU output is a column, and the getter reads that field
     let outputs: Vec<_> = VARIABLES
@@ -1149,6 +1153,7 @@ fn outputs_are_listed_once() {
             "volume_ratio" => Scalar::Real(7.0),
             "newton_iterations" => Scalar::Integer(8),
             "converged" | "view_beyond_cords" => Scalar::Boolean(true),
+            "view_limited_by_wall" => Scalar::Boolean(false),
             other => panic!("{other} is not an FMU output"),
         };
         assert_eq!(value, expected, "{}", v.name);

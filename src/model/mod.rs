@@ -61,7 +61,8 @@ pub use frame::{larynx_shells, write_frame_vtu, Frame, BLADE_SHELLS};
 pub use outputs::{Combine, OutputColumn, OutputDeclaration, Outputs};
 pub(crate) use parameters::declare_settings;
 pub use parameters::{
-    Declaration, Field, Kind, MaterialKind, ModelParameters, Range, Scalar, Value, MATERIAL_TYPE,
+    Declaration, Field, Kind, MaterialKind, ModelParameters, ModulusBasis, Range, Scalar, Value,
+    MATERIAL_TYPE,
 };
 pub(crate) use step::Linearisation;
 pub use step::LinearisedStepping;

@@ -186,7 +186,8 @@ declare_outputs! {
         time_s: f64 [Some("s")],
         /// Blade load, N.
         blade_force_n: f64 [Some("N")],
-        /// View of the cords, m (positive: length of cords visible).
+        /// View of the cords, m (positive: length of cords visible), at most
+        /// the anterior wall ([`crate::model::view::View::reported`]).
         view_m: f64 [Some("m")] => VIEW = OutputDeclaration::real(
             "view",
             100,
@@ -195,7 +196,9 @@ declare_outputs! {
             None,
             "View of the vocal cords, m: signed distance from the posterior commissure to where \
              the line of sight meets the cords line (positive: length of cords visible; \
-             negative: only the back of the larynx is seen; +inf: unobstructed)",
+             negative: only the back of the larynx is seen), at most the anterior wall of the \
+             larynx, 1 cm beyond the anterior commissure (2.8 cm for the 1.8 cm cords: a sight \
+             line over the commissure ends at the wall; view_limited_by_wall), so always finite",
         ),
         /// The view exceeds the cords' length (the paper: a collapsed tongue).
         view_beyond_cords: bool [None] => VIEW_BEYOND_CORDS = OutputDeclaration::discrete(
@@ -278,12 +281,23 @@ declare_outputs! {
             None,
             "The last load increment converged",
         ),
+        /// The reported view is the anterior wall's bound, not an obstacle's
+        /// tangent (unobstructed included).
+        view_limited_by_wall: bool [None] => VIEW_LIMITED_BY_WALL = OutputDeclaration::discrete(
+            "view_limited_by_wall",
+            110,
+            Kind::Boolean,
+            None,
+            "The line of sight passes the anterior commissure by 1 cm or more (or is \
+             unobstructed): the view is the anterior wall's bound, cords length + 1 cm",
+        ),
     }
 }
 
 impl Model {
     pub(super) fn compute_outputs(&self, iterations: usize, converged: bool) -> Result<Outputs> {
         let view = self.view()?;
+        let cords = self.cords();
         let theta = self.blade_angle();
         let bl = &self.patient.blade;
         let body = RigidBody::new("blade", p3(bl.pivot_m), vec![Vector3::y()])?;
@@ -324,8 +338,9 @@ impl Model {
         Ok(Outputs {
             time_s: self.state.time,
             blade_force_n: self.state.force,
-            view_m: view.view,
+            view_m: view.reported(&cords),
             view_beyond_cords: view.beyond_cords,
+            view_limited_by_wall: view.limited_by_wall(&cords),
             blade_angle_rad: theta,
             blade_tip_displacement_m: (tip - self.blade_tip).norm(),
             tongue_max_displacement_m: max_u,
@@ -336,5 +351,87 @@ impl Model {
             newton_iterations: iterations,
             converged,
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::anatomy::Patient;
+    use crate::model::{ModelParameters, Scalar};
+    use nalgebra::Vector2;
+
+    fn finite(o: &Outputs, what: &str) {
+        for (name, v) in o.values() {
+            if let Scalar::Real(x) = v {
+                assert!(x.is_finite(), "{what}: {name} = {x}");
+            }
+        }
+    }
+
+    /// Every output is finite over blade angles from 0 (no load) to the
+    /// paper's largest force (52 N) in the easy and the difficult case, and
+    /// for eye points moved from 1 cm posterior to 3 cm anterior of the
+    /// incisor point, down to a sight line that no obstacle obstructs (the
+    /// eye 2 mm from the middle of the cords): there the view is the
+    /// anterior wall's bound L + 1 cm, flagged; elsewhere it is at most that.
+    #[test]
+    fn every_output_is_finite_including_an_unobstructed_view() {
+        let (mut obstructed, mut unobstructed) = (0, 0);
+        for prosthesis in [0.0, 0.015] {
+            let p = ModelParameters {
+                prosthesis_thickness_m: prosthesis,
+                ..ModelParameters::default()
+            };
+            let mut m = Model::new(Patient::default(), p).unwrap();
+            finite(m.outputs(), "initial");
+            for (k, f) in [10.0, 35.0, 52.0].into_iter().enumerate() {
+                let o = *m.step(1.0 + k as f64, f).unwrap();
+                finite(&o, &format!("prosthesis {prosthesis}, {f} N"));
+                assert!(o.blade_angle_rad > 0.0);
+                let cords = m.cords();
+                let incisor = m.incisor;
+                let mid = cords.point(0.5 * cords.length);
+                let perp = Vector2::new(-cords.direction.y, cords.direction.x);
+                let towards = if perp.dot(&(Vector2::new(incisor[0], incisor[1]) - mid)) > 0.0 {
+                    perp
+                } else {
+                    -perp
+                };
+                let near = mid + towards * 0.002;
+                let eyes = [
+                    [incisor[0], incisor[1] - 0.01],
+                    incisor,
+                    [incisor[0], incisor[1] + 0.01],
+                    [incisor[0], incisor[1] + 0.03],
+                    [near.x, near.y],
+                ];
+                for eye in eyes {
+                    m.incisor = eye;
+                    let view = m.view().unwrap();
+                    let o = m.compute_outputs(o.newton_iterations, true).unwrap();
+                    finite(&o, &format!("prosthesis {prosthesis}, {f} N, eye {eye:?}"));
+                    assert!(o.view_m <= cords.wall());
+                    assert_eq!(o.view_m, view.view.min(cords.wall()));
+                    if view.unobstructed {
+                        unobstructed += 1;
+                        assert!(view.view.is_infinite());
+                        assert_eq!(
+                            o.view_m,
+                            cords.length + crate::model::view::ANTERIOR_WALL_DISTANCE
+                        );
+                        assert!(o.view_limited_by_wall && o.view_beyond_cords);
+                    } else {
+                        obstructed += 1;
+                        assert_eq!(o.view_limited_by_wall, view.view >= cords.wall());
+                    }
+                }
+                m.incisor = incisor;
+            }
+        }
+        assert!(
+            obstructed > 0 && unobstructed > 0,
+            "{obstructed} obstructed, {unobstructed} unobstructed"
+        );
     }
 }

@@ -1,7 +1,8 @@
 //! The parameters of a laryngoscopy simulation and the tongue's material.
 
 use crate::engine::material::{
-    LinearElastic, Material, MooneyRivlin, PronyTerm, SimoViscoelastic, VolumetricKind,
+    LinearElastic, Material, MooneyRivlin, PronyTerm, SimoViscoelastic, UncoupledStVenantKirchhoff,
+    VolumetricKind,
 };
 use crate::error::{check_range, Error, Result};
 use serde::{Deserialize, Serialize};
@@ -9,6 +10,15 @@ use std::sync::Arc;
 
 /// The tongue's constitutive model (the paper's five configurations are
 /// linear, Mooney-Rivlin, and viscoelastic with τ = 1, 11 or 111 s).
+///
+/// **Which one is the paper's "linear elastic".** The paper ran MARC's
+/// linear-elastic material in a large-displacement (total Lagrangian)
+/// analysis, where Hooke's law relates the second Piola-Kirchhoff stress to
+/// the Green-Lagrange strain: that is St Venant–Kirchhoff (code 4), not the
+/// small-strain model (code 1). Code 1 keeps its meaning (small strain,
+/// B-bar element; the numbers of the earlier runs); code 4 is the paper's
+/// reading. The two agree at small strain and differ under large rotation
+/// (a rigid rotation strains the small-strain model).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum MaterialKind {
@@ -18,15 +28,20 @@ pub enum MaterialKind {
     MooneyRivlin,
     /// Mooney-Rivlin with one Simo Prony term (τ, g∞).
     Viscoelastic,
+    /// St Venant–Kirchhoff (E, ν): Hooke's law between PK2 stress and
+    /// Green-Lagrange strain, finite-strain kinematics, Q1/P0 element (the
+    /// paper's MARC "linear elastic" in its large-displacement analysis).
+    StVenantKirchhoff,
 }
 
 impl MaterialKind {
-    /// The FMU's enumeration value (1, 2, 3).
+    /// The FMU's enumeration value (1, 2, 3, 4).
     pub fn code(self) -> i32 {
         match self {
             MaterialKind::Linear => 1,
             MaterialKind::MooneyRivlin => 2,
             MaterialKind::Viscoelastic => 3,
+            MaterialKind::StVenantKirchhoff => 4,
         }
     }
 
@@ -36,11 +51,65 @@ impl MaterialKind {
             1 => Ok(MaterialKind::Linear),
             2 => Ok(MaterialKind::MooneyRivlin),
             3 => Ok(MaterialKind::Viscoelastic),
+            4 => Ok(MaterialKind::StVenantKirchhoff),
             _ => Err(Error::invalid(
                 "material",
                 c,
-                "1 (linear), 2 (Mooney-Rivlin) or 3 (viscoelastic)",
+                "1 (linear), 2 (Mooney-Rivlin), 3 (viscoelastic) or 4 (St Venant-Kirchhoff)",
             )),
+        }
+    }
+}
+
+/// What the `stiffness` parameter is for the viscoelastic model (an FMU
+/// Integer: 1 or 2). The elastic materials have one modulus, and both
+/// readings are the same for them.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum ModulusBasis {
+    /// 1: `stiffness` is the instantaneous modulus (g(0) = 1); the relaxed
+    /// shear modulus is g∞ times its shear modulus. The default.
+    #[default]
+    Instantaneous,
+    /// 2: `stiffness` is the long-term (relaxed) modulus: the tongue relaxes
+    /// to the Mooney-Rivlin material of this stiffness and Poisson's ratio;
+    /// the instantaneous shear constants are C10/g∞, C01/g∞ (instantaneous
+    /// modulus stiffness/g∞ in the incompressible limit), the bulk modulus
+    /// (which does not relax) is the one of (stiffness, poisson_ratio).
+    LongTerm,
+}
+
+impl ModulusBasis {
+    /// The FMU's Integer value (1, 2).
+    pub fn code(self) -> i32 {
+        match self {
+            ModulusBasis::Instantaneous => 1,
+            ModulusBasis::LongTerm => 2,
+        }
+    }
+
+    /// From the FMU's Integer value.
+    pub fn from_code(c: i32) -> Result<Self> {
+        match c {
+            1 => Ok(ModulusBasis::Instantaneous),
+            2 => Ok(ModulusBasis::LongTerm),
+            _ => Err(Error::invalid(
+                "modulus_basis",
+                c,
+                "1 (instantaneous) or 2 (long-term)",
+            )),
+        }
+    }
+}
+
+impl Field for ModulusBasis {
+    fn to_scalar(&self) -> Scalar {
+        Scalar::Integer(self.code())
+    }
+    fn from_scalar(value: &Scalar, name: &str) -> Result<Self> {
+        match value {
+            Scalar::Integer(i) => ModulusBasis::from_code(*i),
+            v => Err(wrong_type(name, v)),
         }
     }
 }
@@ -503,7 +572,9 @@ declare_settings! {
             display_unit: None,
             start: Value::Integer(2),
             range: Range::Enumeration { check: material_code },
-            description: "Constitutive model of the tongue: 1 linear, 2 Mooney-Rivlin, 3 viscoelastic",
+            description: "Constitutive model of the tongue: 1 linear (small strain), 2 Mooney-Rivlin, \
+                          3 viscoelastic, 4 St Venant-Kirchhoff (the paper's MARC linear elastic \
+                          in a large-displacement analysis)",
         },
         /// Small-strain Young's modulus E of the tongue, Pa (the paper's
         /// "stiffness", 0 to 14e6 dyn/cm² = 1.4e6 Pa; Fig. 19: 3e5 Pa). For the
@@ -584,6 +655,22 @@ declare_settings! {
             "Thickness of a prosthesis on the upper incisors, m: 0 for the easy case, 0.015 for \
              the paper's difficult case",
         ),
+        /// What `stiffness` is for the viscoelastic model: 1 instantaneous
+        /// (the default, and the meaning of every earlier run), 2 long-term
+        /// ([`ModulusBasis`]). An Integer, not an Enumeration, so that
+        /// masters that set Integers only (libcosim) can set it.
+        modulus_basis: ModulusBasis => MODULUS_BASIS = Declaration::integer(
+            "modulus_basis",
+            220,
+            1,
+            (1, 2),
+            "What stiffness is for the viscoelastic model (material 3): 1 (the start value) the \
+             instantaneous modulus, relaxing to relaxation_long_term_ratio times it; 2 the \
+             long-term modulus: the tongue relaxes to the Mooney-Rivlin material of this \
+             stiffness, the instantaneous shear constants are C10 and C01 divided by \
+             relaxation_long_term_ratio (which must then be > 0), the bulk modulus does not \
+             relax. The elastic materials have one modulus: both values are the same for them",
+        ),
         /// Mesh refinement factor (1 = 7 × 8 × 5 = 280 bricks).
         mesh_refinement: usize => MESH_REFINEMENT = Declaration::integer(
             "mesh_refinement",
@@ -614,8 +701,31 @@ impl ModelParameters {
                 Arc::new(LinearElastic::new(self.stiffness_pa, self.poisson_ratio)?)
             }
             MaterialKind::MooneyRivlin => Arc::new(mr()?),
+            MaterialKind::StVenantKirchhoff => Arc::new(UncoupledStVenantKirchhoff::new(
+                self.stiffness_pa,
+                self.poisson_ratio,
+            )?),
             MaterialKind::Viscoelastic => Arc::new(SimoViscoelastic::new(
-                mr()?,
+                match self.modulus_basis {
+                    ModulusBasis::Instantaneous => mr()?,
+                    ModulusBasis::LongTerm => {
+                        let g = self.long_term_ratio;
+                        if !(g > 0.0) {
+                            return Err(Error::invalid(
+                                Self::LONG_TERM_RATIO.name,
+                                g,
+                                "a number in (0, 1] when modulus_basis = 2 (long-term): the \
+                                 instantaneous moduli are the long-term ones divided by it",
+                            ));
+                        }
+                        let relaxed = mr()?;
+                        MooneyRivlin::new(
+                            relaxed.c10() / g,
+                            relaxed.c01() / g,
+                            *relaxed.volumetric(),
+                        )?
+                    }
+                },
                 self.long_term_ratio,
                 vec![PronyTerm {
                     relaxation_time: self.relaxation_time_s,
@@ -623,5 +733,156 @@ impl ModelParameters {
                 }],
             )?),
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::engine::material::{full_response, TimeStep};
+    use nalgebra::Matrix3;
+
+    fn visco(basis: ModulusBasis) -> ModelParameters {
+        ModelParameters {
+            material: MaterialKind::Viscoelastic,
+            modulus_basis: basis,
+            ..ModelParameters::default()
+        }
+    }
+
+    /// The full stress of `m` under `f` held from t = 0⁺ (a step of Δt = 0
+    /// to `f`, then one of `hold` s at `f`).
+    fn held_stress(m: &dyn Material, f: &Matrix3<f64>, hold: f64) -> nalgebra::Vector6<f64> {
+        let mut old = vec![0.0; m.history_len()];
+        m.init_history(&mut old);
+        let mut new = vec![0.0; m.history_len()];
+        full_response(m, f, TimeStep { dt: 0.0 }, &old, &mut new);
+        std::mem::swap(&mut old, &mut new);
+        full_response(m, f, TimeStep { dt: hold }, &old, &mut new).stress
+    }
+
+    fn shear() -> Matrix3<f64> {
+        Matrix3::new(1.05, 0.2, 0.0, 0.0, 0.97, 0.1, 0.0, 0.0, 0.985)
+    }
+
+    /// modulus_basis = 2: held for t ≫ τ (1e9 s against τ = 11 s, so the
+    /// unrelaxed fraction γ = τ/Δt ≈ 1e-8), the viscoelastic tongue is the
+    /// Mooney-Rivlin tongue of the same stiffness: full stresses within
+    /// 1e-6 relative. Its instantaneous response is that of Mooney-Rivlin
+    /// of stiffness / g∞ in shear, so stiffer by 1/g∞ = 1/0.7; with
+    /// modulus_basis = 1 (the default) the relaxed one is softer instead.
+    #[test]
+    fn long_term_basis_relaxes_to_mooney_rivlin_of_the_same_stiffness() {
+        let f = shear();
+        let mr = ModelParameters::default().material().unwrap();
+        let s_mr = held_stress(mr.as_ref(), &f, 0.0);
+        let long = visco(ModulusBasis::LongTerm).material().unwrap();
+        let s_relaxed = held_stress(long.as_ref(), &f, 1e9);
+        let rel = (s_relaxed - s_mr).norm() / s_mr.norm();
+        assert!(rel < 1e-6, "relaxed vs Mooney-Rivlin: {rel:e}");
+        // the instantaneous shear modulus is μ/g∞; the bulk modulus is MR's
+        let g = ModelParameters::default().long_term_ratio;
+        assert!((long.shear_modulus() - mr.shear_modulus() / g).abs() < 1e-12 * mr.shear_modulus());
+        assert_eq!(long.volumetric(), mr.volumetric());
+        let s_instant = held_stress(long.as_ref(), &f, 0.0);
+        assert!((s_instant - s_mr).norm() > 0.1 * s_mr.norm());
+        // the default basis keeps the instantaneous reading: at t = 0⁺ it is MR
+        let inst = visco(ModulusBasis::Instantaneous).material().unwrap();
+        let s0 = held_stress(inst.as_ref(), &f, 0.0);
+        assert!((s0 - s_mr).norm() < 1e-12 * s_mr.norm());
+        let s_inf = held_stress(inst.as_ref(), &f, 1e9);
+        assert!((s_inf - s_mr).norm() > 0.1 * s_mr.norm());
+    }
+
+    /// The whole model: the viscoelastic tongue with modulus_basis = 2 at
+    /// 20 N, held for 2 × 1e6 s (≫ τ = 11 s; the unrelaxed fraction of the
+    /// last hold is γ = τ/Δt ≈ 1e-5 of a vanishing stress change), is the
+    /// Mooney-Rivlin tongue of the same stiffness at 20 N: views within
+    /// 1e-7 m, blade angles within 1e-6 relative; right after loading it
+    /// is stiffer (a smaller blade angle by more than 1 %).
+    #[test]
+    fn long_term_basis_model_relaxes_to_mooney_rivlin() {
+        use crate::model::{anatomy::Patient, Model};
+        let mut mr = Model::new(Patient::default(), ModelParameters::default()).unwrap();
+        let o_mr = *mr.step(1.0, 20.0).unwrap();
+        let mut ve = Model::new(Patient::default(), visco(ModulusBasis::LongTerm)).unwrap();
+        let o_0 = *ve.step(1.0, 20.0).unwrap();
+        assert!(o_0.blade_angle_rad < 0.99 * o_mr.blade_angle_rad);
+        ve.step(1.0 + 1e6, 20.0).unwrap();
+        let o_inf = *ve.step(1.0 + 2e6, 20.0).unwrap();
+        assert!(
+            (o_inf.view_m - o_mr.view_m).abs() < 1e-7,
+            "{} {}",
+            o_inf.view_m,
+            o_mr.view_m
+        );
+        let rel = (o_inf.blade_angle_rad - o_mr.blade_angle_rad).abs() / o_mr.blade_angle_rad;
+        assert!(rel < 1e-6, "blade angle {rel:e}");
+    }
+
+    /// For the elastic materials the basis changes nothing (bit-identical
+    /// stresses), and g∞ = 0 with the long-term basis is refused, naming
+    /// `relaxation_long_term_ratio`; a basis code outside 1..2 is refused
+    /// naming `modulus_basis` and the allowed range.
+    #[test]
+    fn basis_is_irrelevant_for_elastic_materials_and_checked() {
+        let f = shear();
+        for kind in [
+            MaterialKind::Linear,
+            MaterialKind::MooneyRivlin,
+            MaterialKind::StVenantKirchhoff,
+        ] {
+            let p = |b| ModelParameters {
+                material: kind,
+                modulus_basis: b,
+                ..ModelParameters::default()
+            };
+            let a = held_stress(
+                p(ModulusBasis::Instantaneous).material().unwrap().as_ref(),
+                &f,
+                1.0,
+            );
+            let b = held_stress(
+                p(ModulusBasis::LongTerm).material().unwrap().as_ref(),
+                &f,
+                1.0,
+            );
+            assert_eq!(a, b, "{kind:?}");
+        }
+        let p = ModelParameters {
+            long_term_ratio: 0.0,
+            ..visco(ModulusBasis::LongTerm)
+        };
+        match p.material() {
+            Err(Error::InvalidParameter { field, .. }) => {
+                assert_eq!(field, "relaxation_long_term_ratio")
+            }
+            other => panic!("expected an error, got {other:?}"),
+        }
+        let mut p = ModelParameters::default();
+        let e = p.set("modulus_basis", &Scalar::Integer(3)).unwrap_err();
+        assert!(
+            e.to_string().contains("modulus_basis") && e.to_string().contains("[1, 2]"),
+            "{e}"
+        );
+        assert!(p.set("modulus_basis", &Scalar::Integer(2)).unwrap());
+        assert_eq!(p.modulus_basis, ModulusBasis::LongTerm);
+        assert_eq!(
+            ModelParameters::default().modulus_basis,
+            ModulusBasis::Instantaneous
+        );
+        // material code 4 is St Venant-Kirchhoff; 5 is refused naming the field
+        assert_eq!(
+            MaterialKind::from_code(4).unwrap(),
+            MaterialKind::StVenantKirchhoff
+        );
+        assert_eq!(MaterialKind::StVenantKirchhoff.code(), 4);
+        let e = MaterialKind::from_code(5).unwrap_err();
+        assert!(e.to_string().contains("material"), "{e}");
+        let svk = ModelParameters {
+            material: MaterialKind::StVenantKirchhoff,
+            ..ModelParameters::default()
+        };
+        assert_eq!(svk.material().unwrap().name(), "st-venant-kirchhoff");
     }
 }

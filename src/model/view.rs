@@ -56,7 +56,13 @@
 //! results as a collapsed tongue (its 2 cm view at 4e6 dyn/cm² and 52 N,
 //! "beyond the total length of the vocal cords"), flagged
 //! [`View::beyond_cords`]. With no obstructing point the view is unobstructed
-//! (v = +∞). For cords perpendicular to the first sight line (**d**_c = **n**)
+//! (v = +∞ in this geometry).
+//!
+//! The **reported view** (the model's output, [`View::reported`]) is bounded
+//! by the anterior wall of the larynx: a sight line beyond the anterior
+//! commissure ends at the wall, L + [`ANTERIOR_WALL_DISTANCE`] from **P**,
+//! so the output is min(v, L + wall): finite, and for an unobstructed sight
+//! line the wall bound itself. For cords perpendicular to the first sight line (**d**_c = **n**)
 //! the construction reduces to v = D tan θ*.
 //!
 //! The blade is given as its profile on the side facing the line of sight (the
@@ -87,6 +93,22 @@ use nalgebra::Vector2;
 
 /// Total length of the vocal cords in the paper, 1.80 cm (section 5), in m.
 pub const DEFAULT_CORD_LENGTH: f64 = 0.018;
+
+/// Distance along the cords line from the anterior commissure to the
+/// anterior wall of the larynx, m: 1.0 cm, patient-independent.
+///
+/// A sight line that passes over the anterior commissure (v > L) goes on
+/// to the anterior wall of the larynx (the inner surface of the thyroid
+/// cartilage and the petiole of the epiglottis above it) and ends there:
+/// nothing beyond the wall can be seen, so the reported view is at most
+/// L + [`ANTERIOR_WALL_DISTANCE`] ([`View::reported`]). The paper's own
+/// views beyond the cords (2.0 cm at 4e6 dyn/cm² and 52 N, against its
+/// 1.80 cm cords) show that the bound is not L itself. The value is a
+/// plausible choice, not a measurement: the paper gives no laryngeal
+/// dimensions beyond the cord length, and 1 cm keeps every view it reports
+/// below the bound while making an unobstructed sight line (v = +∞ in the
+/// geometry) a finite number.
+pub const ANTERIOR_WALL_DISTANCE: f64 = 0.010;
 
 /// Tolerance on |**d**_c| − 1.
 const UNIT_TOLERANCE: f64 = 1e-9;
@@ -126,6 +148,12 @@ impl Cords {
     /// **P** + L **d**_c, the anterior commissure.
     pub fn anterior(&self) -> Vector2<f64> {
         self.point(self.length)
+    }
+
+    /// L + [`ANTERIOR_WALL_DISTANCE`]: the position of the anterior wall of
+    /// the larynx on the cords line, the largest view that can be reported.
+    pub fn wall(&self) -> f64 {
+        self.length + ANTERIOR_WALL_DISTANCE
     }
 
     /// Checks that **P** and **d**_c are finite, |**d**_c| = 1 (to 1e-9) and
@@ -218,6 +246,20 @@ impl View {
     /// The length of cords actually seen, v clamped to [0, L].
     pub fn visible_length(&self, cords: &Cords) -> f64 {
         self.view.clamp(0.0, cords.length)
+    }
+
+    /// The view as reported (the model's output): min(v, L + wall), the
+    /// sight line ending at the anterior wall of the larynx
+    /// ([`ANTERIOR_WALL_DISTANCE`], [`Cords::wall`]); always finite (an
+    /// unobstructed sight line gives the wall bound).
+    pub fn reported(&self, cords: &Cords) -> f64 {
+        self.view.min(cords.wall())
+    }
+
+    /// Whether the anterior wall, not an obstacle, limits the reported view:
+    /// v ≥ L + wall (unobstructed included).
+    pub fn limited_by_wall(&self, cords: &Cords) -> bool {
+        self.view >= cords.wall()
     }
 }
 

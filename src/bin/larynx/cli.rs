@@ -191,6 +191,19 @@ pub enum MaterialArg {
     MooneyRivlin,
     /// Mooney-Rivlin + Simo viscoelasticity (--relaxation-time).
     Visco,
+    /// St Venant-Kirchhoff (Hooke's law in PK2 stress and Green strain): the paper's
+    /// MARC "linear elastic" in a large-displacement analysis.
+    #[value(name = "st-venant-kirchhoff", alias = "svk")]
+    StVenantKirchhoff,
+}
+
+/// What --stiffness is for the viscoelastic model.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum ModulusBasisArg {
+    /// The instantaneous modulus (relaxes to g_inf times it).
+    Instantaneous,
+    /// The long-term modulus (the tongue relaxes to Mooney-Rivlin of this stiffness).
+    LongTerm,
 }
 
 /// Unit of --stiffness.
@@ -228,6 +241,9 @@ pub struct SimulateArgs {
     /// Long-term ratio g_inf of the viscoelastic model.
     #[arg(long, default_value_t = 0.7, value_parser = real(Closed(0.0), Closed(1.0)))]
     pub long_term_ratio: f64,
+    /// What --stiffness is for the viscoelastic model: the instantaneous or the long-term modulus.
+    #[arg(long, value_enum, default_value_t = ModulusBasisArg::Instantaneous)]
+    pub modulus_basis: ModulusBasisArg,
     /// Poisson's ratio.
     #[arg(long, default_value_t = 0.49, value_parser = real(Open(-1.0), Open(0.5)))]
     pub poisson_ratio: f64,
@@ -629,6 +645,7 @@ pub fn simulate_plan(
             MaterialArg::Linear => MaterialKind::Linear,
             MaterialArg::MooneyRivlin => MaterialKind::MooneyRivlin,
             MaterialArg::Visco => MaterialKind::Viscoelastic,
+            MaterialArg::StVenantKirchhoff => MaterialKind::StVenantKirchhoff,
         },
         stiffness_pa,
         poisson_ratio: a.poisson_ratio,
@@ -640,6 +657,10 @@ pub fn simulate_plan(
             Case::Difficult => 0.015,
         },
         mesh_refinement: a.refine,
+        modulus_basis: match a.modulus_basis {
+            ModulusBasisArg::Instantaneous => laryngoscopy::model::ModulusBasis::Instantaneous,
+            ModulusBasisArg::LongTerm => laryngoscopy::model::ModulusBasis::LongTerm,
+        },
     };
     params.validate()?;
     let curve = match &a.load_curve {
@@ -694,6 +715,8 @@ pub fn simulate(a: &SimulateArgs) -> CliResult<()> {
             laryngoscopy::model::MaterialKind::MooneyRivlin => "Mooney-Rivlin".to_string(),
             laryngoscopy::model::MaterialKind::Viscoelastic =>
                 format!("viscoelastic tau = {} s", params.relaxation_time_s),
+            laryngoscopy::model::MaterialKind::StVenantKirchhoff =>
+                "St Venant-Kirchhoff".to_string(),
         },
         params.stiffness_pa * 10.0,
         a.peak_force

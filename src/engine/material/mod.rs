@@ -17,15 +17,24 @@
 //!   stress 2μ dev **ε** from [`Material::isochoric`] and the volumetric
 //!   stress K tr **ε** from [`Volumetric`] with θ = 1 + tr **ε**, which is
 //!   the B-bar method (Hughes 1980) when θ is averaged over the element.
+//! * St Venant–Kirchhoff ([`StVenantKirchhoff`]) is coupled; it supplies
+//!   ψ_SVK(**C**) − U(J) as its Gauss-point part and the quadratic U(J), so
+//!   that the displacement element is exactly SVK and the mean-dilatation
+//!   element moves only the κ-part of the volume change onto θ (its module
+//!   documentation). The elements' force and tangent are exact derivatives
+//!   for any Gauss-point energy of **C**; they never use that it depends on
+//!   **C̄** alone.
 
 mod linear;
 mod mooney_rivlin;
+mod st_venant_kirchhoff;
 pub mod tensor;
 mod viscoelastic;
 mod volumetric;
 
 pub use linear::LinearElastic;
 pub use mooney_rivlin::MooneyRivlin;
+pub use st_venant_kirchhoff::{StVenantKirchhoff, UncoupledStVenantKirchhoff};
 pub use viscoelastic::{PronyTerm, SimoViscoelastic};
 pub use volumetric::{Volumetric, VolumetricKind};
 

@@ -16,6 +16,11 @@ pub enum VolumetricKind {
     LogSquared,
     /// U(J) = κ/4 (J² − 1 − 2 ln J) (Simo & Taylor 1991, ABAQUS-like).
     SimoTaylor,
+    /// U(J) = 9κ/8 (J^{2/3} − 1)²: the St Venant–Kirchhoff energy of the pure
+    /// dilatation **F** = J^{1/3} **I** (E = ½(J^{2/3} − 1) **I**, ψ_SVK =
+    /// (9λ/8 + 3μ/4)(J^{2/3} − 1)²); the volumetric part of
+    /// [`super::StVenantKirchhoff`].
+    StVenantKirchhoff,
 }
 
 /// A volumetric energy U(J) with bulk modulus κ.
@@ -78,6 +83,20 @@ impl Volumetric {
                     0.5 * k * (1.0 + 1.0 / (j * j)),
                 )
             }
+            VolumetricKind::StVenantKirchhoff => {
+                if j <= 0.0 {
+                    return (f64::NAN, f64::NAN, f64::NAN);
+                }
+                // x − 1 = J^{2/3} − 1 without cancellation; r = J^{-1/3}
+                let l = d.ln_1p();
+                let xm1 = (2.0 / 3.0 * l).exp_m1();
+                let r = (-l / 3.0).exp();
+                (
+                    1.125 * k * xm1 * xm1,
+                    1.5 * k * xm1 * r,
+                    k * (r * r - 0.5 * xm1 * r.powi(4)),
+                )
+            }
         }
     }
 }
@@ -102,6 +121,7 @@ mod tests {
             VolumetricKind::Quadratic,
             VolumetricKind::LogSquared,
             VolumetricKind::SimoTaylor,
+            VolumetricKind::StVenantKirchhoff,
         ] {
             let v = Volumetric {
                 bulk_modulus: 3.0,

@@ -106,6 +106,8 @@ pub enum VariableId {
     Converged = Outputs::CONVERGED.value_reference,
     /// Output `view_beyond_cords`.
     ViewBeyondCords = Outputs::VIEW_BEYOND_CORDS.value_reference,
+    /// Output `view_limited_by_wall`.
+    ViewLimitedByWall = Outputs::VIEW_LIMITED_BY_WALL.value_reference,
     /// Parameter `material` (enumeration [`MATERIAL_TYPE`]).
     Material = ModelParameters::MATERIAL.value_reference,
     /// Parameter `stiffness`, Pa.
@@ -134,6 +136,8 @@ pub enum VariableId {
     LinearisedSteps = FmuSettings::LINEARISED_STEPS.value_reference,
     /// Parameter `linearised_force_window`, N.
     LinearisedForceWindow = FmuSettings::LINEARISED_FORCE_WINDOW.value_reference,
+    /// Parameter `modulus_basis` (1 instantaneous, 2 long-term).
+    ModulusBasis = ModelParameters::MODULUS_BASIS.value_reference,
     /// The family of continuous states `q[z].c` (Model Exchange), Pa:
     /// value references 1000 + k.
     ContinuousState = 1000,
@@ -227,7 +231,8 @@ pub const MATERIAL_ITEMS: &[EnumerationItem] = &[
     EnumerationItem {
         name: "linear",
         value: 1,
-        description: "Small-strain linear elastic (stiffness, poisson_ratio)",
+        description: "Small-strain linear elastic (stiffness, poisson_ratio): infinitesimal \
+                      strain, a rigid rotation strains it",
     },
     EnumerationItem {
         name: "mooney_rivlin",
@@ -240,6 +245,13 @@ pub const MATERIAL_ITEMS: &[EnumerationItem] = &[
         value: 3,
         description:
             "Mooney-Rivlin with one Prony term (relaxation_time, relaxation_long_term_ratio)",
+    },
+    EnumerationItem {
+        name: "st_venant_kirchhoff",
+        value: 4,
+        description: "St Venant-Kirchhoff: Hooke's law between PK2 stress and Green-Lagrange \
+                      strain (stiffness, poisson_ratio), finite strain; the paper's MARC linear \
+                      elastic in its large-displacement analysis",
     },
 ];
 
@@ -375,6 +387,7 @@ pub const SCALAR_VARIABLES: &[Variable] = &[
     output(VariableId::NewtonIterations, Outputs::NEWTON_ITERATIONS),
     output(VariableId::Converged, Outputs::CONVERGED),
     output(VariableId::ViewBeyondCords, Outputs::VIEW_BEYOND_CORDS),
+    output(VariableId::ViewLimitedByWall, Outputs::VIEW_LIMITED_BY_WALL),
     parameter(VariableId::Material, ModelParameters::MATERIAL),
     parameter(VariableId::Stiffness, ModelParameters::STIFFNESS),
     parameter(VariableId::PoissonRatio, ModelParameters::POISSON_RATIO),
@@ -404,6 +417,7 @@ pub const SCALAR_VARIABLES: &[Variable] = &[
         VariableId::LinearisedForceWindow,
         FmuSettings::LINEARISED_FORCE_WINDOW,
     ),
+    parameter(VariableId::ModulusBasis, ModelParameters::MODULUS_BASIS),
 ];
 
 /// The declaration of every settable scalar (the input and the
