@@ -35,7 +35,7 @@
         <Item name="linear" value="1" description="Small-strain linear elastic (stiffness, poisson_ratio): infinitesimal strain, a rigid rotation strains it"/>
         <Item name="mooney_rivlin" value="2" description="Uncoupled Mooney-Rivlin, C10 + C01 = mu/2, C01 = mooney_rivlin_c01_ratio * C10"/>
         <Item name="viscoelastic" value="3" description="Mooney-Rivlin with one Prony term (relaxation_time, relaxation_long_term_ratio)"/>
-        <Item name="st_venant_kirchhoff" value="4" description="St Venant-Kirchhoff: Hooke's law between PK2 stress and Green-Lagrange strain (stiffness, poisson_ratio), finite strain; the paper's MARC linear elastic in its large-displacement analysis"/>
+        <Item name="st_venant_kirchhoff" value="4" description="St Venant-Kirchhoff (stiffness, poisson_ratio), finite strain, uncoupled: Hooke's law between PK2 stress and the isochoric Green-Lagrange strain, volume change through kappa/2 (J - 1)^2; the paper's MARC linear elastic in its large-displacement analysis"/>
       </Enumeration>
     </SimpleType>
   </TypeDefinitions>

@@ -28,9 +28,15 @@ pub enum MaterialKind {
     MooneyRivlin,
     /// Mooney-Rivlin with one Simo Prony term (τ, g∞).
     Viscoelastic,
-    /// St Venant–Kirchhoff (E, ν): Hooke's law between PK2 stress and
-    /// Green-Lagrange strain, finite-strain kinematics, Q1/P0 element (the
-    /// paper's MARC "linear elastic" in its large-displacement analysis).
+    /// St Venant–Kirchhoff (E, ν), finite-strain kinematics, Q1/P0 element
+    /// (the paper's MARC "linear elastic" in its large-displacement
+    /// analysis), in its uncoupled form
+    /// ([`crate::engine::material::UncoupledStVenantKirchhoff`]): Hooke's law
+    /// between the PK2 stress and the isochoric Green-Lagrange strain,
+    /// ψ = μ Ē : Ē + κ/2 (J − 1)². The coupled form λ/2 (tr E)² + μ E : E
+    /// ([`crate::engine::material::StVenantKirchhoff`]) is in the engine, but
+    /// in the mean-dilatation element it does not converge on this model
+    /// (Newton stalls at 6.5 N; its module documentation says why).
     StVenantKirchhoff,
 }
 
@@ -883,6 +889,9 @@ mod tests {
             material: MaterialKind::StVenantKirchhoff,
             ..ModelParameters::default()
         };
-        assert_eq!(svk.material().unwrap().name(), "st-venant-kirchhoff");
+        assert_eq!(
+            svk.material().unwrap().name(),
+            "st-venant-kirchhoff-uncoupled"
+        );
     }
 }

@@ -352,7 +352,7 @@ impl UncoupledStVenantKirchhoff {
 
 impl Material for UncoupledStVenantKirchhoff {
     fn name(&self) -> &'static str {
-        "st-venant-kirchhoff"
+        "st-venant-kirchhoff-uncoupled"
     }
 
     fn volumetric(&self) -> &Volumetric {

@@ -249,9 +249,10 @@ pub const MATERIAL_ITEMS: &[EnumerationItem] = &[
     EnumerationItem {
         name: "st_venant_kirchhoff",
         value: 4,
-        description: "St Venant-Kirchhoff: Hooke's law between PK2 stress and Green-Lagrange \
-                      strain (stiffness, poisson_ratio), finite strain; the paper's MARC linear \
-                      elastic in its large-displacement analysis",
+        description: "St Venant-Kirchhoff (stiffness, poisson_ratio), finite strain, uncoupled: \
+                      Hooke's law between PK2 stress and the isochoric Green-Lagrange strain, \
+                      volume change through kappa/2 (J - 1)^2; the paper's MARC linear elastic \
+                      in its large-displacement analysis",
     },
 ];
 
