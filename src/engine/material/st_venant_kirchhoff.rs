@@ -48,21 +48,33 @@
 //!   ([`super::LinearElastic`]).
 //!
 //! Why U is SVK's own dilatation and not the quadratic κ/2 (J − 1)²: ψ_gp
-//! is then exactly zero under any pure dilatation, and its stiffness against
-//! a change of J at fixed **C̄** is ≈ λ (Ī₁ − 3)/2 ≥ 0. With the quadratic U
-//! the same stiffness is κ (J^{-2/3} − (J^{2/3} − 1) J^{-4/3}/2 − 1) ≈ −κ (J − 1)
-//! under pure dilatation: *negative*, of order κ|J − 1| ≈ 2.5 μ at J = 1.05,
-//! for the modes that vary J between the Gauss points at fixed θ, which the
-//! mean dilatation leaves to ψ_gp alone. That instability stalled Newton's
-//! method in the laryngoscopy run (35 N, 3e6 dyn/cm²: no convergence at 4 s);
-//! with SVK's own U the run converges.
+//! is then exactly zero under any pure dilatation, and (to leading order)
+//! its stiffness against a change of J at fixed **C̄** is ≈ λ (Ī₁ − 3)/2 ≥ 0.
+//! With the quadratic U the same stiffness is
+//! κ (J^{-2/3} − (J^{2/3} − 1) J^{-4/3}/2 − 1) ≈ −κ (J − 1) under pure
+//! dilatation: *negative* for J > 1, of order κ|J − 1| ≈ 2.5 μ at J = 1.05
+//! (ν = 0.49), on the modes that vary J between the Gauss points at fixed θ,
+//! which the mean dilatation leaves to ψ_gp alone.
+//!
+//! Neither choice makes this coupled form usable in the laryngoscopy model:
+//! with either U, Newton's method stalls in the 35 N, 3e6 dyn/cm² run at
+//! 3.9–4.0 s (6.5 N; residual 7e-5 of the reference after 19 increment
+//! cuts), and at 6 N the tongue is already 5 % softer than the linear and
+//! Mooney-Rivlin tongues. ψ_gp still holds κ-sized terms that θ does not
+//! control: to second order ψ_gp ≈ μ |dev ε|² + κ tr ε · ½(Ī₁ − 3), linear
+//! in the Gauss-point tr ε with a coefficient κ |dev ε|², which drives the
+//! J-modes that the mean dilatation leaves free. The model therefore uses
+//! [`UncoupledStVenantKirchhoff`] (SVK on the isochoric Green strain), whose
+//! κ enters through U(J) only; this type is exact SVK for the displacement
+//! formulation and for homogeneous deformations.
 //!
 //! The λ (tr **E**)² of SVK constrains tr **E** = ½(I₁ − 3), not J − 1:
 //! under an isochoric shear γ it adds λ γ⁴/8 (real SVK stiffening, ≈ 49 μ γ⁴/8
 //! at ν = 0.49), which no choice of element removes.
 //!
-//! SVK softens without bound in strong compression (S_SVK → 0 as the
-//! stretch → 1/√3 ≈ 0.58 uniaxially); the tongue's strains stay far from it.
+//! SVK is unstable in strong compression: in uniaxial compression (ν = 0)
+//! the nominal stress E_Y λ(λ² − 1)/2 is largest in magnitude at the stretch
+//! λ = 1/√3 ≈ 0.58 and falls beyond it; the tongue's strains stay far from it.
 
 use nalgebra::Matrix3;
 use serde::{Deserialize, Serialize};
