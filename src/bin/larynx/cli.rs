@@ -61,6 +61,11 @@ pub enum Command {
     /// 10 stiffnesses = 800 runs of 17 s) on all cores; prints a summary and
     /// writes one CSV row per run (the view at 11 s).
     Study(StudyArgs),
+    /// Reproduces the paper: its study grid (--quick: a CI subset) on all
+    /// cores, the stiffness ranges, the figures and REPRODUCTION.md (every
+    /// result of the paper beside this model's, agree/differ and the
+    /// criterion) into --out.
+    Reproduce(crate::reproduce::ReproduceArgs),
     /// Builds the FMI 2.0 Co-Simulation FMU (modelDescription.xml, the
     /// cdylib liblaryngoscopy.so found next to this executable, renamed to
     /// binaries/linux64/Laryngoscopy.so, documentation, resources) and,
@@ -542,6 +547,7 @@ pub fn run(cli: Cli) -> CliResult<()> {
         }
         Command::Bench(b) => crate::bench::run_with(&b.options()),
         Command::Study(a) => study(&a),
+        Command::Reproduce(a) => crate::reproduce::reproduce(&a),
         Command::Simulate(a) => simulate(&a),
         Command::Package(p) => {
             crate::package::package(&p.out, p.library.as_deref())?;

@@ -20,6 +20,7 @@ mod error;
 mod figures;
 mod package;
 mod ranges;
+mod reproduce;
 mod study;
 
 fn main() {

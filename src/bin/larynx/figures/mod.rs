@@ -28,6 +28,7 @@
 mod canvas;
 mod curves;
 mod lateral;
+mod reproduce;
 #[cfg(test)]
 mod tests;
 
@@ -40,6 +41,7 @@ pub use curves::{
 };
 #[cfg_attr(not(test), allow(unused_imports))]
 pub use lateral::{lateral_cli, lateral_panels_png, lateral_png, lateral_sequence_png};
+pub use reproduce::reproduce_figures;
 
 /// What went wrong while reading the data of a figure or drawing it.
 #[derive(Debug, thiserror::Error)]
