@@ -52,6 +52,22 @@ pub struct ReproduceArgs {
     /// Do not draw a progress bar (it is drawn only on a terminal anyway).
     #[arg(long)]
     pub no_progress: bool,
+    /// Run nothing: analyse the runs.csv of an earlier `larynx reproduce` (the ranges, figures and report again).
+    #[arg(long, conflicts_with_all = ["quick", "configs", "stiffnesses", "forces", "threads", "patient"])]
+    pub from_csv: Option<PathBuf>,
+}
+
+/// Reads the records of an earlier study's `runs.csv`.
+fn read_records(path: &std::path::Path) -> CliResult<Vec<runner::Record>> {
+    let mut r = csv::Reader::from_path(path).map_err(crate::error::csv_err(path))?;
+    let recs: Vec<runner::Record> = r
+        .deserialize()
+        .collect::<Result<_, _>>()
+        .map_err(crate::error::csv_err(path))?;
+    if recs.is_empty() {
+        return Err(Error::invalid("--from-csv", path.display(), "a runs.csv with runs").into());
+    }
+    Ok(recs)
 }
 
 /// The design the arguments ask for (checked: nothing has run yet).
@@ -134,33 +150,55 @@ pub fn design(a: &ReproduceArgs) -> laryngoscopy::error::Result<Design> {
 
 /// `larynx reproduce`.
 pub fn reproduce(a: &ReproduceArgs) -> CliResult<()> {
-    let design = design(a)?;
-    let patient = match &a.patient {
-        Some(p) => laryngoscopy::model::anatomy::Patient::from_file(p)?,
-        None => laryngoscopy::model::anatomy::Patient::default(),
-    };
-    let base = laryngoscopy::model::ModelParameters::default();
-    let threads = a
-        .threads
-        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-    let runs = design.runs();
-    // Check the output folder can be made before the study runs.
     let out = &a.out;
-    if out.exists() && !out.is_dir() {
-        return Err(Error::invalid("--out", out.display(), "a folder (it is a file)").into());
-    }
-    eprintln!(
-        "larynx reproduce: {} on {threads} threads",
-        design.description
-    );
-    let outcome = runner::run_all(&runs, &patient, &base, threads, !a.no_progress)
-        .map_err(|e| Error::Definition(format!("thread pool: {e}")))?;
+    let (design, outcome) = if let Some(csv) = &a.from_csv {
+        let records = read_records(csv)?;
+        if out.exists() && !out.is_dir() {
+            return Err(Error::invalid("--out", out.display(), "a folder (it is a file)").into());
+        }
+        let d = Design {
+            name: "from-csv",
+            description: format!("{} runs read from {}", records.len(), csv.display()),
+            blocks: vec![],
+        };
+        let o = runner::Outcome {
+            records,
+            wall_s: f64::NAN,
+            threads: 0,
+        };
+        (d, o)
+    } else {
+        let design = design(a)?;
+        let patient = match &a.patient {
+            Some(p) => laryngoscopy::model::anatomy::Patient::from_file(p)?,
+            None => laryngoscopy::model::anatomy::Patient::default(),
+        };
+        let base = laryngoscopy::model::ModelParameters::default();
+        let threads = a
+            .threads
+            .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+        let runs = design.runs();
+        // Check the output folder can be made before the study runs.
+        if out.exists() && !out.is_dir() {
+            return Err(Error::invalid("--out", out.display(), "a folder (it is a file)").into());
+        }
+        eprintln!(
+            "larynx reproduce: {} on {threads} threads",
+            design.description
+        );
+        let outcome = runner::run_all(&runs, &patient, &base, threads, !a.no_progress)
+            .map_err(|e| Error::Definition(format!("thread pool: {e}")))?;
+        (design, outcome)
+    };
     let table = analysis::Table::new(outcome.records.clone());
     std::fs::create_dir_all(out).map_err(io_err(out))?;
     let stage = out.join(format!(".staging-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&stage);
     std::fs::create_dir_all(stage.join("figures")).map_err(io_err(&stage))?;
     let mut command = String::from("larynx reproduce");
+    if let Some(p) = &a.from_csv {
+        command.push_str(&format!(" --from-csv {}", p.display()));
+    }
     if a.quick {
         command.push_str(" --quick");
     }
@@ -204,14 +242,22 @@ pub fn reproduce(a: &ReproduceArgs) -> CliResult<()> {
     let _ = std::fs::remove_dir_all(&stage);
     let f = analysis::findings(&table, &analysis::Reading::default_reading());
     let (agree, counted, missing) = analysis::count(&f);
-    println!(
-        "{} runs, {} failed, wall time {:.1} s on {} threads, median run {:.3} s",
-        outcome.records.len(),
-        outcome.failures(),
-        outcome.wall_s,
-        outcome.threads,
-        outcome.median_run_s()
-    );
+    if outcome.wall_s.is_finite() {
+        println!(
+            "{} runs, {} failed, wall time {:.1} s on {} threads, median run {:.3} s",
+            outcome.records.len(),
+            outcome.failures(),
+            outcome.wall_s,
+            outcome.threads,
+            outcome.median_run_s()
+        );
+    } else {
+        println!(
+            "{} runs read, {} failed",
+            outcome.records.len(),
+            outcome.failures()
+        );
+    }
     println!("{agree} of {counted} findings that are not inputs agree ({missing} not evaluable on this grid)");
     println!(
         "wrote {}, {}, {} figures in {}",
@@ -327,6 +373,40 @@ mod tests {
                 "35",
                 "--stiffnesses",
                 "3e6"
+            ]),
+            2
+        );
+        assert!(!bad.exists());
+        // the same runs analysed again from the CSV: the same findings
+        let again = dir.path().join("again");
+        let ag = again.to_str().unwrap();
+        let csv_path = out.join("runs.csv");
+        assert_eq!(
+            run(&[
+                "reproduce",
+                "--out",
+                ag,
+                "--from-csv",
+                csv_path.to_str().unwrap()
+            ]),
+            0
+        );
+        let md2 = std::fs::read_to_string(again.join("REPRODUCTION.md")).unwrap();
+        let count = |m: &str| {
+            m.lines()
+                .find(|l| l.contains("findings that are not inputs agree"))
+                .map(String::from)
+        };
+        assert_eq!(count(&md), count(&md2));
+        assert!(md2.contains("read from"));
+        assert_eq!(
+            run(&[
+                "reproduce",
+                "--out",
+                b,
+                "--from-csv",
+                csv_path.to_str().unwrap(),
+                "--quick"
             ]),
             2
         );

@@ -65,12 +65,18 @@ pub fn markdown(
     );
     o.push_str("## Summary\n\n");
     let _ = writeln!(o, "{}\n", count_line(&primary));
+    let wall = if outcome.wall_s.is_finite() {
+        format!(
+            "wall time {:.1} s on {} threads",
+            outcome.wall_s, outcome.threads
+        )
+    } else {
+        "wall time not measured (the runs were read from a CSV)".to_string()
+    };
     let _ = writeln!(
         o,
-        "Study: wall time {:.1} s on {} threads, median run {:.3} s, Σ run times {:.1} s, \
+        "Study: {wall}, median run {:.3} s, Σ run times {:.1} s, \
          {} failed runs of {}.\n",
-        outcome.wall_s,
-        outcome.threads,
         outcome.median_run_s(),
         outcome.total_run_s(),
         outcome.failures(),

@@ -206,3 +206,57 @@ pub fn run_all(
         threads,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::super::grid::{configuration, Case, Configuration, Steps};
+    use super::*;
+
+    /// A run that cannot run (an invalid parameter) is a `failed` record
+    /// with its reason, and the other runs of the study go on.
+    #[test]
+    fn reproduce_a_failed_run_is_recorded_not_fatal() {
+        static BAD: Configuration = Configuration {
+            name: "bad",
+            label: "bad",
+            model: super::super::grid::PaperModel::None,
+            reading: "test",
+            steps: Steps::Seconds,
+            set: |p| p.poisson_ratio = 0.7,
+        };
+        let good = configuration("linear").unwrap();
+        let runs = [
+            Run {
+                config: &BAD,
+                case: Case::Easy,
+                stiffness_dyn: 3e6,
+                peak_force_n: 35.0,
+            },
+            Run {
+                config: good,
+                case: Case::Easy,
+                stiffness_dyn: 3e6,
+                peak_force_n: 5.0,
+            },
+        ];
+        let o = run_all(
+            &runs,
+            &Patient::default(),
+            &ModelParameters::default(),
+            2,
+            false,
+        )
+        .unwrap();
+        assert_eq!(o.records.len(), 2);
+        assert_eq!(o.records[0].status, FAILED);
+        assert!(
+            o.records[0].reason.contains("poisson"),
+            "{}",
+            o.records[0].reason
+        );
+        assert!(o.records[0].view_cm.is_none());
+        assert_eq!(o.records[1].status, CONVERGED);
+        assert!(o.records[1].view_cm.is_some() && o.records[1].blade_angle_deg.is_some());
+        assert_eq!(o.failures(), 1);
+    }
+}
