@@ -19,6 +19,10 @@
 //! [`spread_subset`] picks a representative subset for quick checks,
 //! [`every_nth`] shards the grid.
 //!
+//! The comparison with the paper (finer stiffness steps, the viscoelastic
+//! readings, the ranges, figures and REPRODUCTION.md) is `larynx reproduce`
+//! (`src/bin/larynx/reproduce/`).
+//!
 //! ```no_run
 //! use laryngoscopy::study::{run_study, StudyGrid, StudySettings};
 //! let runs = StudyGrid::paper().runs();

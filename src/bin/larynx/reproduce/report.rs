@@ -166,6 +166,54 @@ pub fn markdown(
         table(&mut o, &f);
         let _ = writeln!(o, "\n{}", count_line(&f));
     }
+    o.push_str("\n## Diagnostics\n\n");
+    {
+        // Does the prosthesis change the mechanics, or only the line of sight?
+        let (mut pairs, mut same) = (0, 0);
+        let mut offsets: Vec<f64> = vec![];
+        for e in t
+            .records
+            .iter()
+            .filter(|r| r.case == "easy" && r.reached_peak())
+        {
+            let Some(d) = t.get(
+                &e.config,
+                super::grid::Case::Difficult,
+                e.peak_force_n,
+                e.stiffness_dyn_cm2,
+            ) else {
+                continue;
+            };
+            if !d.reached_peak() {
+                continue;
+            }
+            pairs += 1;
+            if let (Some(a), Some(b)) = (e.blade_angle_deg, d.blade_angle_deg) {
+                if (a - b).abs() <= 1e-9 * a.abs().max(1.0) {
+                    same += 1;
+                }
+            }
+            if let (Some(a), Some(b)) = (e.view_cm, d.view_cm) {
+                offsets.push(a - b);
+            }
+        }
+        offsets.sort_by(f64::total_cmp);
+        let _ = writeln!(
+            o,
+            "* Easy and difficult runs with the same configuration, force and stiffness: {pairs} pairs, \
+             {same} with the same blade angle at the peak{}; the view's easy − difficult offset \
+             ranges {} cm.",
+            if pairs > 0 && same == pairs {
+                " (all: the prosthesis changes only the line of sight, not the mechanics, on this model)"
+            } else {
+                ""
+            },
+            match (offsets.first(), offsets.last()) {
+                (Some(a), Some(b)) => format!("{a:.2} to {b:.2}"),
+                _ => "—".into(),
+            }
+        );
+    }
     o.push_str("\n## Runs\n\n");
     o.push_str("| configuration | runs | converged | collapsed | failed | median run (s) |\n|---|---|---|---|---|---|\n");
     for c in CONFIGURATIONS.iter().filter(|c| t.has(c.name)) {
