@@ -21,6 +21,7 @@ mod error;
 mod figures;
 mod package;
 mod ranges;
+mod reproduce;
 mod study;
 
 fn main() {
