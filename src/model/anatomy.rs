@@ -169,7 +169,7 @@ pub struct Blade {
 }
 
 fn default_contact_edge_band_m() -> f64 {
-    0.0025
+    Patient::DEFAULT_CONTACT_EDGE_BAND_M
 }
 
 /// Ligament from the base of the skull (condyles) to the dorsum towards the hyoid.
@@ -205,6 +205,10 @@ impl Default for Patient {
 }
 
 impl Patient {
+    /// Width of the blade contact's edge band of a patient file that does
+    /// not give one, m (see [`Blade::contact_edge_band_m`]).
+    pub const DEFAULT_CONTACT_EDGE_BAND_M: f64 = 0.0025;
+
     /// A built-in patient by name (see [`BUILTIN_PATIENTS`]).
     pub fn builtin(name: &str) -> Option<Patient> {
         match name {

@@ -170,6 +170,8 @@ impl PivotReading {
 pub fn patient_with(base: &Patient, p: &[f64]) -> Patient {
     let mut q = base.clone();
     q.tongue.attachment_transition_m = TRANSITION_M;
+    // the contact of today's model: faded over an edge band
+    q.blade.contact_edge_band_m = Patient::DEFAULT_CONTACT_EDGE_BAND_M;
     for (f, &v) in FIELDS.iter().zip(p) {
         (f.set)(&mut q, v);
     }
@@ -803,10 +805,11 @@ mod tests {
 
     #[test]
     fn the_targets_lie_on_the_papers_line() {
-        // view ≈ −2.12 + 0.317 F/E (E in 1e6 dyn/cm²) within 0.01 cm
+        // view ≈ −2.12 + 0.317 F/E (E in 1e6 dyn/cm²); with the line's
+        // coefficients rounded to 3 digits, within 0.015 cm (Fig. 19: 0.012)
         for t in TARGETS {
             let line = -2.12 + 0.317 * t.peak_force_n / (t.stiffness_dyn_cm2 / 1e6);
-            assert!((line - t.view_cm).abs() < 0.011, "{} {line}", t.source);
+            assert!((line - t.view_cm).abs() < 0.015, "{} {line}", t.source);
         }
     }
 }

@@ -11,7 +11,7 @@
 //! line of [`CONFIGURATIONS`].
 
 use laryngoscopy::model::loading::{PAPER_PEAK_FORCES_N, PEAK_TIME, VISCO_INCREMENT_TIMES};
-use laryngoscopy::model::{MaterialKind, ModelParameters};
+use laryngoscopy::model::{MaterialKind, ModelParameters, ModulusBasis};
 
 /// How the load curve is stepped up to the peak (the view is read at the
 /// peak, 11 s, so no run goes past it).
@@ -105,7 +105,13 @@ pub const G03_READING: &str = "g∞ = 0.3";
 /// The reading with the paper's viscoelastic load increments.
 pub const INCREMENTS_READING: &str = "paper increments";
 
-use MaterialKind::{Linear, MooneyRivlin, Viscoelastic};
+/// The paper's linear read as MARC's large-displacement linear elastic
+/// material (St Venant–Kirchhoff, material 4).
+pub const SVK_READING: &str = "St Venant-Kirchhoff";
+/// The paper's stiffness read as the long-term (relaxed) modulus.
+pub const LONG_TERM_READING: &str = "stiffness = long-term modulus";
+
+use MaterialKind::{Linear, MooneyRivlin, StVenantKirchhoff, Viscoelastic};
 
 /// Every configuration of the study, one line each. The first five are the
 /// paper's (g∞ = 0.7, the "decay factor of 70 %" read as Hastings' force
@@ -120,6 +126,8 @@ pub const CONFIGURATIONS: &[Configuration] = &[
     Configuration { name: "visco-1-g0.3", label: "VE τ=1 s, g∞=0.3", model: PaperModel::Ve1, reading: G03_READING, steps: Steps::Seconds, set: |p| { p.material = Viscoelastic; p.relaxation_time_s = 1.0; p.long_term_ratio = 0.3 } },
     Configuration { name: "visco-11-g0.3", label: "VE τ=11 s, g∞=0.3", model: PaperModel::Ve11, reading: G03_READING, steps: Steps::Seconds, set: |p| { p.material = Viscoelastic; p.relaxation_time_s = 11.0; p.long_term_ratio = 0.3 } },
     Configuration { name: "visco-111-g0.3", label: "VE τ=111 s, g∞=0.3", model: PaperModel::Ve111, reading: G03_READING, steps: Steps::Seconds, set: |p| { p.material = Viscoelastic; p.relaxation_time_s = 111.0; p.long_term_ratio = 0.3 } },
+    Configuration { name: "svk", label: "St Venant-Kirchhoff", model: PaperModel::Linear, reading: SVK_READING, steps: Steps::Seconds, set: |p| p.material = StVenantKirchhoff },
+    Configuration { name: "visco-11-long-term", label: "VE τ=11 s, long-term E", model: PaperModel::Ve11, reading: LONG_TERM_READING, steps: Steps::Seconds, set: |p| { p.material = Viscoelastic; p.relaxation_time_s = 11.0; p.long_term_ratio = 0.7; p.modulus_basis = ModulusBasis::LongTerm } },
     Configuration { name: "visco-1-increments", label: "VE τ=1 s, paper increments", model: PaperModel::Ve1, reading: INCREMENTS_READING, steps: Steps::PaperIncrements, set: |p| { p.material = Viscoelastic; p.relaxation_time_s = 1.0; p.long_term_ratio = 0.7 } },
 ];
 

@@ -66,7 +66,7 @@ pub fn run_one(run: &Run, patient: &Patient, base: &ModelParameters) -> Record {
         newton_iterations: 0,
         run_time_s: 0.0,
     };
-    let body = || -> Result<(f64, f64, bool, usize), String> {
+    let body = || -> Result<(f64, f64, bool, usize, String), String> {
         let params = run.config.parameters(base, run.case, run.stiffness_dyn);
         params.validate().map_err(|e| e.to_string())?;
         let curve = paper_curve(run.peak_force_n, 20).map_err(|e| e.to_string())?;
@@ -79,6 +79,18 @@ pub fn run_one(run: &Run, patient: &Patient, base: &ModelParameters) -> Record {
                     iterations += o.newton_iterations;
                     last = Some(*o);
                 }
+                // the tongue gave way past the cords: a named collapse, read
+                // at its last equilibrium
+                Err(e @ laryngoscopy::error::Error::Collapse { .. }) => {
+                    let o = last.ok_or("no step")?;
+                    return Ok((
+                        o.view_m * 100.0,
+                        o.blade_angle_rad.to_degrees(),
+                        true,
+                        iterations,
+                        e.to_string(),
+                    ));
+                }
                 Err(e) => return Err(format!("t = {t} s ({iterations} iterations): {e}")),
             }
         }
@@ -89,11 +101,13 @@ pub fn run_one(run: &Run, patient: &Patient, base: &ModelParameters) -> Record {
             o.blade_angle_rad.to_degrees(),
             o.view_beyond_cords,
             iterations,
+            String::new(),
         ))
     };
     let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(body));
     match outcome {
-        Ok(Ok((view, angle, beyond, iterations))) => {
+        Ok(Ok((view, angle, beyond, iterations, why))) => {
+            rec.reason = why;
             rec.newton_iterations = iterations;
             rec.view_cm = Some(view);
             rec.blade_angle_deg = Some(angle);
