@@ -5,7 +5,10 @@
 //!
 //! * `larynx simulate` (the CLI, as `scripts/run` calls it): the easy and the
 //!   difficult case for Mooney-Rivlin at 35 and 52 N, the viscoelastic easy
-//!   case and the linear difficult case; every column of `timeseries.csv`.
+//!   case and the linear difficult case; every column of `timeseries.csv`;
+//!   each for the old default patient (`--patient plausible-v1`, the files
+//!   pinned in issue 9, unchanged) and for today's default, the calibrated
+//!   patient (`simulate_calibrated_*.csv`, pinned in issue 10).
 //! * `larynx block`: the neo-Hookean block under follower and dead
 //!   pressure, the Mooney-Rivlin block, and the viscoelastic creep run of
 //!   `scripts/run`.
@@ -106,10 +109,18 @@ fn larynx(args: &[&str]) -> std::process::Output {
     out
 }
 
+/// A pinned `larynx simulate` run of the old default patient (now the
+/// built-in `plausible-v1`; its file names are those of issue 9) and the
+/// same run of today's default, the calibrated patient (`calibrated_*`).
 fn simulate(name: &str, args: &[&str]) {
+    simulate_patient(name, "plausible-v1", args);
+    simulate_patient(&format!("calibrated_{name}"), "calibrated", args);
+}
+
+fn simulate_patient(name: &str, patient: &str, args: &[&str]) {
     let dir = std::env::temp_dir().join(format!("larynx-reference-{name}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
-    let mut all = vec!["simulate"];
+    let mut all = vec!["simulate", "--patient", patient];
     all.extend_from_slice(args);
     all.extend_from_slice(&["--no-figures", "--out", dir.to_str().unwrap()]);
     larynx(&all);

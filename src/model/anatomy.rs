@@ -196,11 +196,15 @@ pub struct Mandible {
 }
 
 /// Names of the built-in patients ([`Patient::builtin`]); the first is the default.
-pub const BUILTIN_PATIENTS: [&str; 1] = ["plausible-v1"];
+pub const BUILTIN_PATIENTS: [&str; 2] = ["calibrated", "plausible-v1"];
+
+/// The calibrated patient (`larynx calibrate`, docs/calibration/).
+const CALIBRATED_JSON: &str = include_str!("patients/calibrated.json");
 
 impl Default for Patient {
+    /// The calibrated patient ([`Patient::calibrated`]).
     fn default() -> Self {
-        Self::plausible_v1()
+        Self::calibrated()
     }
 }
 
@@ -212,6 +216,7 @@ impl Patient {
     /// A built-in patient by name (see [`BUILTIN_PATIENTS`]).
     pub fn builtin(name: &str) -> Option<Patient> {
         match name {
+            "calibrated" => Some(Self::calibrated()),
             "plausible-v1" => Some(Self::plausible_v1()),
             _ => None,
         }
@@ -234,6 +239,16 @@ impl Patient {
             ));
         }
         Self::from_file(path)
+    }
+
+    /// The embedded default: [`Patient::plausible_v1`] with elastic
+    /// attachment regions, the ligament stiffness and the mandible clearance
+    /// fitted by `larynx calibrate` to the paper's Mooney-Rivlin easy-case
+    /// points (Fig. 19; Fig. 16's Mooney-Rivlin bar; 52 N at 4e6 dyn/cm²),
+    /// and the blade contact faded over a 2.5 mm edge band. The fit, its
+    /// bounds, priors, residuals and correlations: docs/calibration/.
+    pub fn calibrated() -> Self {
+        Self::from_json(CALIBRATED_JSON).expect("the embedded calibrated patient is valid")
     }
 
     /// The plausible adult geometry of the first sessions (attachments as
