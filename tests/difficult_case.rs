@@ -139,9 +139,9 @@ fn a_prosthesis_that_cannot_be_inserted_is_an_error_naming_it() {
         prosthesis_direction_deg: 0.0,
         ..Patient::default()
     };
-    let e = Model::new(p, params(MaterialKind::MooneyRivlin, 3e5, 0.05))
-        .err()
-        .expect("a 5 cm prosthesis into the tongue cannot be inserted");
+    let Err(e) = Model::new(p, params(MaterialKind::MooneyRivlin, 3e5, 0.05)) else {
+        panic!("a 5 cm prosthesis into the tongue cannot be inserted");
+    };
     let s = e.to_string();
     assert!(
         s.contains("prosthesis_thickness") && s.contains("mm into"),
