@@ -82,26 +82,7 @@ fn view_at_the_peak_is_continuous_in_the_blade_width() {
 
 #[test]
 fn a_three_centimetre_blade_converges_and_presses_the_tongue() {
-    // the plausible-v1 tongue (the one the band was designed on) with the
-    // default band, and today's default, the calibrated (softer) tongue
-    let mut stiff = Patient::builtin("plausible-v1").unwrap();
-    stiff.blade.width_m = 0.030;
-    stiff.blade.contact_edge_band_m = Patient::DEFAULT_CONTACT_EDGE_BAND_M;
-    let (_, calibrated) = to_peak(with_width(0.030), 1);
-    eprintln!("calibrated: {calibrated:?}");
-    assert!(calibrated.contact_force_n > 0.5 * calibrated.blade_force_n);
-    assert!(calibrated.blade_angle_rad > 0.0 && calibrated.blade_angle_rad < 0.4);
-    // Known limitation (issue 10's notes): on the calibrated tongue the row
-    // exactly on the edge (w = 0, not in contact) is pressed 3.1 mm under
-    // the blade's extended surface by its neighbours: node-to-surface
-    // contact cannot hold a row on the edge; contact integrated over the
-    // faces would. It is measured here so that a change shows.
-    assert!(
-        calibrated.max_penetration_m < 0.004,
-        "calibrated: edge-row penetration {} m",
-        calibrated.max_penetration_m
-    );
-    let (_, peak) = to_peak(stiff, 1);
+    let (_, peak) = to_peak(with_width(0.030), 1);
     eprintln!("{peak:?}");
     // the contact carries most of the 35 N (the rest: the incisor and the springs)
     assert!(

@@ -195,16 +195,22 @@ pub struct Mandible {
     pub penalty_n_per_m: f64,
 }
 
-/// Names of the built-in patients ([`Patient::builtin`]); the first is the default.
-pub const BUILTIN_PATIENTS: [&str; 2] = ["calibrated", "plausible-v1"];
+/// Names of the built-in patients ([`Patient::builtin`]).
+pub const BUILTIN_PATIENTS: [&str; 3] = ["default", "plausible-v1", "calibrated"];
 
-/// The calibrated patient (`larynx calibrate`, docs/calibration/).
+/// The calibrated candidate patient (`larynx calibrate`, docs/calibration/).
 const CALIBRATED_JSON: &str = include_str!("patients/calibrated.json");
 
 impl Default for Patient {
-    /// The calibrated patient ([`Patient::calibrated`]).
+    /// The embedded default: [`Patient::plausible_v1`] with the blade
+    /// contact faded over the 2.5 mm edge band. The calibrated patient
+    /// ([`Patient::calibrated`]) is not the default yet: its view moves by
+    /// 0.2 cm from refinement 1 to 2 (issue 10's notes).
     fn default() -> Self {
-        Self::calibrated()
+        let mut p = Self::plausible_v1();
+        p.name = "paper subject (Rodrigues, Gillies & Charters), plausible geometry, faded contact edges".into();
+        p.blade.contact_edge_band_m = Patient::DEFAULT_CONTACT_EDGE_BAND_M;
+        p
     }
 }
 
@@ -216,6 +222,7 @@ impl Patient {
     /// A built-in patient by name (see [`BUILTIN_PATIENTS`]).
     pub fn builtin(name: &str) -> Option<Patient> {
         match name {
+            "default" => Some(Self::default()),
             "calibrated" => Some(Self::calibrated()),
             "plausible-v1" => Some(Self::plausible_v1()),
             _ => None,
@@ -241,7 +248,7 @@ impl Patient {
         Self::from_file(path)
     }
 
-    /// The embedded default: [`Patient::plausible_v1`] with elastic
+    /// A calibrated candidate: [`Patient::plausible_v1`] with elastic
     /// attachment regions, the ligament stiffness and the mandible clearance
     /// fitted by `larynx calibrate` to the paper's Mooney-Rivlin easy-case
     /// points (Fig. 19; Fig. 16's Mooney-Rivlin bar; 52 N at 4e6 dyn/cm²),

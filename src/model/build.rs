@@ -72,19 +72,59 @@ impl Model {
                     smoothstep(into / t.attachment_transition_m + 0.5)
                 }
             };
-            let mut weight = vec![0.0f64; problem.mesh.nodes.len()];
+            // An elastic region's weight at a node is the mean of the ramp
+            // over the node's tributary interval along the face (half-way
+            // to its neighbours), so that the attached stiffness is the
+            // ramp's integral at any mesh spacing (sampling the ramp at the
+            // nodes makes it depend on where the rows fall).
+            let hard = t.attachment_transition_m == 0.0;
+            let nodes = &problem.mesh.nodes;
+            let mean = |f: &dyn Fn(f64) -> f64, c: f64, lo: f64, hi: f64| -> f64 {
+                if hard || hi <= lo {
+                    return f(c);
+                }
+                const SAMPLES: usize = 32;
+                (0..SAMPLES)
+                    .map(|q| f(lo + (hi - lo) * (q as f64 + 0.5) / SAMPLES as f64))
+                    .sum::<f64>()
+                    / SAMPLES as f64
+            };
+            // tributary interval of coordinate `c` of node (i, j, k) along
+            // the grid direction `dir` (0: i, 2: k)
+            let interval = |i: usize, j: usize, k: usize, dir: usize, c: fn(&Point) -> f64| {
+                let at = |a: usize, b: usize| c(&nodes[grid.id(a, j, b)]);
+                let (me, prev, next) = if dir == 0 {
+                    (
+                        at(i, k),
+                        (i > 0).then(|| at(i - 1, k)),
+                        (i < n[0]).then(|| at(i + 1, k)),
+                    )
+                } else {
+                    (
+                        at(i, k),
+                        (k > 0).then(|| at(i, k - 1)),
+                        (k < n[2]).then(|| at(i, k + 1)),
+                    )
+                };
+                let a = prev.map_or(me, |p| 0.5 * (p + me));
+                let b = next.map_or(me, |q| 0.5 * (q + me));
+                (me, a.min(b), a.max(b))
+            };
+            let mut weight = vec![0.0f64; nodes.len()];
             for k in 0..=n[2] {
                 for j in 0..=n[1] {
                     let id = grid.id(0, j, k);
-                    let z = problem.mesh.nodes[id].z;
-                    weight[id] = weight[id].max(ramp(z - t.genioglossus_from_z_m));
+                    let (z, lo, hi) = interval(0, j, k, 2, |p| p.z);
+                    let w = mean(&|z| ramp(z - t.genioglossus_from_z_m), z, lo, hi);
+                    weight[id] = weight[id].max(w);
                 }
                 for i in 0..=n[0] {
                     for j in [0, n[1]] {
                         let id = grid.id(i, j, k);
-                        let x = &problem.mesh.nodes[id];
-                        let w = ramp(t.lateral_attachment_to_x_m - x.x)
-                            * ramp(x.z - t.lateral_attachment_from_z_m);
+                        let (x, xlo, xhi) = interval(i, j, k, 0, |p| p.x);
+                        let (z, zlo, zhi) = interval(i, j, k, 2, |p| p.z);
+                        let w = mean(&|x| ramp(t.lateral_attachment_to_x_m - x), x, xlo, xhi)
+                            * mean(&|z| ramp(z - t.lateral_attachment_from_z_m), z, zlo, zhi);
                         weight[id] = weight[id].max(w);
                     }
                 }

@@ -170,7 +170,7 @@ pub fn reproduce(a: &ReproduceArgs) -> CliResult<()> {
     } else {
         let design = design(a)?;
         let patient = match &a.patient {
-            Some(p) => laryngoscopy::model::anatomy::Patient::from_file(p)?,
+            Some(p) => laryngoscopy::model::anatomy::Patient::from_file_or_builtin(p)?,
             None => laryngoscopy::model::anatomy::Patient::default(),
         };
         let base = laryngoscopy::model::ModelParameters::default();
