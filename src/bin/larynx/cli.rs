@@ -76,6 +76,18 @@ pub enum Command {
     /// result of the paper beside this model's, agree/differ and the
     /// criterion) into --out.
     Reproduce(crate::reproduce::ReproduceArgs),
+    /// The discrepancy workflow: calibrates a base model to measured trials
+    /// (--data: <stem>.csv + <stem>.json, observations.json), locates where
+    /// they disagree, names the missing effect from a library (relaxation,
+    /// stiffening, incisor offset, friction, ligament) only on strong
+    /// evidence, adds it and repeats; writes report.md, summary.json,
+    /// start_values.json (FMU start values) and figures into --out and
+    /// prints the verdict last. SI units throughout.
+    Discover(crate::discover::DiscoverArgs),
+    /// Makes measured trials for `larynx discover` from the model with
+    /// hidden effects (--set NAME=VALUE, FMU parameters in SI units), a
+    /// protocol and seeded Gaussian noise, on a finer mesh and time step.
+    Synth(crate::discover::synth::SynthArgs),
     /// Builds the FMI 2.0 Co-Simulation FMU (modelDescription.xml, the
     /// cdylib liblaryngoscopy.so found next to this executable, renamed to
     /// binaries/linux64/Laryngoscopy.so, documentation, resources) and,
@@ -210,6 +222,17 @@ pub enum MaterialArg {
     /// MARC "linear elastic" in a large-displacement analysis.
     #[value(name = "st-venant-kirchhoff", alias = "svk")]
     StVenantKirchhoff,
+}
+
+/// The library's material of a `--material` value.
+pub fn material_kind(m: MaterialArg) -> laryngoscopy::model::MaterialKind {
+    use laryngoscopy::model::MaterialKind;
+    match m {
+        MaterialArg::Linear => MaterialKind::Linear,
+        MaterialArg::MooneyRivlin => MaterialKind::MooneyRivlin,
+        MaterialArg::Visco => MaterialKind::Viscoelastic,
+        MaterialArg::StVenantKirchhoff => MaterialKind::StVenantKirchhoff,
+    }
 }
 
 /// What --stiffness is for the viscoelastic model.
@@ -594,6 +617,8 @@ pub fn run(cli: Cli) -> CliResult<()> {
         Command::Bench(b) => crate::bench::run_with(&b.options()),
         Command::Study(a) => study(&a),
         Command::Reproduce(a) => crate::reproduce::reproduce(&a),
+        Command::Discover(a) => crate::discover::run(&a),
+        Command::Synth(a) => crate::discover::synth::run(&a),
         Command::Simulate(a) => simulate(&a),
         Command::Package(p) => {
             crate::package::package(&p.out, p.library.as_deref())?;
@@ -692,7 +717,7 @@ pub fn simulate_plan(
     laryngoscopy::engine::problem::Curve,
     Vec<f64>,
 )> {
-    use laryngoscopy::model::{MaterialKind, ModelParameters};
+    use laryngoscopy::model::ModelParameters;
     // clap checked (0, 1e10]; in Pa the upper end is 1e9.
     let stiffness_pa = match a.stiffness_unit {
         StiffnessUnit::DynPerCm2 => a.stiffness * 0.1,
@@ -705,12 +730,7 @@ pub fn simulate_plan(
         None => laryngoscopy::model::anatomy::Patient::default(),
     };
     let params = ModelParameters {
-        material: match a.material {
-            MaterialArg::Linear => MaterialKind::Linear,
-            MaterialArg::MooneyRivlin => MaterialKind::MooneyRivlin,
-            MaterialArg::Visco => MaterialKind::Viscoelastic,
-            MaterialArg::StVenantKirchhoff => MaterialKind::StVenantKirchhoff,
-        },
+        material: material_kind(a.material),
         stiffness_pa,
         poisson_ratio: a.poisson_ratio,
         c01_ratio: a.c01_ratio,

@@ -60,6 +60,19 @@ pub enum CliError {
     /// A figure could not be drawn or written.
     #[error("figure: {0}")]
     Figure(#[from] crate::figures::FigureError),
+    /// A measured-data file (a trial, its sidecar, the observations) that
+    /// cannot be used: where (file, row, column) and why.
+    #[error("{}: {}{reason}", file.display(), data_location(*row, column.as_deref()))]
+    Data {
+        /// The file.
+        file: PathBuf,
+        /// The 1-based row (the header is row 1; of a JSON file its line).
+        row: Option<usize>,
+        /// The column (or JSON field).
+        column: Option<String>,
+        /// What is wrong.
+        reason: String,
+    },
     /// An FMI 2.0 function returned a status other than fmi2OK.
     #[error("{call} returned status {status}")]
     FmuCall {
@@ -68,6 +81,16 @@ pub enum CliError {
         /// The fmi2Status it returned (or -1 for a NULL instance).
         status: i32,
     },
+}
+
+/// "row R, column `C`: " (the parts that are known).
+fn data_location(row: Option<usize>, column: Option<&str>) -> String {
+    match (row, column) {
+        (Some(r), Some(c)) => format!("row {r}, column `{c}`: "),
+        (Some(r), None) => format!("row {r}: "),
+        (None, Some(c)) => format!("column `{c}`: "),
+        (None, None) => String::new(),
+    }
 }
 
 /// Result alias of the binary.
@@ -88,7 +111,7 @@ impl CliError {
                 }
                 Error::Io { .. } => exit::IO,
             },
-            CliError::NotFound { .. } => exit::USAGE,
+            CliError::NotFound { .. } | CliError::Data { .. } => exit::USAGE,
             CliError::Figure(_) => exit::IO,
             CliError::ExternalTool { .. } => exit::EXTERNAL_TOOL,
             CliError::FmuCall { .. } => exit::FMU_CALL,

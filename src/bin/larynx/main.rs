@@ -17,6 +17,7 @@
 mod bench;
 mod calibrate;
 mod cli;
+mod discover;
 mod error;
 mod figures;
 mod package;

@@ -27,6 +27,7 @@
 
 mod canvas;
 mod curves;
+pub mod discover;
 mod lateral;
 mod reproduce;
 #[cfg(test)]
