@@ -186,7 +186,34 @@ pub struct Identifiability {
     /// size at which the expected ΔBIC, linearised, reaches
     /// [`MIN_DELTA_BIC`]) in its unit; ∞ when the data do not see it.
     pub thresholds: Vec<(&'static str, f64, &'static str)>,
+    /// Per candidate: the score test (linearised refit) at the current fit.
+    pub screening: Vec<Screen>,
 }
+
+/// The linearised refit of a candidate (a score test): the current
+/// residual r projected on the candidate's secant sensitivity c after the
+/// base parameters are refitted (c⊥ = (I − B(BᵀB)⁻¹Bᵀ) c): the step
+/// a = −c⊥·r/|c⊥|² (0 if it has the wrong sign for an effect bounded at its
+/// null), Δχ² ≈ (c⊥·r)²/|c⊥|² and ΔBIC ≈ Δχ² − k ln n. Only the best
+/// candidates by this estimate are refitted in full ([`MAX_REFITS`]).
+#[derive(Debug, Clone, Serialize)]
+pub struct Screen {
+    /// The candidate.
+    pub effect: &'static str,
+    /// The linearised step of its switch parameter.
+    pub step: f64,
+    /// The linearised Δχ².
+    pub delta_chi2: f64,
+    /// The linearised ΔBIC.
+    pub delta_bic: f64,
+    /// Whether it is refitted in full.
+    pub refit: bool,
+}
+
+/// At most this many candidates (the best by the score test, with a
+/// linearised ΔBIC ≥ 0) are refitted per iteration: the best, to name it,
+/// and the runner-up, to tell whether the choice is ambiguous.
+pub const MAX_REFITS: usize = 2;
 
 impl Identifiability {
     /// |ρ| between two names (None if either is absent).

@@ -233,29 +233,54 @@ pub fn identifiability(
         jac.set_column(j, &base_jac.column(j));
     }
     let mut thresholds = vec![];
+    let mut screening = vec![];
     // the projector out of the base columns (the base refits)
     let bt = base_jac.transpose();
     let gram = (&bt * &base_jac).try_inverse();
+    let project = |v: &DVector<f64>| match &gram {
+        Some(g) => v - &base_jac * (g * (&bt * v)),
+        None => v.clone(),
+    };
+    let r_perp = project(&r0);
     let n = data.fitted_count() as f64;
     for (k, c) in cols.into_iter().enumerate() {
         let c = c?;
-        let perp = match &gram {
-            Some(g) => &c - &base_jac * (g * (&bt * &c)),
-            None => c.clone(),
-        };
+        let perp = project(&c);
         let e = &candidates[k];
-        let need = decide::MIN_DELTA_BIC + e.params.len() as f64 * n.ln();
+        let penalty = e.params.len() as f64 * n.ln();
         let norm2 = perp.norm_squared();
         thresholds.push((
             e.name,
             if norm2 > 0.0 {
-                (need / norm2).sqrt()
+                ((decide::MIN_DELTA_BIC + penalty) / norm2).sqrt()
             } else {
                 f64::INFINITY
             },
             e.switch().unit,
         ));
+        let dot = perp.dot(&r_perp);
+        let mut step = if norm2 > 0.0 { -dot / norm2 } else { 0.0 };
+        let sw = e.switch();
+        let null = sw.null.unwrap_or(0.0);
+        if (null <= sw.bounds.0 && step < 0.0) || (null >= sw.bounds.1 && step > 0.0) {
+            step = 0.0;
+        }
+        let dchi2 = if norm2 > 0.0 { step * step * norm2 } else { 0.0 };
+        screening.push(decide::Screen {
+            effect: e.name,
+            step,
+            delta_chi2: dchi2,
+            delta_bic: dchi2 - penalty,
+            refit: false,
+        });
         jac.set_column(nb + k, &c);
+    }
+    let mut order: Vec<usize> = (0..screening.len()).collect();
+    order.sort_by(|&a, &b| screening[b].delta_bic.total_cmp(&screening[a].delta_bic));
+    for &k in order.iter().take(decide::MAX_REFITS) {
+        if screening[k].delta_bic >= 0.0 {
+            screening[k].refit = true;
+        }
     }
     let (_, correlation) = fit::covariance_of(&jac, 1.0);
     let mut names: Vec<&'static str> = current.specs.iter().map(|s| s.name).collect();
@@ -264,6 +289,7 @@ pub fn identifiability(
         names,
         correlation,
         thresholds,
+        screening,
     })
 }
 
@@ -297,9 +323,20 @@ pub fn discover(
     let mut remaining: Vec<Effect> = library.to_vec();
     let mut iterations = vec![];
     loop {
-        let ident = identifiability(&data, &current, &remaining).ok();
+        let ident = identifiability(&data, &current, &remaining)?;
+        for sc in &ident.screening {
+            progress(&format!(
+                "  score test {:<15} linearised dBIC {:>10.1}  {}",
+                sc.effect,
+                sc.delta_bic,
+                if sc.refit { "refit" } else { "screened out" }
+            ));
+        }
         let mut candidates = vec![];
-        for e in &remaining {
+        for e in remaining
+            .iter()
+            .filter(|e| ident.screening.iter().any(|s| s.effect == e.name && s.refit))
+        {
             let mut s = specs.clone();
             let mut start = current.values.clone();
             for p in e.params {
@@ -324,7 +361,7 @@ pub fn discover(
             candidates.push((*e, f, sc));
         }
         let scores: Vec<Score> = candidates.iter().map(|c| c.2.clone()).collect();
-        let verdict = decide(&scores, library, current.reduced_chi2(), ident.as_ref());
+        let verdict = decide(&scores, library, current.reduced_chi2(), Some(&ident));
         progress(&format!("iteration {}: {}", iterations.len() + 1, verdict.words()));
         let named = match &verdict {
             Verdict::Named { effect } => candidates.iter().find(|c| c.0.name == *effect).cloned(),
@@ -333,7 +370,7 @@ pub fn discover(
         iterations.push(Iteration {
             before: current.clone(),
             candidates,
-            identifiability: ident,
+            identifiability: Some(ident),
             verdict,
         });
         match named {

@@ -120,6 +120,7 @@ pub fn summary(d: &Discovery) -> Value {
                 "candidates": it.candidates.iter().map(|c| serde_json::to_value(&c.2).unwrap_or(Value::Null)).collect::<Vec<_>>(),
                 "verdict": serde_json::to_value(&it.verdict).unwrap_or(Value::Null),
                 "verdict_words": it.verdict.words(),
+                "screening": it.identifiability.as_ref().map(|i| serde_json::to_value(&i.screening).unwrap_or(Value::Null)),
                 "detection_thresholds": it.identifiability.as_ref().map(|i| i.thresholds.iter().map(|(n, v, u)| json!({"effect": n, "threshold": v, "unit": u})).collect::<Vec<_>>()),
                 "confounded_pairs": it.identifiability.as_ref().map(confounded_pairs),
             })
@@ -226,7 +227,13 @@ pub fn markdown(d: &Discovery) -> String {
             }
         }
         let _ = writeln!(s, "\nOptimiser: {}.", f.termination);
-        let _ = writeln!(s, "\n### Candidates\n\n| effect | dchi2 | dBIC | switch value | 95 % interval | excludes null | held-out chi2 before -> after | max abs corr. with base | reduced chi2 after | passes | evaluations | s |\n|---|---|---|---|---|---|---|---|---|---|---|---|");
+        if let Some(id) = &it.identifiability {
+            let _ = writeln!(s, "\n### Score test (linearised refit of every candidate at the current fit)\n\n| effect | linearised step of its parameter | linearised dchi2 | linearised dBIC | refitted in full |\n|---|---|---|---|---|");
+            for sc in &id.screening {
+                let _ = writeln!(s, "| {} | {} | {:.1} | {:.1} | {} |", sc.effect, g(sc.step), sc.delta_chi2, sc.delta_bic, if sc.refit { "yes" } else { "no (screened out)" });
+            }
+        }
+        let _ = writeln!(s, "\n### Candidates (full refits)\n\n| effect | dchi2 | dBIC | switch value | 95 % interval | excludes null | held-out chi2 before -> after | max abs corr. with base | reduced chi2 after | passes | evaluations | s |\n|---|---|---|---|---|---|---|---|---|---|---|---|");
         for (e, _, sc) in &it.candidates {
             let _ = writeln!(s, "| {} | {:.1} | {:.1} | {} {} | [{}, {}] | {} | {} | {:.3} ({}) | {:.3} | {} | {} | {:.1} |",
                 e.name, sc.delta_chi2, sc.delta_bic, g(sc.switch.0), e.switch().unit, g(sc.switch.1 .0), g(sc.switch.1 .1),
