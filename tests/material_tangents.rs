@@ -1,6 +1,10 @@
 //! Central finite-difference checks of every material: the stress against
 //! the energy (S = ∂ψ/∂E) and the tangent against the stress (D = ∂S/∂E),
-//! for both `Material::isochoric` and `full_response`.
+//! for both `Material::isochoric` and `full_response`. The materials include
+//! the wrappers of the candidate effects: Yeoh's C₂₀ term (`Stiffened`) on
+//! the linear, Mooney-Rivlin and uncoupled St Venant-Kirchhoff materials,
+//! and the Prony term (`SimoViscoelastic`) on the linear (small-strain) and
+//! the stiffened materials.
 //!
 //! Finite strain: the Voigt Green-Lagrange strain **E** (engineering shears)
 //! is perturbed, **E** ± h eⱼ, and the deformation is rebuilt from
@@ -24,7 +28,7 @@
 use laryngoscopy::engine::material::tensor::{from_voigt_strain, to_voigt_strain};
 use laryngoscopy::engine::material::{
     full_response, IsoResponse, Kinematics, LinearElastic, Material, MooneyRivlin, PronyTerm,
-    SimoViscoelastic, TimeStep, VolumetricKind,
+    SimoViscoelastic, Stiffened, TimeStep, UncoupledStVenantKirchhoff, VolumetricKind,
 };
 use nalgebra::{Matrix3, Matrix6, Rotation3, Unit, Vector3, Vector6};
 
@@ -100,10 +104,10 @@ impl Case {
     }
 }
 
-/// Viscoelastic material with Δt = 0.3 s and a history obtained by five
-/// steps along a loading path that differs from the checked deformation.
-fn viscoelastic_case(kind: VolumetricKind) -> Case {
-    let elastic = MooneyRivlin::from_young(E, NU, 0.5, kind).unwrap();
+/// Viscoelastic material on `elastic` with Δt = 0.3 s and a history
+/// obtained by five steps along a loading path that differs from the
+/// checked deformation.
+fn viscoelastic_case(label: String, elastic: impl Material + 'static) -> Case {
     let terms = vec![
         PronyTerm {
             relaxation_time: 0.2,
@@ -134,7 +138,7 @@ fn viscoelastic_case(kind: VolumetricKind) -> Case {
         "history should be non-trivial"
     );
     Case {
-        label: format!("viscoelastic/{kind:?}"),
+        label,
         material: Box::new(material),
         history_old: old,
         step,
@@ -155,9 +159,47 @@ fn cases() -> Vec<Case> {
             format!("mooney-rivlin/{kind:?}"),
             Box::new(MooneyRivlin::from_young(E, NU, 0.5, kind).unwrap()),
         ));
-        cases.push(viscoelastic_case(kind));
+        cases.push(viscoelastic_case(
+            format!("viscoelastic/{kind:?}"),
+            MooneyRivlin::from_young(E, NU, 0.5, kind).unwrap(),
+        ));
+        // Yeoh-stiffened Mooney-Rivlin, alone and viscoelastic
+        cases.push(Case::elastic(
+            format!("yeoh-mooney-rivlin/{kind:?}"),
+            Box::new(stiffened(MooneyRivlin::from_young(E, NU, 0.5, kind).unwrap())),
+        ));
+        cases.push(viscoelastic_case(
+            format!("viscoelastic-yeoh/{kind:?}"),
+            stiffened(MooneyRivlin::from_young(E, NU, 0.5, kind).unwrap()),
+        ));
     }
+    // Yeoh on the small-strain linear material (its small-strain limit) and
+    // on the uncoupled St Venant-Kirchhoff material; the linear material
+    // with a Prony term (the relaxation_strength of the model), plain and
+    // stiffened.
+    cases.push(Case::elastic(
+        "yeoh-linear".into(),
+        Box::new(stiffened(LinearElastic::new(E, NU).unwrap())),
+    ));
+    cases.push(Case::elastic(
+        "yeoh-svk-uncoupled".into(),
+        Box::new(stiffened(UncoupledStVenantKirchhoff::new(E, NU).unwrap())),
+    ));
+    cases.push(viscoelastic_case(
+        "viscoelastic-linear".into(),
+        LinearElastic::new(E, NU).unwrap(),
+    ));
+    cases.push(viscoelastic_case(
+        "viscoelastic-yeoh-linear".into(),
+        stiffened(LinearElastic::new(E, NU).unwrap()),
+    ));
     cases
+}
+
+/// `base` with Yeoh's C₂₀ = 1000 Pa (about μ/2 of E = 6 kPa, the ratio of
+/// Gérard et al.'s tongue fit, C₂₀/C₁₀ = 486/1037).
+fn stiffened<M: Material>(base: M) -> Stiffened<M> {
+    Stiffened::new(base, 1000.0).unwrap()
 }
 
 /// The deformation gradient at Voigt strain `strain` (Green-Lagrange for the
@@ -224,7 +266,7 @@ fn check(full: bool) {
             }
         }
         println!(
-            "{:<26} full = {full:<5}  max rel. error: stress {worst_s:.1e}, tangent {worst_d:.1e}",
+            "{:<30} full = {full:<5}  max rel. error: stress {worst_s:.1e}, tangent {worst_d:.1e}",
             case.label
         );
     }

@@ -153,8 +153,10 @@ impl Model {
                 kind: SpringKind::Linear,
             });
         }
-        // Ligament from the condyles to the posterior lateral dorsum.
+        // Ligament from the condyles to the posterior lateral dorsum (with
+        // the added stiffness of the parameters).
         let lig = &patient.ligament;
+        let lig_stiffness = lig.stiffness_n_per_m + params.added_ligament_stiffness_n_per_m;
         for (j, side) in [(0, -1.0), (n[1], 1.0)] {
             let nodes: Vec<usize> = (0..=n[0])
                 .filter(|&i| frac(i, n[0]) >= lig.attach_from_fraction - eps)
@@ -162,11 +164,11 @@ impl Model {
                 .collect();
             let condyle = Point::new(lig.condyle_m[0], side * lig.condyle_m[1], lig.condyle_m[2]);
             for &node in &nodes {
-                if lig.stiffness_n_per_m > 0.0 {
+                if lig_stiffness > 0.0 {
                     problem.add(Spring {
                         a: Anchor::Ground(condyle),
                         b: Anchor::Node(node),
-                        stiffness: lig.stiffness_n_per_m / nodes.len() as f64,
+                        stiffness: lig_stiffness / nodes.len() as f64,
                         kind: SpringKind::Axial { rest_length: None },
                     });
                 }
@@ -216,7 +218,10 @@ impl Model {
         for c in &contacts {
             problem.add(c.clone());
         }
-        let incisor = patient.incisor_with_prosthesis(params.prosthesis_thickness_m);
+        // The incisor point in use: the prosthesis tip, moved by the
+        // incisor offset (both along the prosthesis direction).
+        let thickness = params.incisor_thickness_m();
+        let incisor = patient.incisor_with_prosthesis(thickness);
         let incisor_contact = |point: [f64; 2]| ArcContact {
             point: Anchor::Ground(p3(point)),
             body: 0,
@@ -292,18 +297,24 @@ impl Model {
         // tongue before any load (the tongue starts pre-compressed and the
         // blade's range is limited). The tip is moved out from the bare
         // incisor edge (which the validation keeps clear of the blade) in
-        // steps of at most 1 mm, each an equilibrium at t = 0.
+        // steps of at most 1 mm, each an equilibrium at t = 0. The same for an
+        // incisor offset that moves the incisor point into the blade.
         let depth = bl.radius_m + bl.thickness_m - dist(incisor, t.dorsum_centre_m);
-        if params.prosthesis_thickness_m > 0.0 && depth > 0.0 {
-            let steps = ((params.prosthesis_thickness_m / 1e-3).ceil() as usize).max(2);
+        if thickness != 0.0 && depth > 0.0 {
+            let steps = ((thickness.abs() / 1e-3).ceil() as usize).max(2);
+            let field = if params.incisor_offset_m == 0.0 {
+                ModelParameters::PROSTHESIS_THICKNESS.name
+            } else {
+                "prosthesis_thickness + incisor_offset"
+            };
             for k in 1..=steps {
                 let s = k as f64 / steps as f64;
-                let tip = patient.incisor_with_prosthesis(s * params.prosthesis_thickness_m);
+                let tip = patient.incisor_with_prosthesis(s * thickness);
                 solver.problem.interactions[incisor_id] = Arc::new(incisor_contact(tip));
                 solver.advance(0.0).map_err(|e| {
                     Error::invalid(
-                        "prosthesis_thickness",
-                        params.prosthesis_thickness_m,
+                        field,
+                        thickness,
                         format!(
                             "a prosthesis under which the blade can be inserted: with \
                              prosthesis_direction_deg = {} the tip reaches {:.1} mm into \

@@ -66,9 +66,14 @@
 //! 13 440² Jacobian (1.4 GB) and is not offered.
 //!
 //! The model has one Prony term (τ = `relaxation_time`, g = 1 − g∞). For
-//! the elastic materials (linear, Mooney-Rivlin) the states exist (their
-//! number is fixed) but are inert: value 0, derivative 0 — the elastic
-//! materials have no active states.
+//! the elastic materials (linear, Mooney-Rivlin, St Venant–Kirchhoff) the
+//! states exist (their number is fixed) but are inert: value 0, derivative
+//! 0 — the elastic materials have no active states. With
+//! `relaxation_strength` = g₁ > 0 an elastic material carries the same
+//! single Prony term (τ = `relaxation_time`, g = g₁, the same history
+//! layout **H**, **S**₀; for the small-strain material 1 on its deviatoric
+//! stress), and its states are active and evolve by the same equations:
+//! Model Exchange works for it unchanged.
 //!
 //! # The equilibrium at frozen states
 //! With the existing material and solver, unchanged: each Gauss point's
@@ -84,7 +89,7 @@
 //! [`MAX_CONTINUATION_DEPTH`] times.
 
 use crate::error::{Error, Result};
-use crate::model::{MaterialKind, Model, Outputs};
+use crate::model::{Model, Outputs};
 
 /// Zones of the reduced state set along the tongue grid's three directions
 /// (dorsum, width, depth): at refinement 1, the two halves in depth of each
@@ -111,9 +116,11 @@ pub const MAX_CONTINUATION_DEPTH: usize = 6;
 pub const COMPONENT_NAMES: [&str; 6] = ["xx", "yy", "zz", "xy", "yz", "xz"];
 
 impl Model {
-    /// Whether the material has active Model Exchange states.
+    /// Whether the material has active Model Exchange states: material 3,
+    /// or another one with `relaxation_strength` > 0 (the same single Prony
+    /// term of time `relaxation_time` and the same history layout).
     pub fn has_active_states(&self) -> bool {
-        self.parameters().material == MaterialKind::Viscoelastic
+        self.parameters().relaxes()
     }
 
     /// Per Gauss point (element by element), its zone in a division of the
@@ -323,7 +330,7 @@ impl Model {
 mod tests {
     use super::*;
     use crate::model::anatomy::Patient;
-    use crate::model::ModelParameters;
+    use crate::model::{MaterialKind, ModelParameters};
 
     fn visco() -> ModelParameters {
         ModelParameters {

@@ -1,8 +1,8 @@
 //! The parameters of a laryngoscopy simulation and the tongue's material.
 
 use crate::engine::material::{
-    LinearElastic, Material, MooneyRivlin, PronyTerm, SimoViscoelastic, UncoupledStVenantKirchhoff,
-    VolumetricKind,
+    LinearElastic, Material, MooneyRivlin, PronyTerm, SimoViscoelastic, Stiffened,
+    UncoupledStVenantKirchhoff, VolumetricKind,
 };
 use crate::error::{check_range, Error, Result};
 use serde::{Deserialize, Serialize};
@@ -686,6 +686,80 @@ declare_settings! {
             "Mesh refinement factor of the tongue (1: 7 x 8 x 5 = 280 bricks; each factor \
              multiplies the divisions in every direction)",
         ),
+        /// Strain stiffening C₂₀ of the tongue, Pa: Yeoh's second-order term
+        /// C₂₀ (Ī₁ − 3)² added to the isochoric energy of the selected
+        /// material ([`Stiffened`]; for the small-strain material 1 its
+        /// small-strain limit Ī₁ − 3 ≈ 2 dev ε : dev ε). 0 (the start value)
+        /// is the null value: the material is unchanged. Gérard et al.
+        /// (2005), Med Eng Phys 27:884, fit tongue tissue with C₁₀ = 1037
+        /// Pa, C₂₀ = 486 Pa.
+        yeoh_c20_pa: f64 => YEOH_C20 = Declaration::real(
+            "yeoh_c20",
+            221,
+            "Pa",
+            Some("kPa"),
+            0.0,
+            (0.0, 1.0e7),
+            (false, false),
+            "Strain stiffening of the tongue, Pa: Yeoh's second-order term C20 (I1bar - 3)^2 \
+             added to the isochoric energy of the selected material (material 1: its \
+             small-strain limit I1bar - 3 = 2 dev eps : dev eps); 0 (the start value) leaves \
+             the material unchanged. Gerard et al. (2005), Med Eng Phys 27:884, fit tongue \
+             tissue with C10 = 1037 Pa, C20 = 486 Pa",
+        ),
+        /// Weight g₁ of one Prony term of relaxation time `relaxation_time`
+        /// on the elastic materials 1, 2 and 4 (g∞ = 1 − g₁; the Simo /
+        /// Puso–Weiss model of [`SimoViscoelastic`] on the isochoric,
+        /// for material 1 the deviatoric, stress). 0 (the start value) is
+        /// the null value: no relaxation. Material 3 has its own relaxation
+        /// (`relaxation_long_term_ratio`) and refuses a positive value.
+        relaxation_strength: f64 => RELAXATION_STRENGTH = Declaration::real(
+            "relaxation_strength",
+            222,
+            "1",
+            None,
+            0.0,
+            (0.0, 1.0),
+            (false, true),
+            "Weight g1 in [0, 1) of one Prony term of time relaxation_time added to the elastic \
+             materials 1, 2 and 4 (long-term ratio 1 - g1; Simo's quasi-linear \
+             viscoelasticity on the isochoric stress, as material 3); 0 (the start value): no \
+             relaxation. Material 3 has its own relaxation (relaxation_long_term_ratio) and \
+             requires 0",
+        ),
+        /// Uncertainty of the upper-incisor point, m: the incisor (and the
+        /// prosthesis tip) is placed at
+        /// `incisor_with_prosthesis(prosthesis_thickness + incisor_offset)`,
+        /// i.e. moved along the patient's prosthesis direction. 0 (the start
+        /// value) is the null value.
+        incisor_offset_m: f64 => INCISOR_OFFSET = Declaration::real(
+            "incisor_offset",
+            223,
+            "m",
+            Some("cm"),
+            0.0,
+            (-0.01, 0.02),
+            (false, false),
+            "Uncertainty of the upper-incisor point, m: the incisor point (eye point of the \
+             view, limit of the blade) is the one of a prosthesis of thickness \
+             prosthesis_thickness + incisor_offset, along the patient's prosthesis direction; \
+             0 (the start value) is the patient's incisor point",
+        ),
+        /// Stiffness added to the patient's ligament, N/m (the same springs
+        /// from the condyles to the dorsum, created if the patient has none).
+        /// 0 (the start value) is the null value.
+        added_ligament_stiffness_n_per_m: f64 => ADDED_LIGAMENT_STIFFNESS = Declaration::real(
+            "added_ligament_stiffness",
+            224,
+            "N/m",
+            None,
+            0.0,
+            (0.0, 1.0e5),
+            (false, false),
+            "Stiffness added to the patient's ligament from the condyles to the dorsum \
+             (ligament.stiffness_n_per_m), N/m: the same springs, created if the patient has \
+             none; 0 (the start value) is the patient's ligament",
+        ),
     }
 }
 
@@ -693,7 +767,62 @@ declare_settings! {
 pub const MATERIAL_TYPE: &str = "Material";
 
 impl ModelParameters {
+    /// Whether the tongue relaxes (material 3, or `relaxation_strength` > 0):
+    /// its history carries the Prony term of the Model Exchange states.
+    pub fn relaxes(&self) -> bool {
+        self.material == MaterialKind::Viscoelastic || self.relaxation_strength > 0.0
+    }
+
+    /// The incisor point's prosthesis thickness: `prosthesis_thickness +
+    /// incisor_offset`, m (see [`crate::model::anatomy::Patient::incisor_with_prosthesis`]).
+    pub fn incisor_thickness_m(&self) -> f64 {
+        self.prosthesis_thickness_m + self.incisor_offset_m
+    }
+
+    /// The tongue's material: the selected one, stiffened by `yeoh_c20`
+    /// when it is > 0, with the Prony term of `relaxation_strength` when it
+    /// is > 0 (with neither, exactly the selected material).
     pub(super) fn material(&self) -> Result<Arc<dyn Material>> {
+        let base = self.base_material()?;
+        let stiffened: Arc<dyn Material> = if self.yeoh_c20_pa > 0.0 {
+            Arc::new(Stiffened::new(base, self.yeoh_c20_pa)?)
+        } else {
+            base
+        };
+        let term = |weight: f64| {
+            vec![PronyTerm {
+                relaxation_time: self.relaxation_time_s,
+                weight,
+            }]
+        };
+        Ok(match self.material {
+            MaterialKind::Viscoelastic => {
+                if self.relaxation_strength > 0.0 {
+                    return Err(Error::invalid(
+                        Self::RELAXATION_STRENGTH.name,
+                        self.relaxation_strength,
+                        "0 with material 3 (viscoelastic): it has its own relaxation \
+                         (relaxation_long_term_ratio)",
+                    ));
+                }
+                Arc::new(SimoViscoelastic::new(
+                    stiffened,
+                    self.long_term_ratio,
+                    term(1.0 - self.long_term_ratio),
+                )?)
+            }
+            _ if self.relaxation_strength > 0.0 => Arc::new(SimoViscoelastic::new(
+                stiffened,
+                1.0 - self.relaxation_strength,
+                term(self.relaxation_strength),
+            )?),
+            _ => stiffened,
+        })
+    }
+
+    /// The selected material without the candidate effects (material 3: its
+    /// instantaneous Mooney-Rivlin material, of the `modulus_basis`).
+    fn base_material(&self) -> Result<Arc<dyn Material>> {
         let mr = || {
             MooneyRivlin::from_young(
                 self.stiffness_pa,
@@ -711,8 +840,7 @@ impl ModelParameters {
                 self.stiffness_pa,
                 self.poisson_ratio,
             )?),
-            MaterialKind::Viscoelastic => Arc::new(SimoViscoelastic::new(
-                match self.modulus_basis {
+            MaterialKind::Viscoelastic => Arc::new(match self.modulus_basis {
                     ModulusBasis::Instantaneous => mr()?,
                     ModulusBasis::LongTerm => {
                         let g = self.long_term_ratio;
@@ -731,13 +859,7 @@ impl ModelParameters {
                             *relaxed.volumetric(),
                         )?
                     }
-                },
-                self.long_term_ratio,
-                vec![PronyTerm {
-                    relaxation_time: self.relaxation_time_s,
-                    weight: 1.0 - self.long_term_ratio,
-                }],
-            )?),
+            }),
         })
     }
 }

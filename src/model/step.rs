@@ -104,7 +104,7 @@ impl Model {
 
     /// Whether linearised stepping applies to this model (on, elastic).
     fn linearising(&self) -> bool {
-        self.linearised.max_steps > 0 && self.params.material != MaterialKind::Viscoelastic
+        self.linearised.max_steps > 0 && !self.params.relaxes()
     }
 
     /// A linearised step to (t_end, force_end) if it is allowed; false when

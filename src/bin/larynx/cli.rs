@@ -285,6 +285,21 @@ pub struct SimulateArgs {
     /// C01/C10 of the Mooney-Rivlin model.
     #[arg(long, default_value_t = 0.1, value_parser = real(Closed(0.0), Closed(100.0)))]
     pub c01_ratio: f64,
+    /// Strain stiffening: Yeoh's C20 (I1bar - 3)^2 added to the material's isochoric energy, Pa
+    /// (0: none; Gérard et al. 2005 fit tongue tissue with C20 = 486 Pa).
+    #[arg(long, default_value_t = 0.0, value_parser = real(Closed(0.0), Closed(1e7)))]
+    pub yeoh_c20: f64,
+    /// Weight g1 of one Prony term of --relaxation-time on materials linear, mooney-rivlin and
+    /// st-venant-kirchhoff, dimensionless (0: no relaxation; not with visco, which has its own).
+    #[arg(long, default_value_t = 0.0, value_parser = real(Closed(0.0), Open(1.0)))]
+    pub relaxation_strength: f64,
+    /// Offset of the upper-incisor point along the prosthesis direction, m (added to the
+    /// prosthesis thickness of --case; 0: the patient's incisor point).
+    #[arg(long, default_value_t = 0.0, value_parser = real(Closed(-0.01), Closed(0.02)))]
+    pub incisor_offset: f64,
+    /// Stiffness added to the patient's ligament from the condyles to the dorsum, N/m (0: none).
+    #[arg(long, default_value_t = 0.0, value_parser = real(Closed(0.0), Closed(1e5)))]
+    pub added_ligament_stiffness: f64,
     /// Patient file (JSON; default: the embedded paper subject). `larynx patient` prints the default.
     #[arg(long)]
     pub patient: Option<PathBuf>,
@@ -725,6 +740,10 @@ pub fn simulate_plan(
             ModulusBasisArg::Instantaneous => laryngoscopy::model::ModulusBasis::Instantaneous,
             ModulusBasisArg::LongTerm => laryngoscopy::model::ModulusBasis::LongTerm,
         },
+        yeoh_c20_pa: a.yeoh_c20,
+        relaxation_strength: a.relaxation_strength,
+        incisor_offset_m: a.incisor_offset,
+        added_ligament_stiffness_n_per_m: a.added_ligament_stiffness,
     };
     params.validate()?;
     let curve = match &a.load_curve {

@@ -31,12 +31,14 @@ mod st_venant_kirchhoff;
 pub mod tensor;
 mod viscoelastic;
 mod volumetric;
+mod yeoh;
 
 pub use linear::LinearElastic;
 pub use mooney_rivlin::MooneyRivlin;
 pub use st_venant_kirchhoff::{StVenantKirchhoff, UncoupledStVenantKirchhoff};
 pub use viscoelastic::{PronyTerm, SimoViscoelastic};
 pub use volumetric::{Volumetric, VolumetricKind};
+pub use yeoh::Stiffened;
 
 use nalgebra::{Matrix3, Matrix6, Vector6};
 
@@ -133,6 +135,47 @@ pub trait Material: Send + Sync + std::fmt::Debug {
     ) -> (f64, Stress) {
         let r = self.isochoric(f, step, history_old, history_new);
         (r.energy, r.stress)
+    }
+}
+
+/// A shared material is the material: the wrappers ([`Stiffened`],
+/// [`SimoViscoelastic`]) take the model's `Arc<dyn Material>` as their base.
+impl<T: Material + ?Sized> Material for std::sync::Arc<T> {
+    fn name(&self) -> &'static str {
+        (**self).name()
+    }
+    fn kinematics(&self) -> Kinematics {
+        (**self).kinematics()
+    }
+    fn volumetric(&self) -> &Volumetric {
+        (**self).volumetric()
+    }
+    fn shear_modulus(&self) -> f64 {
+        (**self).shear_modulus()
+    }
+    fn history_len(&self) -> usize {
+        (**self).history_len()
+    }
+    fn init_history(&self, history: &mut [f64]) {
+        (**self).init_history(history)
+    }
+    fn isochoric(
+        &self,
+        f: &Matrix3<f64>,
+        step: TimeStep,
+        history_old: &[f64],
+        history_new: &mut [f64],
+    ) -> IsoResponse {
+        (**self).isochoric(f, step, history_old, history_new)
+    }
+    fn isochoric_stress(
+        &self,
+        f: &Matrix3<f64>,
+        step: TimeStep,
+        history_old: &[f64],
+        history_new: &mut [f64],
+    ) -> (f64, Stress) {
+        (**self).isochoric_stress(f, step, history_old, history_new)
     }
 }
 

@@ -289,7 +289,7 @@ struct Invariants {
 /// |x| ≤ 1/4 (the error squares each time from below 3e-3), several times
 /// cheaper than `cbrt`; elsewhere `cbrt`.
 #[inline]
-fn j_minus_two_thirds(j: f64) -> f64 {
+pub(super) fn j_minus_two_thirds(j: f64) -> f64 {
     let x = j - 1.0;
     if x.abs() <= 0.25 {
         let mut y = 1.0 - x / 3.0 + 2.0 / 9.0 * x * x;

@@ -3,8 +3,10 @@
 //!
 //! # Model
 //! Let **S**₀(t) = **S**_iso(**C**(t)) be the isochoric stress of the
-//! *instantaneous* elastic material (a [`MooneyRivlin`]) and g(t) the
-//! normalised relaxation function. The isochoric stress is the hereditary
+//! *instantaneous* elastic material (any elastic [`Material`]: the
+//! model's material 3 is a [`MooneyRivlin`]; `relaxation_strength` puts the
+//! same single Prony term on the other materials and their Yeoh-stiffened
+//! forms) and g(t) the normalised relaxation function. The isochoric stress is the hereditary
 //! integral
 //!
 //! ```text
@@ -23,6 +25,17 @@
 //! earlier configurations, **C** : **S**_iso = 0 holds exactly only for a
 //! strain held constant (and to first order in the strain increment
 //! otherwise); this is a property of the model, not of the integration.
+//!
+//! # Small strain
+//! For an elastic material of small-strain kinematics
+//! ([`crate::engine::material::LinearElastic`]) **S**₀ is its deviatoric
+//! Cauchy stress 2μ dev **ε** and **E** below is the infinitesimal strain
+//! **ε** = sym(**F** − **I**): the same hereditary integral, on the
+//! deviatoric stress of linear viscoelasticity (the volumetric stress
+//! κ tr **ε** does not relax), with the same update, tangent and
+//! incremental potential. The history is then Cauchy-like and the
+//! objectivity remark above is moot (the small-strain model is not
+//! objective anyway).
 //!
 //! # Time integration
 //! Over a step [tₙ, tₙ₊₁], Δt = tₙ₊₁ − tₙ, **S**₀ is taken linear in time,
@@ -79,7 +92,7 @@ use nalgebra::{Matrix3, Vector6};
 use serde::{Deserialize, Serialize};
 
 use super::tensor::to_voigt_strain;
-use super::{IsoResponse, Material, MooneyRivlin, TimeStep, Volumetric};
+use super::{IsoResponse, Kinematics, Material, MooneyRivlin, TimeStep, Volumetric};
 use crate::error::{check_range, Error, Result};
 
 /// Tolerance on g∞ + Σ gᵢ = 1.
@@ -94,36 +107,45 @@ pub struct PronyTerm {
     pub weight: f64,
 }
 
-/// Simo (1987) viscoelasticity on the isochoric part of a Mooney-Rivlin
-/// material; see the module documentation.
+/// Simo (1987) viscoelasticity on the isochoric part of an elastic
+/// material `M` (by default [`MooneyRivlin`], the model's material 3; any
+/// elastic [`Material`] without history, e.g. `Arc<dyn Material>`); see the
+/// module documentation.
 ///
-/// (De)serialises as `{ elastic, long_term_ratio, terms }`; deserialisation
-/// goes through [`SimoViscoelastic::new`] (validated).
+/// (De)serialises as `{ elastic, long_term_ratio, terms }` when `M` does;
+/// deserialisation goes through [`SimoViscoelastic::new`] (validated).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(try_from = "SimoViscoelasticDef", into = "SimoViscoelasticDef")]
-pub struct SimoViscoelastic {
-    elastic: MooneyRivlin,
+#[serde(
+    try_from = "SimoViscoelasticDef<M>",
+    into = "SimoViscoelasticDef<M>",
+    bound(
+        serialize = "M: Material + Clone + Serialize",
+        deserialize = "M: Material + Deserialize<'de>"
+    )
+)]
+pub struct SimoViscoelastic<M = MooneyRivlin> {
+    elastic: M,
     long_term_ratio: f64,
     terms: Vec<PronyTerm>,
 }
 
 /// Serialised form of [`SimoViscoelastic`].
 #[derive(Debug, Clone, Serialize, Deserialize)]
-struct SimoViscoelasticDef {
-    elastic: MooneyRivlin,
+struct SimoViscoelasticDef<M> {
+    elastic: M,
     long_term_ratio: f64,
     terms: Vec<PronyTerm>,
 }
 
-impl TryFrom<SimoViscoelasticDef> for SimoViscoelastic {
+impl<M: Material> TryFrom<SimoViscoelasticDef<M>> for SimoViscoelastic<M> {
     type Error = Error;
-    fn try_from(d: SimoViscoelasticDef) -> Result<Self> {
+    fn try_from(d: SimoViscoelasticDef<M>) -> Result<Self> {
         Self::new(d.elastic, d.long_term_ratio, d.terms)
     }
 }
 
-impl From<SimoViscoelastic> for SimoViscoelasticDef {
-    fn from(m: SimoViscoelastic) -> Self {
+impl<M> From<SimoViscoelastic<M>> for SimoViscoelasticDef<M> {
+    fn from(m: SimoViscoelastic<M>) -> Self {
         Self {
             elastic: m.elastic,
             long_term_ratio: m.long_term_ratio,
@@ -141,12 +163,20 @@ fn integration_factors(dt: f64, tau: f64) -> (f64, f64) {
     ((-x).exp(), gamma)
 }
 
-impl SimoViscoelastic {
-    /// Viscoelastic material with instantaneous elastic response `elastic`,
-    /// long-term ratio g∞ = `long_term_ratio` ∈ [0, 1] and Prony terms
-    /// (τᵢ > 0, gᵢ ≥ 0) with g∞ + Σ gᵢ = 1 (to 1e-12). Any number of terms
-    /// is allowed; with none, g∞ must be 1 and the material is elastic.
-    pub fn new(elastic: MooneyRivlin, long_term_ratio: f64, terms: Vec<PronyTerm>) -> Result<Self> {
+impl<M: Material> SimoViscoelastic<M> {
+    /// Viscoelastic material with instantaneous elastic response `elastic`
+    /// (an elastic material: no history variables), long-term ratio
+    /// g∞ = `long_term_ratio` ∈ [0, 1] and Prony terms (τᵢ > 0, gᵢ ≥ 0) with
+    /// g∞ + Σ gᵢ = 1 (to 1e-12). Any number of terms is allowed; with none,
+    /// g∞ must be 1 and the material is elastic.
+    pub fn new(elastic: M, long_term_ratio: f64, terms: Vec<PronyTerm>) -> Result<Self> {
+        if elastic.history_len() != 0 {
+            return Err(Error::invalid(
+                "elastic",
+                elastic.name(),
+                "an elastic material (no history variables)",
+            ));
+        }
         check_range("long_term_ratio", long_term_ratio, 0.0, 1.0, (false, false))?;
         for (i, t) in terms.iter().enumerate() {
             check_range(
@@ -183,7 +213,7 @@ impl SimoViscoelastic {
 
     /// Prony series with the relaxation times `taus` and equal weights
     /// gᵢ = (1 − g∞)/n, g∞ = `long_term_ratio`.
-    pub fn equal_terms(elastic: MooneyRivlin, long_term_ratio: f64, taus: &[f64]) -> Result<Self> {
+    pub fn equal_terms(elastic: M, long_term_ratio: f64, taus: &[f64]) -> Result<Self> {
         check_range("long_term_ratio", long_term_ratio, 0.0, 1.0, (false, false))?;
         let weight = if taus.is_empty() {
             0.0
@@ -201,7 +231,7 @@ impl SimoViscoelastic {
     }
 
     /// The instantaneous elastic material.
-    pub fn elastic(&self) -> &MooneyRivlin {
+    pub fn elastic(&self) -> &M {
         &self.elastic
     }
 
@@ -242,9 +272,14 @@ impl SimoViscoelastic {
     }
 }
 
-impl Material for SimoViscoelastic {
+impl<M: Material> Material for SimoViscoelastic<M> {
     fn name(&self) -> &'static str {
         "simo-viscoelastic"
+    }
+
+    /// The elastic material's kinematics.
+    fn kinematics(&self) -> Kinematics {
+        self.elastic.kinematics()
     }
 
     /// The elastic volumetric function (the volumetric part does not relax).
@@ -252,7 +287,8 @@ impl Material for SimoViscoelastic {
         self.elastic.volumetric()
     }
 
-    /// Instantaneous shear modulus μ₀ = 2(C₁₀ + C₀₁) of the elastic material.
+    /// Instantaneous shear modulus μ₀ of the elastic material (2(C₁₀ + C₀₁)
+    /// for Mooney-Rivlin).
     fn shear_modulus(&self) -> f64 {
         self.elastic.shear_modulus()
     }
@@ -273,7 +309,7 @@ impl Material for SimoViscoelastic {
         history_old: &[f64],
         history_new: &mut [f64],
     ) -> IsoResponse {
-        let inst = self.elastic.isochoric_response(f);
+        let inst = self.elastic.isochoric(f, step, &[], &mut []);
         let (energy, stress, ratio) =
             self.update(f, step, inst.energy, &inst.stress, history_old, history_new);
         IsoResponse {
@@ -290,13 +326,13 @@ impl Material for SimoViscoelastic {
         history_old: &[f64],
         history_new: &mut [f64],
     ) -> (f64, Vector6<f64>) {
-        let (e0, s0) = self.elastic.isochoric_energy_stress(f);
+        let (e0, s0) = self.elastic.isochoric_stress(f, step, &[], &mut []);
         let (energy, stress, _) = self.update(f, step, e0, &s0, history_old, history_new);
         (energy, stress)
     }
 }
 
-impl SimoViscoelastic {
+impl<M: Material> SimoViscoelastic<M> {
     /// The history update of one step (module documentation) given the
     /// instantaneous elastic energy ψ₀ and stress **S**₀ at **F**: returns the
     /// incremental energy, the algorithmic stress and the tangent ratio
@@ -333,9 +369,17 @@ impl SimoViscoelastic {
         }
         history_new[6 * n..6 * n + 6].copy_from_slice(s0.as_slice());
 
-        let green = 0.5 * (f.transpose() * f - Matrix3::identity());
+        // E (finite strain) or ε (small strain): the strain the stress is
+        // conjugate to.
+        let strain = match self.elastic.kinematics() {
+            Kinematics::Finite => 0.5 * (f.transpose() * f - Matrix3::identity()),
+            Kinematics::Small => {
+                let grad_u = f - Matrix3::identity();
+                0.5 * (grad_u + grad_u.transpose())
+            }
+        };
         (
-            ratio * psi0 + frozen.dot(&to_voigt_strain(&green)),
+            ratio * psi0 + frozen.dot(&to_voigt_strain(&strain)),
             stress,
             ratio,
         )

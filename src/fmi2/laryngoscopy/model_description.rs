@@ -117,6 +117,17 @@ pub const UNITS: &[UnitDefinition] = &[
         display_units: &[],
     },
     UnitDefinition {
+        name: "N/m",
+        base: BaseUnit {
+            kg: 1,
+            m: 0,
+            s: -2,
+            rad: 0,
+            ..BaseUnit::DIMENSIONLESS
+        },
+        display_units: &[],
+    },
+    UnitDefinition {
         name: "Pa",
         base: BaseUnit {
             kg: 1,

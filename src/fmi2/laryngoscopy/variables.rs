@@ -138,6 +138,14 @@ pub enum VariableId {
     LinearisedForceWindow = FmuSettings::LINEARISED_FORCE_WINDOW.value_reference,
     /// Parameter `modulus_basis` (1 instantaneous, 2 long-term).
     ModulusBasis = ModelParameters::MODULUS_BASIS.value_reference,
+    /// Parameter `yeoh_c20`, Pa.
+    YeohC20 = ModelParameters::YEOH_C20.value_reference,
+    /// Parameter `relaxation_strength`, 1.
+    RelaxationStrength = ModelParameters::RELAXATION_STRENGTH.value_reference,
+    /// Parameter `incisor_offset`, m.
+    IncisorOffset = ModelParameters::INCISOR_OFFSET.value_reference,
+    /// Parameter `added_ligament_stiffness`, N/m.
+    AddedLigamentStiffness = ModelParameters::ADDED_LIGAMENT_STIFFNESS.value_reference,
     /// The family of continuous states `q[z].c` (Model Exchange), Pa:
     /// value references 1000 + k.
     ContinuousState = 1000,
@@ -419,6 +427,16 @@ pub const SCALAR_VARIABLES: &[Variable] = &[
         FmuSettings::LINEARISED_FORCE_WINDOW,
     ),
     parameter(VariableId::ModulusBasis, ModelParameters::MODULUS_BASIS),
+    parameter(VariableId::YeohC20, ModelParameters::YEOH_C20),
+    parameter(
+        VariableId::RelaxationStrength,
+        ModelParameters::RELAXATION_STRENGTH,
+    ),
+    parameter(VariableId::IncisorOffset, ModelParameters::INCISOR_OFFSET),
+    parameter(
+        VariableId::AddedLigamentStiffness,
+        ModelParameters::ADDED_LIGAMENT_STIFFNESS,
+    ),
 ];
 
 /// The declaration of every settable scalar (the input and the
