@@ -166,7 +166,9 @@ fn cases() -> Vec<Case> {
         // Yeoh-stiffened Mooney-Rivlin, alone and viscoelastic
         cases.push(Case::elastic(
             format!("yeoh-mooney-rivlin/{kind:?}"),
-            Box::new(stiffened(MooneyRivlin::from_young(E, NU, 0.5, kind).unwrap())),
+            Box::new(stiffened(
+                MooneyRivlin::from_young(E, NU, 0.5, kind).unwrap(),
+            )),
         ));
         cases.push(viscoelastic_case(
             format!("viscoelastic-yeoh/{kind:?}"),

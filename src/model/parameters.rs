@@ -841,24 +841,20 @@ impl ModelParameters {
                 self.poisson_ratio,
             )?),
             MaterialKind::Viscoelastic => Arc::new(match self.modulus_basis {
-                    ModulusBasis::Instantaneous => mr()?,
-                    ModulusBasis::LongTerm => {
-                        let g = self.long_term_ratio;
-                        if !(g > 0.0) {
-                            return Err(Error::invalid(
-                                Self::LONG_TERM_RATIO.name,
-                                g,
-                                "a number in (0, 1] when modulus_basis = 2 (long-term): the \
+                ModulusBasis::Instantaneous => mr()?,
+                ModulusBasis::LongTerm => {
+                    let g = self.long_term_ratio;
+                    if !(g > 0.0) {
+                        return Err(Error::invalid(
+                            Self::LONG_TERM_RATIO.name,
+                            g,
+                            "a number in (0, 1] when modulus_basis = 2 (long-term): the \
                                  instantaneous moduli are the long-term ones divided by it",
-                            ));
-                        }
-                        let relaxed = mr()?;
-                        MooneyRivlin::new(
-                            relaxed.c10() / g,
-                            relaxed.c01() / g,
-                            *relaxed.volumetric(),
-                        )?
+                        ));
                     }
+                    let relaxed = mr()?;
+                    MooneyRivlin::new(relaxed.c10() / g, relaxed.c01() / g, *relaxed.volumetric())?
+                }
             }),
         })
     }
@@ -946,6 +942,92 @@ mod tests {
         );
         let rel = (o_inf.blade_angle_rad - o_mr.blade_angle_rad).abs() / o_mr.blade_angle_rad;
         assert!(rel < 1e-6, "blade angle {rel:e}");
+    }
+
+    /// The isochoric stress of `m` under `f` applied at t = 0⁺ (Δt = 0) and
+    /// then held for `hold` s.
+    fn held_isochoric(m: &dyn Material, f: &Matrix3<f64>, hold: f64) -> nalgebra::Vector6<f64> {
+        let mut old = vec![0.0; m.history_len()];
+        m.init_history(&mut old);
+        let mut new = vec![0.0; m.history_len()];
+        m.isochoric(f, TimeStep { dt: 0.0 }, &old, &mut new);
+        std::mem::swap(&mut old, &mut new);
+        m.isochoric(f, TimeStep { dt: hold }, &old, &mut new).stress
+    }
+
+    /// relaxation_strength g₁ = 0.3, τ = 5 s on materials 1 (small strain)
+    /// and 2: at t = 0⁺ the isochoric stress is the elastic material's; a
+    /// strain held for 5 s gives (0.7 + 0.3/e) of it (exact for a held
+    /// strain: the update multiplies **H** by e^{−Δt/τ}), held for 1e9 s
+    /// 0.7 of it; both to 1e-12 relative. The full stress relaxes only in
+    /// its isochoric part (the volumetric part is the elastic one). With
+    /// g₁ = 0 the material is the elastic one (no history).
+    #[test]
+    fn relaxation_strength_relaxes_the_elastic_materials() {
+        let f = shear();
+        for material in [MaterialKind::Linear, MaterialKind::MooneyRivlin] {
+            let p = |g: f64| ModelParameters {
+                material,
+                relaxation_strength: g,
+                relaxation_time_s: 5.0,
+                ..ModelParameters::default()
+            };
+            let elastic = p(0.0).material().unwrap();
+            assert_eq!(elastic.history_len(), 0);
+            let relaxing = p(0.3).material().unwrap();
+            assert_eq!(relaxing.kinematics(), elastic.kinematics());
+            assert_eq!(relaxing.history_len(), 12);
+            let s_e = held_isochoric(elastic.as_ref(), &f, 0.0);
+            let s_0 = held_isochoric(relaxing.as_ref(), &f, 0.0);
+            assert!((s_0 - s_e).norm() < 1e-12 * s_e.norm(), "{material:?}");
+            let s_tau = held_isochoric(relaxing.as_ref(), &f, 5.0);
+            let at_tau = 0.7 + 0.3 * (-1.0_f64).exp();
+            assert!(
+                (s_tau - s_e * at_tau).norm() < 1e-12 * s_e.norm(),
+                "{material:?}"
+            );
+            let s_inf = held_isochoric(relaxing.as_ref(), &f, 1e9);
+            assert!(
+                (s_inf - s_e * 0.7).norm() < 1e-12 * s_e.norm(),
+                "{material:?}"
+            );
+            let full_e = held_stress(elastic.as_ref(), &f, 1e9);
+            let full_inf = held_stress(relaxing.as_ref(), &f, 1e9);
+            assert!(
+                ((full_e - s_e) - (full_inf - s_inf)).norm() < 1e-9 * full_e.norm(),
+                "{material:?}"
+            );
+        }
+    }
+
+    /// yeoh_c20 with material 3: the instantaneous (t = 0⁺) isochoric
+    /// stress is that of the stiffened Mooney-Rivlin material 2 (1e-12
+    /// relative), and it relaxes to g∞ of it; yeoh_c20 changes the stress
+    /// (the shear strain of [`shear`] is finite).
+    #[test]
+    fn yeoh_c20_is_inside_the_relaxation_of_material_3() {
+        let f = shear();
+        let c20 = 2e4;
+        let mr = ModelParameters {
+            yeoh_c20_pa: c20,
+            ..ModelParameters::default()
+        };
+        let ve = ModelParameters {
+            material: MaterialKind::Viscoelastic,
+            ..mr.clone()
+        };
+        let s_mr = held_isochoric(mr.material().unwrap().as_ref(), &f, 0.0);
+        let plain = held_isochoric(
+            ModelParameters::default().material().unwrap().as_ref(),
+            &f,
+            0.0,
+        );
+        assert!((s_mr - plain).norm() > 1e-3 * plain.norm());
+        let m = ve.material().unwrap();
+        let s0 = held_isochoric(m.as_ref(), &f, 0.0);
+        assert!((s0 - s_mr).norm() < 1e-12 * s_mr.norm());
+        let s_inf = held_isochoric(m.as_ref(), &f, 1e9);
+        assert!((s_inf - s_mr * ve.long_term_ratio).norm() < 1e-9 * s_mr.norm());
     }
 
     /// For the elastic materials the basis changes nothing (bit-identical

@@ -227,7 +227,10 @@ mod tests {
     fn iso_cauchy(m: &dyn Material, f: &Matrix3<f64>) -> Matrix3<f64> {
         let mut h = vec![0.0; m.history_len()];
         let old = h.clone();
-        cauchy_from_pk2(f, &m.isochoric(f, TimeStep { dt: 0.0 }, &old, &mut h).stress)
+        cauchy_from_pk2(
+            f,
+            &m.isochoric(f, TimeStep { dt: 0.0 }, &old, &mut h).stress,
+        )
     }
 
     /// Incompressible simple shear F = I + γ e₁⊗e₂ (J = 1, Ī₁ − 3 = γ²):

@@ -51,11 +51,11 @@ use crate::fmi2::variables::{rows, Causality, Variable, VariableId, TYPE_DEFINIT
 /// [`GUID_INTERFACE_FINGERPRINT`] and regenerate `modelDescription.xml`
 /// (`LARYNX_BLESS=1 cargo test --test model_description`). The test fails
 /// until both are done.
-pub const GUID: &str = "{57947ea8-3fd2-4d59-a4c0-1bb0a9cdd9e9}";
+pub const GUID: &str = "{5ae4c449-79b9-498b-8b46-eee427d2bc55}";
 
 /// [`crate::fmi2::variables::interface_fingerprint`] of the variable table
 /// that [`GUID`] was issued for.
-pub const GUID_INTERFACE_FINGERPRINT: u64 = 0x5462_ae0c_f80e_8652;
+pub const GUID_INTERFACE_FINGERPRINT: u64 = 0x122c_cdd1_6581_eea3;
 
 /// Whether `<ModelExchange>` is declared: true, Model Exchange is
 /// implemented in the same FMU (see [`crate::model::exchange`]).
