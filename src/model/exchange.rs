@@ -379,6 +379,73 @@ mod tests {
         }
     }
 
+    /// relaxation_strength = 0.3 (τ = 5 s) on materials 1 and 2: the states
+    /// are active and Model Exchange follows Co-Simulation. Load 20 N
+    /// suddenly at t = 0 (Q = 0: the instantaneous elastic response; in
+    /// Co-Simulation a step of Δt = 0), then hold for 5 s; Model Exchange
+    /// integrates the states with Heun's method (0.25-s steps), Co-Simulation
+    /// steps 0.25 s. Both creep by more than 1 % of the blade angle. With one
+    /// state set per Gauss point (14 × 16 × 10 zones) the creep agrees to
+    /// 0.1 % (measured 0.01 %: the physics of the states is the
+    /// Co-Simulation one); with the FMU's reduced [`ZONES`] to 10 %
+    /// (measured 5.5 % and 5.9 %: the zoning error of the module
+    /// documentation, which on this difference of two angles is larger than
+    /// on the view).
+    #[test]
+    fn relaxation_strength_states_follow_co_simulation() {
+        for material in [MaterialKind::Linear, MaterialKind::MooneyRivlin] {
+            let p = ModelParameters {
+                material,
+                relaxation_strength: 0.3,
+                relaxation_time_s: 5.0,
+                ..ModelParameters::default()
+            };
+            let dt = 0.25;
+            let mut cs = Model::new(Patient::default(), p.clone()).unwrap();
+            let cs0 = cs.step(0.0, 20.0).unwrap().blade_angle_rad;
+            let mut cs_end = cs0;
+            for k in 1..=20 {
+                cs_end = cs.step(k as f64 * dt, 20.0).unwrap().blade_angle_rad;
+            }
+            let creep_cs = cs_end - cs0;
+            assert!(creep_cs > 0.01 * cs0, "{material:?}: {cs0} -> {cs_end}");
+            for (zones, tol) in [([14, 16, 10], 1e-3), (ZONES, 0.1)] {
+                let mut me = Model::new(Patient::default(), p.clone()).unwrap();
+                assert!(me.has_active_states());
+                let n = COMPONENTS * zones[0] * zones[1] * zones[2];
+                let mut x = vec![0.0; n];
+                let me0 = me
+                    .me_equilibrium_with(0.0, &x, 20.0, zones)
+                    .unwrap()
+                    .blade_angle_rad;
+                assert!((me0 - cs0).abs() <= 1e-9 * cs0, "{me0} {cs0}");
+                for k in 1..=20 {
+                    let t0 = (k - 1) as f64 * dt;
+                    me.me_equilibrium_with(t0, &x, 20.0, zones).unwrap();
+                    let d1 = me.me_derivatives_with(zones);
+                    let xp: Vec<f64> = x.iter().zip(&d1).map(|(a, b)| a + dt * b).collect();
+                    me.me_equilibrium_with(t0 + dt, &xp, 20.0, zones).unwrap();
+                    let d2 = me.me_derivatives_with(zones);
+                    for i in 0..n {
+                        x[i] += 0.5 * dt * (d1[i] + d2[i]);
+                    }
+                }
+                let me_end = me
+                    .me_equilibrium_with(5.0, &x, 20.0, zones)
+                    .unwrap()
+                    .blade_angle_rad;
+                let creep_me = me_end - me0;
+                let rel = (creep_me - creep_cs).abs() / creep_cs;
+                eprintln!(
+                    "{material:?}, zones {zones:?}: creep over 5 s: CS {creep_cs:.6e} rad, \
+                     ME {creep_me:.6e} rad ({:.2} % apart)",
+                    100.0 * rel
+                );
+                assert!(rel < tol, "{material:?}, zones {zones:?}: {rel:e}");
+            }
+        }
+    }
+
     /// Accuracy of the reduced state set against Co-Simulation (explicit
     /// Heun integration of the states with 0.1-s steps, built-in 35-N
     /// curve, τ = 11 s); prints the view deviation for several zonings
