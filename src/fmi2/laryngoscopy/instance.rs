@@ -771,6 +771,62 @@ mod tests {
         }
     }
 
+    /// The candidate effects of issue 11 through the FMU: each of
+    /// `yeoh_c20` (221), `relaxation_strength` (222), `incisor_offset` (223)
+    /// and `added_ligament_stiffness` (224) is set and read back by its
+    /// variable and reaches the model's parameters; a value out of range is
+    /// refused naming the variable (the parameter unchanged); with
+    /// relaxation_strength > 0 a Model Exchange instance of material 2 has
+    /// active states; with material 3 it does not initialise, the error
+    /// naming relaxation_strength.
+    #[test]
+    fn candidate_effect_parameters_reach_the_model() {
+        let values = [
+            (VariableId::YeohC20, 221, 486.0, -1.0),
+            (VariableId::RelaxationStrength, 222, 0.3, 1.0),
+            (VariableId::IncisorOffset, 223, 0.002, 0.05),
+            (VariableId::AddedLigamentStiffness, 224, 1e3, -1.0),
+        ];
+        let mut i = Instance::with_interface(None, Interface::ModelExchange);
+        i.setup_experiment(0.0, None).unwrap();
+        i.state = State::InitializationMode;
+        for (id, vr, good, bad) in values {
+            let var = id.variable();
+            assert_eq!(id.value_reference(), vr);
+            assert_eq!(i.get(var).unwrap(), Scalar::Real(0.0), "{}", var.name);
+            let e = i.set(var, Scalar::Real(bad)).unwrap_err().to_string();
+            assert!(e.contains(var.name), "{e}");
+            i.set(var, Scalar::Real(good)).unwrap();
+            assert_eq!(i.get(var).unwrap(), Scalar::Real(good), "{}", var.name);
+        }
+        i.exit_initialization().unwrap();
+        let m = i.model.as_ref().unwrap();
+        let p = m.parameters();
+        assert_eq!(
+            (
+                p.yeoh_c20_pa,
+                p.relaxation_strength,
+                p.incisor_offset_m,
+                p.added_ligament_stiffness_n_per_m
+            ),
+            (486.0, 0.3, 0.002, 1e3)
+        );
+        assert!(m.has_active_states());
+        i.state = State::ContinuousTimeMode;
+        i.set_time(6.0).unwrap();
+        assert!(i.derivatives().unwrap().iter().any(|d| d.abs() > 0.0));
+
+        let mut v = Instance::new(None);
+        v.setup_experiment(0.0, Some(17.0)).unwrap();
+        v.state = State::InitializationMode;
+        v.set(VariableId::Material.variable(), Scalar::Integer(3))
+            .unwrap();
+        v.set(VariableId::RelaxationStrength.variable(), Scalar::Real(0.3))
+            .unwrap();
+        let e = v.exit_initialization().unwrap_err().to_string();
+        assert!(e.contains("relaxation_strength"), "{e}");
+    }
+
     /// Model Exchange: derivatives and outputs at one (t, x, load) come
     /// from one cached equilibrium; the states round-trip.
     #[test]
