@@ -245,6 +245,34 @@ fn stiffness_changes_the_run_and_its_unit_is_dyn_per_cm2_or_pa() {
     );
 }
 
+/// The flags of the candidate effects (issue 11) reach the model: each
+/// changes the run; at 0 (their defaults) the run is the default one.
+#[test]
+fn candidate_effect_flags_change_the_run() {
+    let default = simulate_csv(&[]);
+    assert_eq!(
+        default,
+        simulate_csv(&[
+            "--yeoh-c20",
+            "0",
+            "--relaxation-strength",
+            "0",
+            "--incisor-offset",
+            "0",
+            "--added-ligament-stiffness",
+            "0"
+        ])
+    );
+    for args in [
+        ["--yeoh-c20", "5e4"],
+        ["--relaxation-strength", "0.3"],
+        ["--incisor-offset", "0.002"],
+        ["--added-ligament-stiffness", "1000"],
+    ] {
+        assert_ne!(simulate_csv(&args), default, "{args:?} is ignored");
+    }
+}
+
 #[test]
 fn simulate_rejects_bad_patient_files_and_arguments_naming_the_field_and_keeps_output() {
     let tmp = tempdir();
@@ -279,6 +307,28 @@ fn simulate_rejects_bad_patient_files_and_arguments_naming_the_field_and_keeps_o
             "--poisson-ratio",
         ),
         (vec!["--dt".into(), "0".into()], "--dt"),
+        (vec!["--yeoh-c20".into(), "-1".into()], "--yeoh-c20"),
+        (
+            vec!["--relaxation-strength".into(), "1".into()],
+            "--relaxation-strength",
+        ),
+        (
+            vec!["--incisor-offset".into(), "0.03".into()],
+            "--incisor-offset",
+        ),
+        (
+            vec!["--added-ligament-stiffness".into(), "-1".into()],
+            "--added-ligament-stiffness",
+        ),
+        (
+            vec![
+                "--material".into(),
+                "visco".into(),
+                "--relaxation-strength".into(),
+                "0.3".into(),
+            ],
+            "relaxation_strength",
+        ),
     ];
     for (args, field) in cases {
         let out = larynx()
