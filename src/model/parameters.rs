@@ -723,9 +723,9 @@ declare_settings! {
             (false, true),
             "Weight g1 in [0, 1) of one Prony term of time relaxation_time added to the elastic \
              materials 1, 2 and 4 (long-term ratio 1 - g1; Simo's quasi-linear \
-             viscoelasticity on the isochoric stress, as material 3); 0 (the start value): no \
-             relaxation. Material 3 has its own relaxation (relaxation_long_term_ratio) and \
-             requires 0",
+             viscoelasticity on the isochoric stress, as material 3; stiffness stays the \
+             instantaneous modulus); 0 (the start value): no relaxation. Material 3 has its \
+             own relaxation (relaxation_long_term_ratio) and requires 0",
         ),
         /// Uncertainty of the upper-incisor point, m: the incisor (and the
         /// prosthesis tip) is placed at
