@@ -238,3 +238,85 @@ fn yeoh_c20_stiffens_the_tongue() {
         assert!(a1 < a0 && a2 < a1, "{material:?}: {a0} {a1} {a2}");
     }
 }
+
+/// The ends of the incisor_offset range in both cases (easy, 1.5 cm
+/// prosthesis) build and load to 20 N, or are refused with an error naming
+/// prosthesis_thickness + incisor_offset (a tip the blade cannot be
+/// inserted under).
+#[test]
+fn incisor_offset_range_ends() {
+    for prosthesis in [0.0, 0.015] {
+        for offset in [-0.01, 0.02] {
+            let p = ModelParameters {
+                prosthesis_thickness_m: prosthesis,
+                incisor_offset_m: offset,
+                ..ModelParameters::default()
+            };
+            match Model::new(Patient::default(), p) {
+                Ok(mut m) => {
+                    let o = *m.step(1.0, 20.0).unwrap();
+                    println!(
+                        "prosthesis {prosthesis}, offset {offset}: view {:.3} cm, blade angle \
+                         {:.4} deg",
+                        o.view_m * 100.0,
+                        o.blade_angle_rad.to_degrees()
+                    );
+                }
+                Err(e) => {
+                    println!("prosthesis {prosthesis}, offset {offset}: {e}");
+                    assert!(
+                        e.to_string()
+                            .contains("prosthesis_thickness + incisor_offset"),
+                        "{e}"
+                    );
+                }
+            }
+        }
+    }
+}
+
+/// The difficult case's insertion uses the incisor point with the offset: on
+/// a patient whose 1.5 cm prosthesis reaches into the unloaded blade (the
+/// tooth-axis direction of tests/difficult_case.rs, 20°), a 1.3 cm
+/// prosthesis with incisor_offset = 2 mm inserts the blade as the 1.5 cm one
+/// does: the same unloaded blade angle (> 1°) and incisor point, to 1e-9
+/// relative (1.3 cm + 2 mm is 1.5 cm to rounding); without the offset
+/// the 1.3 cm prosthesis inserts it less far.
+#[test]
+fn incisor_offset_enters_the_insertion_of_the_difficult_case() {
+    let patient = Patient {
+        prosthesis_direction_deg: 20.0,
+        ..Patient::default()
+    };
+    let build = |prosthesis: f64, offset: f64| {
+        Model::new(
+            patient.clone(),
+            ModelParameters {
+                prosthesis_thickness_m: prosthesis,
+                incisor_offset_m: offset,
+                ..ModelParameters::default()
+            },
+        )
+        .unwrap()
+    };
+    let full = build(0.015, 0.0);
+    let sum = build(0.013, 0.002);
+    let short = build(0.013, 0.0);
+    let (a_full, a_sum, a_short) = (
+        full.outputs().blade_angle_rad,
+        sum.outputs().blade_angle_rad,
+        short.outputs().blade_angle_rad,
+    );
+    println!(
+        "unloaded blade angle: 1.5 cm {:.4} deg, 1.3 cm + 2 mm {:.4} deg, 1.3 cm {:.4} deg",
+        a_full.to_degrees(),
+        a_sum.to_degrees(),
+        a_short.to_degrees()
+    );
+    assert!(a_full.to_degrees() > 1.0);
+    assert!((a_sum - a_full).abs() <= 1e-9 * a_full, "{a_sum} {a_full}");
+    for k in 0..2 {
+        assert!((sum.incisor()[k] - full.incisor()[k]).abs() < 1e-15);
+    }
+    assert!(a_short < a_full - 1e-3, "{a_short} {a_full}");
+}
