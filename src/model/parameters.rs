@@ -849,7 +849,7 @@ impl ModelParameters {
                             Self::LONG_TERM_RATIO.name,
                             g,
                             "a number in (0, 1] when modulus_basis = 2 (long-term): the \
-                                 instantaneous moduli are the long-term ones divided by it",
+                             instantaneous moduli are the long-term ones divided by it",
                         ));
                     }
                     let relaxed = mr()?;

@@ -6,8 +6,8 @@
 //! *instantaneous* elastic material (any elastic [`Material`]: the
 //! model's material 3 is a [`MooneyRivlin`]; `relaxation_strength` puts the
 //! same single Prony term on the other materials and their Yeoh-stiffened
-//! forms) and g(t) the normalised relaxation function. The isochoric stress is the hereditary
-//! integral
+//! forms) and g(t) the normalised relaxation function. The isochoric
+//! stress is the hereditary integral
 //!
 //! ```text
 //! S_iso(t) = ∫₀ᵗ g(t − s) dS₀/ds ds = g∞ S₀(t) + Σᵢ gᵢ Hᵢ(t),
@@ -473,6 +473,11 @@ mod tests {
         assert!(v(0.5, vec![term(1.0, 0.5 + 5e-12)]).is_err());
         assert!(v(1.0, vec![]).is_ok());
         assert!(v(0.0, vec![term(1.0, 1.0)]).is_ok());
+        // the instantaneous material must be elastic (no history of its own)
+        match SimoViscoelastic::new(material(), 1.0, vec![]) {
+            Err(Error::InvalidParameter { field, .. }) => assert_eq!(field, "elastic"),
+            other => panic!("expected InvalidParameter, got {other:?}"),
+        }
     }
 
     #[test]
