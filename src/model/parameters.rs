@@ -1,8 +1,8 @@
 //! The parameters of a laryngoscopy simulation and the tongue's material.
 
 use crate::engine::material::{
-    LinearElastic, Material, MooneyRivlin, PronyTerm, SimoViscoelastic, UncoupledStVenantKirchhoff,
-    VolumetricKind,
+    LinearElastic, Material, MooneyRivlin, PronyTerm, SimoViscoelastic, Stiffened,
+    UncoupledStVenantKirchhoff, VolumetricKind,
 };
 use crate::error::{check_range, Error, Result};
 use serde::{Deserialize, Serialize};
@@ -686,6 +686,80 @@ declare_settings! {
             "Mesh refinement factor of the tongue (1: 7 x 8 x 5 = 280 bricks; each factor \
              multiplies the divisions in every direction)",
         ),
+        /// Strain stiffening C₂₀ of the tongue, Pa: Yeoh's second-order term
+        /// C₂₀ (Ī₁ − 3)² added to the isochoric energy of the selected
+        /// material ([`Stiffened`]; for the small-strain material 1 its
+        /// small-strain limit Ī₁ − 3 ≈ 2 dev ε : dev ε). 0 (the start value)
+        /// is the null value: the material is unchanged. Gérard et al.
+        /// (2005), Med Eng Phys 27:884, fit tongue tissue with C₁₀ = 1037
+        /// Pa, C₂₀ = 486 Pa.
+        yeoh_c20_pa: f64 => YEOH_C20 = Declaration::real(
+            "yeoh_c20",
+            221,
+            "Pa",
+            Some("kPa"),
+            0.0,
+            (0.0, 1.0e7),
+            (false, false),
+            "Strain stiffening of the tongue, Pa: Yeoh's second-order term C20 (I1bar - 3)^2 \
+             added to the isochoric energy of the selected material (material 1: its \
+             small-strain limit I1bar - 3 = 2 dev eps : dev eps); 0 (the start value) leaves \
+             the material unchanged. Gerard et al. (2005), Med Eng Phys 27:884, fit tongue \
+             tissue with C10 = 1037 Pa, C20 = 486 Pa",
+        ),
+        /// Weight g₁ of one Prony term of relaxation time `relaxation_time`
+        /// on the elastic materials 1, 2 and 4 (g∞ = 1 − g₁; the Simo /
+        /// Puso–Weiss model of [`SimoViscoelastic`] on the isochoric,
+        /// for material 1 the deviatoric, stress). 0 (the start value) is
+        /// the null value: no relaxation. Material 3 has its own relaxation
+        /// (`relaxation_long_term_ratio`) and refuses a positive value.
+        relaxation_strength: f64 => RELAXATION_STRENGTH = Declaration::real(
+            "relaxation_strength",
+            222,
+            "1",
+            None,
+            0.0,
+            (0.0, 1.0),
+            (false, true),
+            "Weight g1 in [0, 1) of one Prony term of time relaxation_time added to the elastic \
+             materials 1, 2 and 4 (long-term ratio 1 - g1; Simo's quasi-linear \
+             viscoelasticity on the isochoric stress, as material 3; stiffness stays the \
+             instantaneous modulus); 0 (the start value): no relaxation. Material 3 has its \
+             own relaxation (relaxation_long_term_ratio) and requires 0",
+        ),
+        /// Uncertainty of the upper-incisor point, m: the incisor (and the
+        /// prosthesis tip) is placed at
+        /// `incisor_with_prosthesis(prosthesis_thickness + incisor_offset)`,
+        /// i.e. moved along the patient's prosthesis direction. 0 (the start
+        /// value) is the null value.
+        incisor_offset_m: f64 => INCISOR_OFFSET = Declaration::real(
+            "incisor_offset",
+            223,
+            "m",
+            Some("cm"),
+            0.0,
+            (-0.01, 0.02),
+            (false, false),
+            "Uncertainty of the upper-incisor point, m: the incisor point (eye point of the \
+             view, limit of the blade) is the one of a prosthesis of thickness \
+             prosthesis_thickness + incisor_offset, along the patient's prosthesis direction; \
+             0 (the start value) is the patient's incisor point",
+        ),
+        /// Stiffness added to the patient's ligament, N/m (the same springs
+        /// from the condyles to the dorsum, created if the patient has none).
+        /// 0 (the start value) is the null value.
+        added_ligament_stiffness_n_per_m: f64 => ADDED_LIGAMENT_STIFFNESS = Declaration::real(
+            "added_ligament_stiffness",
+            224,
+            "N/m",
+            None,
+            0.0,
+            (0.0, 1.0e5),
+            (false, false),
+            "Stiffness added to the patient's ligament from the condyles to the dorsum \
+             (ligament.stiffness_n_per_m), N/m: the same springs, created if the patient has \
+             none; 0 (the start value) is the patient's ligament",
+        ),
     }
 }
 
@@ -693,7 +767,62 @@ declare_settings! {
 pub const MATERIAL_TYPE: &str = "Material";
 
 impl ModelParameters {
+    /// Whether the tongue relaxes (material 3, or `relaxation_strength` > 0):
+    /// its history carries the Prony term of the Model Exchange states.
+    pub fn relaxes(&self) -> bool {
+        self.material == MaterialKind::Viscoelastic || self.relaxation_strength > 0.0
+    }
+
+    /// The incisor point's prosthesis thickness: `prosthesis_thickness +
+    /// incisor_offset`, m (see [`crate::model::anatomy::Patient::incisor_with_prosthesis`]).
+    pub fn incisor_thickness_m(&self) -> f64 {
+        self.prosthesis_thickness_m + self.incisor_offset_m
+    }
+
+    /// The tongue's material: the selected one, stiffened by `yeoh_c20`
+    /// when it is > 0, with the Prony term of `relaxation_strength` when it
+    /// is > 0 (with neither, exactly the selected material).
     pub(super) fn material(&self) -> Result<Arc<dyn Material>> {
+        let base = self.base_material()?;
+        let stiffened: Arc<dyn Material> = if self.yeoh_c20_pa > 0.0 {
+            Arc::new(Stiffened::new(base, self.yeoh_c20_pa)?)
+        } else {
+            base
+        };
+        let term = |weight: f64| {
+            vec![PronyTerm {
+                relaxation_time: self.relaxation_time_s,
+                weight,
+            }]
+        };
+        Ok(match self.material {
+            MaterialKind::Viscoelastic => {
+                if self.relaxation_strength > 0.0 {
+                    return Err(Error::invalid(
+                        Self::RELAXATION_STRENGTH.name,
+                        self.relaxation_strength,
+                        "0 with material 3 (viscoelastic): it has its own relaxation \
+                         (relaxation_long_term_ratio)",
+                    ));
+                }
+                Arc::new(SimoViscoelastic::new(
+                    stiffened,
+                    self.long_term_ratio,
+                    term(1.0 - self.long_term_ratio),
+                )?)
+            }
+            _ if self.relaxation_strength > 0.0 => Arc::new(SimoViscoelastic::new(
+                stiffened,
+                1.0 - self.relaxation_strength,
+                term(self.relaxation_strength),
+            )?),
+            _ => stiffened,
+        })
+    }
+
+    /// The selected material without the candidate effects (material 3: its
+    /// instantaneous Mooney-Rivlin material, of the `modulus_basis`).
+    fn base_material(&self) -> Result<Arc<dyn Material>> {
         let mr = || {
             MooneyRivlin::from_young(
                 self.stiffness_pa,
@@ -711,33 +840,22 @@ impl ModelParameters {
                 self.stiffness_pa,
                 self.poisson_ratio,
             )?),
-            MaterialKind::Viscoelastic => Arc::new(SimoViscoelastic::new(
-                match self.modulus_basis {
-                    ModulusBasis::Instantaneous => mr()?,
-                    ModulusBasis::LongTerm => {
-                        let g = self.long_term_ratio;
-                        if !(g > 0.0) {
-                            return Err(Error::invalid(
-                                Self::LONG_TERM_RATIO.name,
-                                g,
-                                "a number in (0, 1] when modulus_basis = 2 (long-term): the \
-                                 instantaneous moduli are the long-term ones divided by it",
-                            ));
-                        }
-                        let relaxed = mr()?;
-                        MooneyRivlin::new(
-                            relaxed.c10() / g,
-                            relaxed.c01() / g,
-                            *relaxed.volumetric(),
-                        )?
+            MaterialKind::Viscoelastic => Arc::new(match self.modulus_basis {
+                ModulusBasis::Instantaneous => mr()?,
+                ModulusBasis::LongTerm => {
+                    let g = self.long_term_ratio;
+                    if !(g > 0.0) {
+                        return Err(Error::invalid(
+                            Self::LONG_TERM_RATIO.name,
+                            g,
+                            "a number in (0, 1] when modulus_basis = 2 (long-term): the \
+                             instantaneous moduli are the long-term ones divided by it",
+                        ));
                     }
-                },
-                self.long_term_ratio,
-                vec![PronyTerm {
-                    relaxation_time: self.relaxation_time_s,
-                    weight: 1.0 - self.long_term_ratio,
-                }],
-            )?),
+                    let relaxed = mr()?;
+                    MooneyRivlin::new(relaxed.c10() / g, relaxed.c01() / g, *relaxed.volumetric())?
+                }
+            }),
         })
     }
 }
@@ -824,6 +942,92 @@ mod tests {
         );
         let rel = (o_inf.blade_angle_rad - o_mr.blade_angle_rad).abs() / o_mr.blade_angle_rad;
         assert!(rel < 1e-6, "blade angle {rel:e}");
+    }
+
+    /// The isochoric stress of `m` under `f` applied at t = 0⁺ (Δt = 0) and
+    /// then held for `hold` s.
+    fn held_isochoric(m: &dyn Material, f: &Matrix3<f64>, hold: f64) -> nalgebra::Vector6<f64> {
+        let mut old = vec![0.0; m.history_len()];
+        m.init_history(&mut old);
+        let mut new = vec![0.0; m.history_len()];
+        m.isochoric(f, TimeStep { dt: 0.0 }, &old, &mut new);
+        std::mem::swap(&mut old, &mut new);
+        m.isochoric(f, TimeStep { dt: hold }, &old, &mut new).stress
+    }
+
+    /// relaxation_strength g₁ = 0.3, τ = 5 s on materials 1 (small strain)
+    /// and 2: at t = 0⁺ the isochoric stress is the elastic material's; a
+    /// strain held for 5 s gives (0.7 + 0.3/e) of it (exact for a held
+    /// strain: the update multiplies **H** by e^{−Δt/τ}), held for 1e9 s
+    /// 0.7 of it; both to 1e-12 relative. The full stress relaxes only in
+    /// its isochoric part (the volumetric part is the elastic one). With
+    /// g₁ = 0 the material is the elastic one (no history).
+    #[test]
+    fn relaxation_strength_relaxes_the_elastic_materials() {
+        let f = shear();
+        for material in [MaterialKind::Linear, MaterialKind::MooneyRivlin] {
+            let p = |g: f64| ModelParameters {
+                material,
+                relaxation_strength: g,
+                relaxation_time_s: 5.0,
+                ..ModelParameters::default()
+            };
+            let elastic = p(0.0).material().unwrap();
+            assert_eq!(elastic.history_len(), 0);
+            let relaxing = p(0.3).material().unwrap();
+            assert_eq!(relaxing.kinematics(), elastic.kinematics());
+            assert_eq!(relaxing.history_len(), 12);
+            let s_e = held_isochoric(elastic.as_ref(), &f, 0.0);
+            let s_0 = held_isochoric(relaxing.as_ref(), &f, 0.0);
+            assert!((s_0 - s_e).norm() < 1e-12 * s_e.norm(), "{material:?}");
+            let s_tau = held_isochoric(relaxing.as_ref(), &f, 5.0);
+            let at_tau = 0.7 + 0.3 * (-1.0_f64).exp();
+            assert!(
+                (s_tau - s_e * at_tau).norm() < 1e-12 * s_e.norm(),
+                "{material:?}"
+            );
+            let s_inf = held_isochoric(relaxing.as_ref(), &f, 1e9);
+            assert!(
+                (s_inf - s_e * 0.7).norm() < 1e-12 * s_e.norm(),
+                "{material:?}"
+            );
+            let full_e = held_stress(elastic.as_ref(), &f, 1e9);
+            let full_inf = held_stress(relaxing.as_ref(), &f, 1e9);
+            assert!(
+                ((full_e - s_e) - (full_inf - s_inf)).norm() < 1e-9 * full_e.norm(),
+                "{material:?}"
+            );
+        }
+    }
+
+    /// yeoh_c20 with material 3: the instantaneous (t = 0⁺) isochoric
+    /// stress is that of the stiffened Mooney-Rivlin material 2 (1e-12
+    /// relative), and it relaxes to g∞ of it; yeoh_c20 changes the stress
+    /// (the shear strain of [`shear`] is finite).
+    #[test]
+    fn yeoh_c20_is_inside_the_relaxation_of_material_3() {
+        let f = shear();
+        let c20 = 2e4;
+        let mr = ModelParameters {
+            yeoh_c20_pa: c20,
+            ..ModelParameters::default()
+        };
+        let ve = ModelParameters {
+            material: MaterialKind::Viscoelastic,
+            ..mr.clone()
+        };
+        let s_mr = held_isochoric(mr.material().unwrap().as_ref(), &f, 0.0);
+        let plain = held_isochoric(
+            ModelParameters::default().material().unwrap().as_ref(),
+            &f,
+            0.0,
+        );
+        assert!((s_mr - plain).norm() > 1e-3 * plain.norm());
+        let m = ve.material().unwrap();
+        let s0 = held_isochoric(m.as_ref(), &f, 0.0);
+        assert!((s0 - s_mr).norm() < 1e-12 * s_mr.norm());
+        let s_inf = held_isochoric(m.as_ref(), &f, 1e9);
+        assert!((s_inf - s_mr * ve.long_term_ratio).norm() < 1e-9 * s_mr.norm());
     }
 
     /// For the elastic materials the basis changes nothing (bit-identical
