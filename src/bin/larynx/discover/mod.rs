@@ -339,9 +339,18 @@ pub fn discover(
         {
             let mut s = specs.clone();
             let mut start = current.values.clone();
-            for p in e.params {
+            // the switch starts at the score test's linearised step when
+            // it lies inside the bounds (fewer iterations), else at its start
+            let step = ident
+                .screening
+                .iter()
+                .find(|sc| sc.effect == e.name)
+                .map_or(0.0, |sc| sc.step);
+            for (k, p) in e.params.iter().enumerate() {
                 s.push(*p);
-                start.push(p.start);
+                let from_step = p.null.unwrap_or(0.0) + step;
+                let inside = from_step > p.bounds.0 && from_step < p.bounds.1 && step != 0.0;
+                start.push(if k == 0 && inside { from_step } else { p.start });
             }
             let f = fit(&data, &base_params, &s, &start)?;
             let sc = score(e, &current, &f);
