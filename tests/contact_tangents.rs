@@ -83,6 +83,8 @@ fn evaluate(mesh: &Mesh, c: &PlaneContact, u: &[f64]) -> (f64, [f64; 3], [f64; 9
         bodies: &[],
         u,
         body_offsets: &[],
+        u_old: u,
+        dt: 0.0,
     };
     let mut e = 0.0;
     let mut f = [0.0; 3];
@@ -115,6 +117,8 @@ fn fd_errors(mesh: &Mesh, c: &PlaneContact, u: &[f64]) -> (f64, f64, f64, f64) {
         bodies: &[],
         u,
         body_offsets: &[],
+        u_old: u,
+        dt: 0.0,
     });
     assert_eq!(dofs, vec![3 * NODE, 3 * NODE + 1, 3 * NODE + 2]);
     let (_, f, k) = evaluate(mesh, c, u);
@@ -232,6 +236,8 @@ fn arc_config<'a>(mesh: &'a Mesh, bodies: &'a [RigidBody], u: &'a [f64]) -> Conf
         bodies,
         u,
         body_offsets: &BODY_OFFSETS,
+        u_old: u,
+        dt: 0.0,
     }
 }
 

@@ -554,6 +554,8 @@ impl Scene {
             bodies: &self.problem.bodies,
             u,
             body_offsets: &self.offsets,
+            u_old: u,
+            dt: 0.0,
         }
     }
 

@@ -604,7 +604,7 @@ fn variables_are_legal() {
             "view_limited_by_wall"
         ]
     );
-    assert_eq!(of("parameter").len(), 15);
+    assert_eq!(of("parameter").len(), 17);
     for v in svs.iter().filter(|v| v.causality == "parameter") {
         assert_eq!(v.variability, "fixed", "{}", v.name);
     }
@@ -1082,7 +1082,7 @@ fn each_declaration_reaches_xml_default_and_validation() {
         seen,
         1 + ModelParameters::DECLARATIONS.len() + FmuSettings::DECLARATIONS.len()
     );
-    assert_eq!(seen, 16, "the input and the 15 parameters");
+    assert_eq!(seen, 18, "the input and the 17 parameters");
     let _: &Declaration = &ModelParameters::STIFFNESS;
 }
 

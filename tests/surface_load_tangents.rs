@@ -200,6 +200,7 @@ impl Scene {
                 Evaluation {
                     problem: &self.problem,
                     u,
+                    u_old: u,
                     history_old: &self.history,
                     history_new: &mut history_new,
                     time: 0.7,

@@ -57,6 +57,10 @@ pub struct Evaluation<'a> {
     pub problem: &'a Problem,
     /// The global dof vector (prescribed values included).
     pub u: &'a [f64],
+    /// The dof vector of the last converged state, the start of the
+    /// increment (seen by rate-dependent interactions as
+    /// [`Configuration::u_old`]); `u` outside an increment.
+    pub u_old: &'a [f64],
     /// Converged history of all Gauss points (read).
     pub history_old: &'a [f64],
     /// Updated history of all Gauss points (written).
@@ -306,6 +310,8 @@ impl Assembler {
             bodies: &problem.bodies,
             u: &u,
             body_offsets: &body_offsets,
+            u_old: &u,
+            dt: 0.0,
         };
         let inter_dofs: Vec<Vec<usize>> = problem
             .interactions
@@ -478,6 +484,7 @@ impl Assembler {
         let Evaluation {
             problem,
             u,
+            u_old,
             history_old,
             history_new,
             time: t,
@@ -656,6 +663,8 @@ impl Assembler {
             bodies: &p.bodies,
             u,
             body_offsets: &self.body_offsets,
+            u_old,
+            dt,
         };
         let mut energy = 0.0;
         for (ii, inter) in p.interactions.iter().enumerate() {

@@ -190,6 +190,14 @@ struct ArcGeometry {
     gap: Jet,
     weight: Jet,
     m: usize,
+    /// The body-frame map at the point.
+    frame: BodyFrame,
+    /// Body-frame position ξ of the point.
+    xi: Vector3<f64>,
+    /// Unit outward radial direction of the surface at ξ (in xz).
+    normal: Vector3<f64>,
+    /// Radial distance |(ξ − c)ₓ₂| of the point from the axis.
+    dist: f64,
 }
 
 /// The body-frame map ξ(x, θ) = p + Q(θ)(x − p), Q = R(−θ), and its
@@ -319,7 +327,27 @@ impl ArcContact {
             gap,
             weight,
             m: np + 1,
+            frame,
+            xi,
+            normal: n,
+            dist,
         })
+    }
+
+    /// The body-frame position ξ = p + R(θ)ᵀ(x − p) of the point at the dof
+    /// vector `u` (the angle at the body's offset in it).
+    fn body_frame_position(&self, c: &Configuration, u: &[f64]) -> Option<Vector3<f64>> {
+        let body = &c.bodies[self.body];
+        let theta = u[c.body_offsets[self.body]];
+        let x = match self.point {
+            Anchor::Node(n) => {
+                c.mesh.nodes[n] + Vector3::new(u[3 * n], u[3 * n + 1], u[3 * n + 2])
+            }
+            Anchor::Ground(p) => p,
+            Anchor::Body { .. } => return None,
+        };
+        let p = body.pivot;
+        Some(p + body.rotation(&[-theta]) * (x - p))
     }
 
     /// Gap, edge weight and contact force at a configuration.
@@ -377,6 +405,190 @@ impl Interaction for ArcContact {
                 t[i] += psi.h[i];
             }
         }
+    }
+}
+
+/// An [`ArcContact`] with regularised Coulomb friction between the point and
+/// the arc surface (see the module documentation, "Friction"): the normal
+/// penalty contact of `contact` plus the tangential force
+/// f_t = −μ f_n v_t/√(|v_t|² + ε_v²) in the body frame.
+///
+/// Rate-dependent through the increment: it reads the last converged state
+/// [`Configuration::u_old`] and the time step [`Configuration::dt`]; with
+/// Δt = 0 (or μ = 0) it is exactly the frictionless `contact`. It has no
+/// energy (non-conservative) and, for μ > 0, a non-symmetric tangent.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FrictionalArcContact {
+    /// The normal contact (geometry, penalty, edge band).
+    pub contact: ArcContact,
+    /// Friction coefficient μ ≥ 0 (0: frictionless).
+    pub coefficient: f64,
+    /// Regularisation velocity ε_v > 0 (m/s): below it the contact sticks
+    /// elastically, far above it the tangential force is μ f_n.
+    pub regularisation_velocity: f64,
+}
+
+/// The friction part of a [`FrictionalArcContact`] at a configuration.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FrictionInfo {
+    /// Normal force f_n = k w ⟨−g⟩ (N).
+    pub normal_force: f64,
+    /// Slip velocity v_t relative to the surface, in the body frame (m/s).
+    pub slip_velocity: Vector3<f64>,
+    /// Friction force on the point in global coordinates (N).
+    pub force: Vector3<f64>,
+}
+
+impl FrictionalArcContact {
+    /// The friction force and the slip velocity at a configuration (zero
+    /// without contact, with Δt = 0 or μ = 0).
+    pub fn friction(&self, c: &Configuration) -> FrictionInfo {
+        let zero = FrictionInfo {
+            normal_force: 0.0,
+            slip_velocity: Vector3::zeros(),
+            force: Vector3::zeros(),
+        };
+        let Some(geo) = self.contact.geometry(c) else {
+            return zero;
+        };
+        let f_n = self.contact.penalty * geo.weight.v * (-geo.gap.v).max(0.0);
+        let Some(fr) = self.slip(c, &geo) else {
+            return FrictionInfo {
+                normal_force: f_n,
+                ..zero
+            };
+        };
+        let t = fr.v * (self.coefficient * f_n / fr.s);
+        let body = &c.bodies[self.contact.body];
+        let theta = c.body_angles(self.contact.body)[0];
+        FrictionInfo {
+            normal_force: f_n,
+            slip_velocity: fr.v,
+            // the force on the point, −T, back in global coordinates
+            force: -(body.rotation(&[theta]) * t),
+        }
+    }
+
+    /// The slip of the point over the increment; `None` where friction is
+    /// off (μ = 0, Δt = 0, no contact, no old position).
+    fn slip(&self, c: &Configuration, geo: &ArcGeometry) -> Option<Slip> {
+        if !(self.coefficient > 0.0) || !(c.dt > 0.0) || geo.gap.v > 0.0 {
+            return None;
+        }
+        let xi_old = self.contact.body_frame_position(c, c.u_old)?;
+        let dxi = geo.xi - xi_old;
+        let n = geo.normal;
+        let dn = n.dot(&dxi);
+        let v = (dxi - n * dn) / c.dt;
+        let eps = self.regularisation_velocity;
+        Some(Slip {
+            dxi,
+            dn,
+            v,
+            s: (v.norm_squared() + eps * eps).sqrt(),
+        })
+    }
+}
+
+/// The slip of a frictional contact point over an increment (body frame).
+struct Slip {
+    /// Δξ = ξ − ξ_old.
+    dxi: Vector3<f64>,
+    /// n · Δξ.
+    dn: f64,
+    /// v_t = P_t Δξ/Δt.
+    v: Vector3<f64>,
+    /// √(|v_t|² + ε_v²).
+    s: f64,
+}
+
+impl Interaction for FrictionalArcContact {
+    fn dofs(&self, c: &Configuration) -> Vec<usize> {
+        self.contact.dofs(c)
+    }
+
+    /// Symmetric only without friction.
+    fn symmetric(&self) -> bool {
+        !(self.coefficient > 0.0)
+    }
+
+    /// The normal contact's force and tangent, plus the friction's:
+    /// generalised force r = Jᵀ T with J = ∂ξ/∂q = [Q, ξ_θ] and
+    /// T = μ f_n v_t/s, s = √(|v_t|² + ε_v²) (the resistance, −f_t in the
+    /// body frame), and the exact (non-symmetric) tangent
+    /// ∂r_i/∂q_j = J_iᵀ ∂T/∂q_j + (∂J_i/∂q_j)ᵀ T,
+    /// ∂T/∂q = μ (v_t/s) ∇f_n ᵀ + μ f_n (I/s − v_t v_tᵀ/s³) (∂v_t/∂ξ) J,
+    /// ∂v_t/∂ξ = (P_t − (n·Δξ) N − n (N Δξ)ᵀ)/Δt, N = ∂n/∂ξ = (P_xz − n nᵀ)/|d_xz|,
+    /// ∇f_n = −k (w ∇g + g ∇w). No energy is added.
+    fn evaluate(&self, c: &Configuration, out: LocalContribution) {
+        let LocalContribution {
+            energy,
+            force,
+            tangent,
+        } = out;
+        let mut tangent = tangent;
+        self.contact.evaluate(
+            c,
+            LocalContribution {
+                energy,
+                force,
+                tangent: tangent.as_deref_mut(),
+            },
+        );
+        if !(self.coefficient > 0.0) || !(c.dt > 0.0) {
+            return;
+        }
+        let Some(geo) = self.contact.geometry(c) else {
+            return;
+        };
+        let Some(sl) = self.slip(c, &geo) else {
+            return;
+        };
+        let (g, w) = (&geo.gap, &geo.weight);
+        let m = geo.m;
+        let np = geo.frame.np;
+        let k = self.contact.penalty;
+        let mu = self.coefficient;
+        let f_n = -k * w.v * g.v;
+        let mut dfn = [0.0; 4];
+        for (i, d) in dfn.iter_mut().enumerate().take(m) {
+            *d = -k * (w.v * g.g[i] + g.v * w.g[i]);
+        }
+        let t = sl.v * (mu * f_n / sl.s);
+        // columns of J = ∂ξ/∂q
+        let frame = &geo.frame;
+        let col = |j: usize| -> Vector3<f64> {
+            if j < np {
+                frame.q.column(j).into_owned()
+            } else {
+                frame.xi_t
+            }
+        };
+        for (i, f) in force.iter_mut().enumerate().take(m) {
+            *f += col(i).dot(&t);
+        }
+        let Some(kt) = tangent else { return };
+        let n = geo.normal;
+        let proj_xz = Matrix3::new(1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0);
+        let nmat = (proj_xz - n * n.transpose()) / geo.dist;
+        let p_t = Matrix3::identity() - n * n.transpose();
+        let dv_dxi = (p_t - nmat * sl.dn - n * (nmat * sl.dxi).transpose()) / c.dt;
+        let dt_dv = (Matrix3::identity() / sl.s - sl.v * sl.v.transpose() / sl.s.powi(3)) * (mu * f_n);
+        let b = dt_dv * dv_dxi;
+        let dt_dfn = sl.v * (mu / sl.s);
+        // (∂J/∂q)ᵀ T: ∂²ξ/∂x_i∂θ = Q_θ e_i, ∂²ξ/∂θ² = ξ_θθ
+        let dqt = frame.dq.transpose() * t;
+        for j in 0..m {
+            let dtj = dt_dfn * dfn[j] + b * col(j);
+            for i in 0..m {
+                kt[i * m + j] += col(i).dot(&dtj);
+            }
+        }
+        for i in 0..np {
+            kt[i * m + np] += dqt[i];
+            kt[np * m + i] += dqt[i];
+        }
+        kt[np * m + np] += frame.xi_tt.dot(&t);
     }
 }
 
@@ -489,6 +701,8 @@ mod tests {
                     bodies: &bodies,
                     u: &u,
                     body_offsets: &offsets,
+                    u_old: &u,
+                    dt: 0.0,
                 };
                 let g0 = contact.gap(&c).gap;
                 let dist = match contact.side {
@@ -507,6 +721,8 @@ mod tests {
                     bodies: &bodies,
                     u,
                     body_offsets: &offsets,
+                    u_old: u,
+                    dt: 0.0,
                 };
                 let m = contact.dofs(&c).len();
                 let mut e = 0.0;
@@ -528,6 +744,8 @@ mod tests {
                 bodies: &bodies,
                 u: &u,
                 body_offsets: &offsets,
+                u_old: &u,
+                dt: 0.0,
             };
             let dofs = contact.dofs(&c0);
             assert!(contact.gap(&c0).gap < 0.0, "case must be in contact");

@@ -226,7 +226,9 @@ pub struct BodyForce {
 }
 
 /// The kinematic state an [`Interaction`] sees: current time, displacements of
-/// every node and angles of every rigid body.
+/// every node and angles of every rigid body, and the last converged state
+/// with the time step to it (for rate-dependent interactions such as
+/// [`crate::engine::contact::FrictionalArcContact`]).
 pub struct Configuration<'a> {
     /// Time of the configuration.
     pub time: f64,
@@ -238,6 +240,14 @@ pub struct Configuration<'a> {
     pub u: &'a [f64],
     /// Offsets of each body's angles in `u`.
     pub body_offsets: &'a [usize],
+    /// The dof vector of the last converged state (the start of the
+    /// current increment), laid out like `u`. Outside an increment (the
+    /// pattern, outputs, a linearisation about a converged state) it is `u`.
+    pub u_old: &'a [f64],
+    /// Time step Δt from `u_old` to `u` (s); 0 for zero-time steps
+    /// (initialisation, the difficult case's insertion) and outside an
+    /// increment, where rate-dependent interactions contribute no rate.
+    pub dt: f64,
 }
 
 /// Kinematics of an anchor: position, its global dofs and derivatives.

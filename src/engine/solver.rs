@@ -589,6 +589,7 @@ impl Solver {
             Evaluation {
                 problem: &self.problem,
                 u: &self.u_trial,
+                u_old: &self.u_conv,
                 history_old: &self.hist_old,
                 history_new: &mut self.hist_new,
                 time: t,
@@ -915,6 +916,7 @@ impl Solver {
     pub fn assemble_tangent(&mut self) -> Result<Norms> {
         let t = self.time;
         self.u_trial.copy_from_slice(&self.u);
+        self.u_conv.copy_from_slice(&self.u);
         self.assemble(t, 0.0, Want::Tangent)
             .map_err(|e| Error::NoConvergence {
                 time: t,
@@ -964,6 +966,10 @@ impl Solver {
         }
         let t = self.time;
         self.u_trial.copy_from_slice(&self.u);
+        // rate-dependent interactions see the converged state as the start
+        // of an increment of length `dt` (no rate): a friction contact
+        // answers with its stick stiffness
+        self.u_conv.copy_from_slice(&self.u);
         self.assemble(t, dt, Want::Tangent)
             .map_err(|e| Error::NoConvergence {
                 time: t,

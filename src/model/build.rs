@@ -2,7 +2,7 @@
 //! paper's §3, the blade, its loads and contacts.
 
 use super::*;
-use crate::engine::contact::{ArcContact, PlaneContact, Side};
+use crate::engine::contact::{ArcContact, FrictionalArcContact, PlaneContact, Side};
 use crate::engine::element::Formulation;
 use crate::engine::mesh::{Point, StructuredBlock};
 use crate::engine::problem::{Anchor, BodyForce, Curve, Dirichlet, Problem, Spring, SpringKind};
@@ -213,8 +213,19 @@ impl Model {
                 });
             }
         }
+        // Blade-tongue friction (μ > 0 only, so that the frictionless model
+        // is the same problem as without the option, bit for bit).
+        let mu = params.blade_friction_coefficient;
         for c in &contacts {
-            problem.add(c.clone());
+            if mu > 0.0 {
+                problem.add(FrictionalArcContact {
+                    contact: c.clone(),
+                    coefficient: mu,
+                    regularisation_velocity: params.friction_regularisation_velocity,
+                });
+            } else {
+                problem.add(c.clone());
+            }
         }
         let incisor = patient.incisor_with_prosthesis(params.prosthesis_thickness_m);
         let incisor_contact = |point: [f64; 2]| ArcContact {
@@ -275,6 +286,11 @@ impl Model {
         let blade_tip = p3(patient.arc_point(bl.end_deg, bl.radius_m));
         let settings = SolverSettings {
             residual_tolerance: 1e-8,
+            // With friction the tangent is non-symmetric (LU), and an LU
+            // factorisation is not part of a serialised snapshot: each
+            // increment forms its own tangent, so that a model restored from
+            // bytes continues bit for bit as the original.
+            reuse_across_increments: mu == 0.0,
             ..SolverSettings::quasi_newton()
         };
         let mut solver = Solver::new(problem, settings)?;

@@ -280,6 +280,7 @@ impl Model {
         if !t.is_finite() {
             return Err(Error::invalid("time", t, "a finite time"));
         }
+        self.me_check_friction()?;
         let x0 = self.me_states_with(zones);
         let f0 = self.force();
         let saved = self.snapshot();
@@ -311,6 +312,25 @@ impl Model {
             }
         }
         Ok(self.outputs())
+    }
+
+    /// Model Exchange has no slip rate: its equilibria are zero-time steps
+    /// of a quasi-static tongue (the viscous states carry the time), so the
+    /// rate-dependent blade friction cannot act there. A model with
+    /// `blade_friction_coefficient` > 0 is refused instead of silently
+    /// solved frictionless.
+    pub fn me_check_friction(&self) -> Result<()> {
+        let mu = self.parameters().blade_friction_coefficient;
+        if mu > 0.0 {
+            return Err(Error::invalid(
+                "blade_friction_coefficient",
+                mu,
+                "0 under Model Exchange: blade friction depends on the slip rate over a \
+                 time step, which the Model Exchange equilibria (zero-time steps) do not \
+                 have; use Co-Simulation for a model with friction",
+            ));
+        }
+        Ok(())
     }
 
     /// [`Model::me_equilibrium_with`] for the FMU's [`ZONES`].

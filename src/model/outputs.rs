@@ -323,6 +323,8 @@ impl Model {
                 bodies: &s.problem.bodies,
                 u: &s.u,
                 body_offsets: &offsets,
+                u_old: &s.u,
+                dt: 0.0,
             };
             let mut contact = 0.0;
             let mut pen: f64 = 0.0;

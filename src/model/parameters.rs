@@ -677,6 +677,42 @@ declare_settings! {
              relaxation_long_term_ratio (which must then be > 0), the bulk modulus does not \
              relax. The elastic materials have one modulus: both values are the same for them",
         ),
+        /// Coulomb friction coefficient μ between the tongue and the blade
+        /// (0, the default: frictionless, the paper's contact). Regularised
+        /// Coulomb law (Oden and Martins 1985) in
+        /// [`crate::engine::contact::FrictionalArcContact`]; Co-Simulation
+        /// only (Model Exchange refuses μ > 0).
+        blade_friction_coefficient: f64 => BLADE_FRICTION_COEFFICIENT = Declaration::real(
+            "blade_friction_coefficient",
+            225,
+            "1",
+            None,
+            0.0,
+            (0.0, 2.0),
+            (false, false),
+            "Coulomb friction coefficient between the tongue and the blade, in [0, 2]; 0 (the \
+             start value) is frictionless, the paper's contact. Regularised Coulomb law (Oden and \
+             Martins 1985): tangential force -mu f_n v_t / sqrt(|v_t|^2 + eps_v^2) on each \
+             tongue node, f_n its normal penalty force, v_t its slip velocity on the blade over \
+             the step (backward Euler); the reaction turns the blade. Off in zero-time steps. \
+             Not a value of the paper; Co-Simulation only (Model Exchange refuses mu > 0)",
+        ),
+        /// Regularisation velocity ε_v of the friction law, m/s (1e-4: a
+        /// slip well below 0.1 mm/s sticks elastically, the slip rates of
+        /// the manoeuvre, about 1 mm/s, slide at nearly μ f_n).
+        friction_regularisation_velocity: f64 => FRICTION_REGULARISATION_VELOCITY = Declaration::real(
+            "friction_regularisation_velocity",
+            226,
+            "m/s",
+            None,
+            1.0e-4,
+            (0.0, 1.0),
+            (true, false),
+            "Regularisation velocity eps_v of the blade friction law, m/s, in (0, 1] (start \
+             1e-4): the tangential force is mu f_n v_t / sqrt(|v_t|^2 + eps_v^2), so slips \
+             slower than eps_v stick elastically (Oden and Martins 1985 regularisation); no \
+             effect when blade_friction_coefficient = 0",
+        ),
         /// Mesh refinement factor (1 = 7 × 8 × 5 = 280 bricks).
         mesh_refinement: usize => MESH_REFINEMENT = Declaration::integer(
             "mesh_refinement",

@@ -21,7 +21,8 @@ use serde::{Deserialize, Serialize};
 /// expansion of the outputs at Fᵣ as well (their derivatives along
 /// ∂**u**/∂F, as in [`Model::output_derivatives`]), so such a step costs
 /// O(dofs), no element loop; Boolean outputs keep their values at Fᵣ. Elastic materials only: a viscoelastic model is always
-/// solved in full, its history depending on the path. Off by default
+/// solved in full, its history depending on the path, and so is a model
+/// with blade friction (`blade_friction_coefficient` > 0). Off by default
 /// (`max_steps` = 0); `larynx bench` measures the latency and the error.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
 pub struct LinearisedStepping {
@@ -104,7 +105,9 @@ impl Model {
 
     /// Whether linearised stepping applies to this model (on, elastic).
     fn linearising(&self) -> bool {
-        self.linearised.max_steps > 0 && self.params.material != MaterialKind::Viscoelastic
+        self.linearised.max_steps > 0
+            && self.params.material != MaterialKind::Viscoelastic
+            && self.params.blade_friction_coefficient == 0.0
     }
 
     /// A linearised step to (t_end, force_end) if it is allowed; false when

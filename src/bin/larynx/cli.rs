@@ -285,6 +285,12 @@ pub struct SimulateArgs {
     /// C01/C10 of the Mooney-Rivlin model.
     #[arg(long, default_value_t = 0.1, value_parser = real(Closed(0.0), Closed(100.0)))]
     pub c01_ratio: f64,
+    /// Blade-tongue Coulomb friction coefficient mu, 1 (0 = frictionless; regularised Coulomb law).
+    #[arg(long, default_value_t = 0.0, value_parser = real(Closed(0.0), Closed(2.0)))]
+    pub friction: f64,
+    /// Regularisation velocity eps_v of the friction law, m/s (slips slower than it stick elastically).
+    #[arg(long, default_value_t = 1e-4, value_parser = real(Open(0.0), Closed(1.0)))]
+    pub friction_velocity: f64,
     /// Patient file (JSON; default: the embedded paper subject). `larynx patient` prints the default.
     #[arg(long)]
     pub patient: Option<PathBuf>,
@@ -725,6 +731,8 @@ pub fn simulate_plan(
             ModulusBasisArg::Instantaneous => laryngoscopy::model::ModulusBasis::Instantaneous,
             ModulusBasisArg::LongTerm => laryngoscopy::model::ModulusBasis::LongTerm,
         },
+        blade_friction_coefficient: a.friction,
+        friction_regularisation_velocity: a.friction_velocity,
     };
     params.validate()?;
     let curve = match &a.load_curve {

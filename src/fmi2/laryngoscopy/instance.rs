@@ -209,6 +209,9 @@ impl Instance {
     /// increment cutting limited by `max_increment_halvings`.
     fn new_model(&self) -> Result<Model> {
         let mut model = Model::new(self.patient()?, self.parameters()?)?;
+        if self.interface == Interface::ModelExchange {
+            model.me_check_friction()?;
+        }
         model.solver.settings.max_cuts = self.settings.max_increment_halvings;
         if self.interface == Interface::CoSimulation {
             model.set_linearised_stepping(crate::model::LinearisedStepping {

@@ -51,11 +51,11 @@ use crate::fmi2::variables::{rows, Causality, Variable, VariableId, TYPE_DEFINIT
 /// [`GUID_INTERFACE_FINGERPRINT`] and regenerate `modelDescription.xml`
 /// (`LARYNX_BLESS=1 cargo test --test model_description`). The test fails
 /// until both are done.
-pub const GUID: &str = "{57947ea8-3fd2-4d59-a4c0-1bb0a9cdd9e9}";
+pub const GUID: &str = "{29dfc3a8-616e-48b8-b97b-dde91fcb650b}";
 
 /// [`crate::fmi2::variables::interface_fingerprint`] of the variable table
 /// that [`GUID`] was issued for.
-pub const GUID_INTERFACE_FINGERPRINT: u64 = 0x5462_ae0c_f80e_8652;
+pub const GUID_INTERFACE_FINGERPRINT: u64 = 0xe357_21ce_ea61_ece3;
 
 /// Whether `<ModelExchange>` is declared: true, Model Exchange is
 /// implemented in the same FMU (see [`crate::model::exchange`]).
@@ -150,6 +150,17 @@ pub const UNITS: &[UnitDefinition] = &[
             name: "cm",
             factor: 100.0,
         }],
+    },
+    UnitDefinition {
+        name: "m/s",
+        base: BaseUnit {
+            kg: 0,
+            m: 1,
+            s: -1,
+            rad: 0,
+            ..BaseUnit::DIMENSIONLESS
+        },
+        display_units: &[],
     },
     UnitDefinition {
         name: "Pa/s",

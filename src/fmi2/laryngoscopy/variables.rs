@@ -138,6 +138,11 @@ pub enum VariableId {
     LinearisedForceWindow = FmuSettings::LINEARISED_FORCE_WINDOW.value_reference,
     /// Parameter `modulus_basis` (1 instantaneous, 2 long-term).
     ModulusBasis = ModelParameters::MODULUS_BASIS.value_reference,
+    /// Parameter `blade_friction_coefficient`, 1.
+    BladeFrictionCoefficient = ModelParameters::BLADE_FRICTION_COEFFICIENT.value_reference,
+    /// Parameter `friction_regularisation_velocity`, m/s.
+    FrictionRegularisationVelocity =
+        ModelParameters::FRICTION_REGULARISATION_VELOCITY.value_reference,
     /// The family of continuous states `q[z].c` (Model Exchange), Pa:
     /// value references 1000 + k.
     ContinuousState = 1000,
@@ -419,6 +424,14 @@ pub const SCALAR_VARIABLES: &[Variable] = &[
         FmuSettings::LINEARISED_FORCE_WINDOW,
     ),
     parameter(VariableId::ModulusBasis, ModelParameters::MODULUS_BASIS),
+    parameter(
+        VariableId::BladeFrictionCoefficient,
+        ModelParameters::BLADE_FRICTION_COEFFICIENT,
+    ),
+    parameter(
+        VariableId::FrictionRegularisationVelocity,
+        ModelParameters::FRICTION_REGULARISATION_VELOCITY,
+    ),
 ];
 
 /// The declaration of every settable scalar (the input and the
