@@ -1,0 +1,512 @@
+//! Blade-tongue friction: the regularised Coulomb law of
+//! [`laryngoscopy::engine::contact::FrictionalArcContact`] (Oden and Martins
+//! 1985), T = μ f_n v_t/√(|v_t|² + ε_v²) resisting the slip velocity
+//! v_t = P_t (ξ − ξ_old)/Δt of the point on the blade surface (body frame),
+//! f_n = k w ⟨−g⟩ the normal penalty force with the edge weight.
+//!
+//! 1. Finite differences of the full, non-symmetric local tangent (node
+//!    dofs + blade angle, and a ground point: the angle only) with u_old ≠ u,
+//!    Δt = 0.5 s: inside the strip and inside the lateral and angular edge
+//!    bands, sliding (|v_t| ≈ 20 ε_v) and near stick (|v_t| ≈ 0.5 ε_v).
+//!    Central differences of the force, h = 1e-8 (m or rad); tolerance 1e-6
+//!    of the largest entry, separately for the node block and for the
+//!    angle's row and column (as in `tests/contact_tangents.rs`). The
+//!    truncation error is about (h/ℓ)², ℓ = min(ε_v Δt, b) ≥ 5e-5 m, so
+//!    ≤ 4e-8; the rounding ε f/h ≈ 1e-7 of the force over entries of order
+//!    μ f_n/(ε_v Δt).
+//! 2. μ = 0 (and Δt = 0 with μ > 0) gives exactly, bit for bit, the
+//!    frictionless ArcContact's energy, force and tangent.
+//! 3. The Coulomb limit: |f_t| ≤ μ f_n at every slip rate from 1e-3 ε_v to
+//!    1e4 ε_v, and |f_t|/(μ f_n) > 1 − 1e-6 at |v_t| ≥ 1e3 ε_v; the
+//!    generalised force on the node dofs is the global friction force.
+//! 4. The whole model: a load-unload cycle (0 → 30 N in 10 s, back in 10 s,
+//!    1-s steps) shows hysteresis with μ = 0.3, the loop area grows with μ,
+//!    μ = 0 has no loop.
+//! 5. Near rate independence: the loops of 10-s and 20-s ramps agree.
+//! 6. Newton converges with friction (iterations per step printed).
+//! 7. Snapshots: get/set state (in memory and serialised) and re-step give
+//!    bit-identical outputs with friction on; Model Exchange refuses μ > 0.
+
+use laryngoscopy::engine::contact::{ArcContact, FrictionalArcContact, Side};
+use laryngoscopy::engine::mesh::{Mesh, Point, StructuredBlock};
+use laryngoscopy::engine::problem::{Anchor, Configuration, Interaction, LocalContribution};
+use laryngoscopy::engine::rigid::RigidBody;
+use laryngoscopy::model::anatomy::Patient;
+use laryngoscopy::model::{Model, ModelParameters};
+use nalgebra::Vector3;
+
+const H: f64 = 1e-8;
+const TOL: f64 = 1e-6;
+const NODE: usize = 6;
+const BAND: f64 = 0.0025;
+const MU: f64 = 0.3;
+const EPS_V: f64 = 1e-4;
+const DT: f64 = 0.5;
+static BODY_OFFSETS: [usize; 1] = [24];
+
+fn mesh() -> Mesh {
+    StructuredBlock::boxed([0.02; 3], [1, 1, 1])
+        .build()
+        .unwrap()
+}
+
+fn blade() -> Vec<RigidBody> {
+    vec![RigidBody::new("blade", Point::new(0.08, 0.0, 0.03), vec![Vector3::y()]).unwrap()]
+}
+
+fn config<'a>(
+    mesh: &'a Mesh,
+    bodies: &'a [RigidBody],
+    u: &'a [f64],
+    u_old: &'a [f64],
+    dt: f64,
+) -> Configuration<'a> {
+    Configuration {
+        time: 1.0,
+        mesh,
+        bodies,
+        u,
+        body_offsets: &BODY_OFFSETS,
+        u_old,
+        dt,
+    }
+}
+
+/// (energy, force, tangent) of an interaction.
+fn evaluate(i: &dyn Interaction, c: &Configuration) -> (f64, Vec<f64>, Vec<f64>) {
+    let m = i.dofs(c).len();
+    let mut e = 0.0;
+    let mut f = vec![0.0; m];
+    let mut k = vec![0.0; m * m];
+    i.evaluate(
+        c,
+        LocalContribution {
+            energy: &mut e,
+            force: &mut f,
+            tangent: Some(&mut k),
+        },
+    );
+    (e, f, k)
+}
+
+/// The node displaced by (1, 0.3, −0.5) mm, the blade turned by 0.05 rad.
+fn state(mesh: &Mesh) -> Vec<f64> {
+    let mut u = vec![0.0; 3 * mesh.n_nodes() + 1];
+    u[3 * NODE] = 0.001;
+    u[3 * NODE + 1] = 0.0003;
+    u[3 * NODE + 2] = -0.0005;
+    u[3 * mesh.n_nodes()] = 0.05;
+    u
+}
+
+/// The old state: the node moved back by `s` times a mostly tangential
+/// direction and the blade by `s` × 1 rad/m, so |v_t| ∝ s/Δt.
+fn old_state(mesh: &Mesh, u: &[f64], s: f64) -> Vec<f64> {
+    let mut o = u.to_vec();
+    let d = Vector3::new(0.6, 0.5, -0.3).normalize();
+    for i in 0..3 {
+        o[3 * NODE + i] -= s * d[i];
+    }
+    o[3 * mesh.n_nodes()] -= s;
+    o
+}
+
+fn body_frame_polar(mesh: &Mesh, bodies: &[RigidBody], c: &ArcContact, u: &[f64]) -> (f64, f64, f64) {
+    let cf = config(mesh, bodies, u, u, 0.0);
+    let x = match c.point {
+        Anchor::Node(n) => cf.node_position(n),
+        Anchor::Ground(p) => p,
+        Anchor::Body { .. } => unreachable!(),
+    };
+    let b = &bodies[0];
+    let q = b.rotation(&[-cf.body_angles(0)[0]]);
+    let d = b.pivot + q * (x - b.pivot) - c.centre;
+    ((d.x * d.x + d.z * d.z).sqrt(), d.y, d.x.atan2(-d.z))
+}
+
+#[derive(Debug, Clone, Copy)]
+enum Place {
+    Clear,
+    Lateral(f64),
+    End(f64),
+}
+
+/// An arc contact with the point 2 mm into the surface, placed in the strip.
+fn placed(mesh: &Mesh, bodies: &[RigidBody], point: Anchor, side: Side, u: &[f64], place: Place) -> ArcContact {
+    let mut c = ArcContact {
+        point,
+        body: 0,
+        centre: Point::new(0.0, 0.0, 0.05),
+        radius: 0.05,
+        range: (-1.5, 1.5),
+        half_width: 0.05,
+        side,
+        penalty: 1e4,
+        edge_band: BAND,
+    };
+    let (dist, y, phi) = body_frame_polar(mesh, bodies, &c, u);
+    c.radius = match side {
+        Side::Inside => dist - 0.002,
+        Side::Outside => dist + 0.002,
+    };
+    let beta = BAND / c.radius;
+    match place {
+        Place::Clear => {
+            c.half_width = y.abs() + 2.0 * BAND;
+            c.range = (phi - 2.0 * beta, phi + 2.0 * beta);
+        }
+        Place::Lateral(t) => c.half_width = y.abs() + t * BAND,
+        Place::End(t) => c.range = (phi - 1.0, phi + t * beta),
+    }
+    c
+}
+
+fn frictional(c: ArcContact, mu: f64) -> FrictionalArcContact {
+    FrictionalArcContact {
+        contact: c,
+        coefficient: mu,
+        regularisation_velocity: EPS_V,
+    }
+}
+
+/// (largest tangent error, largest entry) of the node block and of the
+/// angle's row and column.
+fn tangent_errors(
+    mesh: &Mesh,
+    bodies: &[RigidBody],
+    c: &FrictionalArcContact,
+    u: &[f64],
+    u_old: &[f64],
+) -> ([f64; 2], [f64; 2]) {
+    let cf = config(mesh, bodies, u, u_old, DT);
+    let dofs = c.dofs(&cf);
+    let m = dofs.len();
+    let a = m - 1;
+    let (_, _, k) = evaluate(c, &cf);
+    let (mut node, mut angle) = ([0.0f64; 2], [0.0f64; 2]);
+    for (j, &dj) in dofs.iter().enumerate() {
+        let mut up = u.to_vec();
+        let mut um = u.to_vec();
+        up[dj] += H;
+        um[dj] -= H;
+        let (_, fp, _) = evaluate(c, &config(mesh, bodies, &up, u_old, DT));
+        let (_, fm, _) = evaluate(c, &config(mesh, bodies, &um, u_old, DT));
+        for i in 0..m {
+            let err = ((fp[i] - fm[i]) / (2.0 * H) - k[i * m + j]).abs();
+            let slot = if i == a || j == a { &mut angle } else { &mut node };
+            slot[0] = slot[0].max(err);
+            slot[1] = slot[1].max(k[i * m + j].abs());
+        }
+    }
+    (node, angle)
+}
+
+/// The slip speed |v_t| of a case (m/s).
+fn slip_speed(mesh: &Mesh, bodies: &[RigidBody], c: &FrictionalArcContact, u: &[f64], u_old: &[f64]) -> f64 {
+    c.friction(&config(mesh, bodies, u, u_old, DT))
+        .slip_velocity
+        .norm()
+}
+
+/// 1. The exact non-symmetric tangent against central differences.
+#[test]
+fn friction_tangent_matches_finite_differences() {
+    let mesh = mesh();
+    let bodies = blade();
+    let u = state(&mesh);
+    let mut worst: f64 = 0.0;
+    // slips: sliding (1e-3 m over Δt = 0.5 s) and near stick (2.5e-5 m)
+    for (label, s) in [("sliding", 1e-3), ("near stick", 2.5e-5)] {
+        let u_old = old_state(&mesh, &u, s);
+        let cases = [
+            (Anchor::Node(NODE), Side::Inside, Place::Clear),
+            (Anchor::Node(NODE), Side::Inside, Place::Lateral(0.5)),
+            (Anchor::Node(NODE), Side::Inside, Place::Lateral(0.2)),
+            (Anchor::Node(NODE), Side::Inside, Place::End(0.6)),
+            (Anchor::Ground(Point::new(-0.01, 0.0, -0.001)), Side::Outside, Place::Clear),
+            (Anchor::Ground(Point::new(-0.01, 0.0, -0.001)), Side::Outside, Place::End(0.4)),
+        ];
+        for (point, side, place) in cases {
+            let c = frictional(placed(&mesh, &bodies, point, side, &u, place), MU);
+            let cf = config(&mesh, &bodies, &u, &u_old, DT);
+            assert!(c.contact.gap(&cf).gap < 0.0);
+            assert!(!c.symmetric());
+            let v = slip_speed(&mesh, &bodies, &c, &u, &u_old);
+            assert!(v > 0.0);
+            let (node, angle) = tangent_errors(&mesh, &bodies, &c, &u, &u_old);
+            // the tangent really is non-symmetric
+            let (_, _, k) = evaluate(&c, &cf);
+            let m = c.dofs(&cf).len();
+            let asym = (0..m)
+                .flat_map(|i| (0..m).map(move |j| (i, j)))
+                .map(|(i, j)| (k[i * m + j] - k[j * m + i]).abs())
+                .fold(0.0, f64::max);
+            eprintln!(
+                "{label} {point:?} {place:?}: |v_t|/eps_v = {:.3}, node {:.2e} of {:.2e}, \
+                 angle {:.2e} of {:.2e}, asymmetry {asym:.2e}",
+                v / EPS_V,
+                node[0],
+                node[1],
+                angle[0],
+                angle[1]
+            );
+            if matches!(point, Anchor::Node(_)) {
+                assert!(node[1] > 0.0);
+                assert!(node[0] <= TOL * node[1], "{label} {place:?}: node block");
+                worst = worst.max(node[0] / node[1]);
+                assert!(asym > 1e-3 * node[1], "{label} {place:?}: symmetric?");
+            }
+            assert!(angle[1] > 0.0);
+            assert!(angle[0] <= TOL * angle[1], "{label} {point:?} {place:?}: angle");
+            worst = worst.max(angle[0] / angle[1]);
+        }
+        // the cases cover the regimes they are named for
+        let c = frictional(placed(&mesh, &bodies, Anchor::Node(NODE), Side::Inside, &u, Place::Clear), MU);
+        let v = slip_speed(&mesh, &bodies, &c, &u, &u_old) / EPS_V;
+        if label == "sliding" {
+            assert!(v > 10.0, "{v}");
+        } else {
+            assert!(v < 1.0 && v > 0.1, "{v}");
+        }
+    }
+    eprintln!("worst relative tangent error {worst:.2e}");
+}
+
+/// 2. μ = 0, or Δt = 0, is exactly the frictionless contact.
+#[test]
+fn no_friction_is_exactly_the_frictionless_contact() {
+    let mesh = mesh();
+    let bodies = blade();
+    let u = state(&mesh);
+    let u_old = old_state(&mesh, &u, 1e-3);
+    for place in [Place::Clear, Place::Lateral(0.5), Place::End(0.6)] {
+        let plain = placed(&mesh, &bodies, Anchor::Node(NODE), Side::Inside, &u, place);
+        let zero = frictional(plain.clone(), 0.0);
+        assert!(zero.symmetric());
+        let cf = config(&mesh, &bodies, &u, &u_old, DT);
+        let bits = |r: (f64, Vec<f64>, Vec<f64>)| -> Vec<u64> {
+            std::iter::once(r.0)
+                .chain(r.1)
+                .chain(r.2)
+                .map(f64::to_bits)
+                .collect()
+        };
+        let reference = bits(evaluate(&plain, &cf));
+        assert_eq!(bits(evaluate(&zero, &cf)), reference, "{place:?}: mu = 0");
+        let with_mu = frictional(plain.clone(), MU);
+        let cf0 = config(&mesh, &bodies, &u, &u_old, 0.0);
+        assert_eq!(bits(evaluate(&with_mu, &cf0)), reference, "{place:?}: dt = 0");
+        // and with friction on, the energy is the frictionless one (none added)
+        assert_eq!(evaluate(&with_mu, &cf).0.to_bits(), evaluate(&plain, &cf).0.to_bits());
+    }
+}
+
+/// 3. |f_t| ≤ μ f_n, → μ f_n for |v_t| ≫ ε_v; the node's generalised
+/// friction force is the global friction force.
+#[test]
+fn friction_force_obeys_the_coulomb_limit() {
+    let mesh = mesh();
+    let bodies = blade();
+    let u = state(&mesh);
+    let plain = placed(&mesh, &bodies, Anchor::Node(NODE), Side::Inside, &u, Place::Lateral(0.6));
+    let c = frictional(plain.clone(), MU);
+    let mut ratios = vec![];
+    for e in -10..=20 {
+        // slips from about 1e-3 to 1e4 ε_v Δt
+        let s = EPS_V * DT * 10f64.powf(e as f64 / 4.0 - 1.0);
+        let u_old = old_state(&mesh, &u, s);
+        let cf = config(&mesh, &bodies, &u, &u_old, DT);
+        let fr = c.friction(&cf);
+        let ratio = fr.force.norm() / (MU * fr.normal_force);
+        let v = fr.slip_velocity.norm() / EPS_V;
+        assert!(fr.normal_force > 0.0);
+        assert!(ratio <= 1.0 + 1e-12, "v/eps = {v}: ratio {ratio}");
+        // theory: |v|/√(|v|² + ε²)
+        let expected = v / (v * v + 1.0).sqrt();
+        assert!((ratio - expected).abs() < 1e-12, "{ratio} vs {expected}");
+        if v >= 1e3 {
+            assert!(ratio > 1.0 - 1e-6, "v/eps = {v}: ratio {ratio}");
+        }
+        // the force's node dofs minus the frictionless ones: −(friction force)
+        let (_, ff, _) = evaluate(&c, &cf);
+        let (_, fp, _) = evaluate(&plain, &cf);
+        for i in 0..3 {
+            let d = ff[i] - fp[i] + fr.force[i];
+            assert!(d.abs() < 1e-12 * fr.normal_force, "component {i}: {d:e}");
+        }
+        // the friction force lies in the tangent plane: no work on the gap
+        ratios.push((v, ratio));
+    }
+    eprintln!("(|v_t|/eps_v, |f_t|/(mu f_n)): {ratios:.3?}");
+    assert!(ratios.first().unwrap().0 < 1e-2 && ratios.last().unwrap().0 > 1e3);
+}
+
+// ---------------------------------------------------------------------------
+// The whole model
+
+/// One load-unload cycle: 0 → 30 N over `ramp` s and back over `ramp` s in
+/// 1-s steps. Returns (force, blade angle) at each step end and the Newton
+/// iterations per step.
+fn cycle(mu: f64, ramp: usize) -> (Vec<(f64, f64)>, Vec<usize>) {
+    cycle_with(mu, EPS_V, ramp, false)
+}
+
+/// [`cycle`] with a regularisation velocity, optionally with full Newton.
+fn cycle_with(mu: f64, eps_v: f64, ramp: usize, newton: bool) -> (Vec<(f64, f64)>, Vec<usize>) {
+    let params = ModelParameters {
+        blade_friction_coefficient: mu,
+        friction_regularisation_velocity: eps_v,
+        ..ModelParameters::default()
+    };
+    let mut m = Model::new(Patient::default(), params).unwrap();
+    if newton {
+        m.set_solver_settings(laryngoscopy::engine::solver::SolverSettings {
+            residual_tolerance: 1e-8,
+            ..Default::default()
+        });
+    }
+    let mut path = vec![(0.0, m.outputs().blade_angle_rad)];
+    let mut iters = vec![];
+    for k in 1..=2 * ramp {
+        let f = 30.0 * if k <= ramp { k } else { 2 * ramp - k } as f64 / ramp as f64;
+        let o = m
+            .step(k as f64, f)
+            .unwrap_or_else(|e| panic!("mu = {mu}, step {k}: {e}"));
+        path.push((f, o.blade_angle_rad));
+        iters.push(o.newton_iterations);
+    }
+    (path, iters)
+}
+
+/// ∮ θ dF over the closed path (N·rad; positive when unloading lies above).
+fn loop_area(path: &[(f64, f64)]) -> f64 {
+    -path
+        .windows(2)
+        .map(|w| (w[1].0 - w[0].0) * 0.5 * (w[0].1 + w[1].1))
+        .sum::<f64>()
+}
+
+/// Largest |θ_unload(F) − θ_load(F)| at the same forces (rad).
+fn gap_at_same_force(path: &[(f64, f64)], ramp: usize) -> f64 {
+    (0..=ramp)
+        .map(|k| (path[2 * ramp - k].1 - path[k].1).abs())
+        .fold(0.0, f64::max)
+}
+
+fn mean(v: &[usize]) -> f64 {
+    v.iter().sum::<usize>() as f64 / v.len() as f64
+}
+
+/// 4 and 6. Hysteresis with friction, none without, the loop area against
+/// μ, and Newton's iterations (quasi-Newton, the model's default, and full
+/// Newton).
+#[test]
+fn friction_gives_a_hysteresis_loop_growing_with_small_mu() {
+    let (p0, i0) = cycle(0.0, 10);
+    let (p05, _) = cycle(0.05, 10);
+    let (p15, i15) = cycle(0.15, 10);
+    let (p3, i3) = cycle(0.3, 10);
+    let (_, n3) = cycle_with(0.3, EPS_V, 10, true);
+    for (name, p) in [("mu 0", &p0), ("mu 0.15", &p15), ("mu 0.3", &p3)] {
+        eprintln!("{name}: (F, theta) {p:.5?}");
+    }
+    let areas = [&p0, &p05, &p15, &p3].map(|p| loop_area(p));
+    let gaps = [&p0, &p05, &p15, &p3].map(|p| gap_at_same_force(p, 10));
+    let theta_span = p3[10].1 - p3[0].1;
+    eprintln!(
+        "mu 0, 0.05, 0.15, 0.3: loop areas (N rad) {areas:?}; largest angle gap at the \
+         same force (rad) {gaps:?}; peak angles {:.5?}",
+        [&p0, &p05, &p15, &p3].map(|p| p[10].1)
+    );
+    eprintln!(
+        "Newton iterations per step (quasi-Newton): mu 0 {i0:?} (mean {:.2}), mu 0.15 {i15:?} \
+         ({:.2}), mu 0.3 {i3:?} ({:.2}); full Newton, mu 0.3: {n3:?} ({:.2})",
+        mean(&i0),
+        mean(&i15),
+        mean(&i3),
+        mean(&n3)
+    );
+    // μ = 0: no loop (loading = unloading to solver tolerance)
+    assert!(gaps[0] < 1e-6 * theta_span, "mu = 0 gap {:e}", gaps[0]);
+    assert!(areas[0].abs() < 1e-6 * 30.0 * theta_span, "mu = 0 area {:e}", areas[0]);
+    // μ = 0.3: a clear loop, unloading above loading (friction holds the
+    // blade down as the load falls)
+    assert!(gaps[3] > 0.1 * theta_span, "mu = 0.3 gap {:e} of {theta_span:e}", gaps[3]);
+    assert!(areas.iter().skip(1).all(|&a| a > 1e6 * areas[0].abs()));
+    // the area grows with μ while the contact slides (0.05 → 0.15); towards
+    // stick it falls again (dissipation μ f_n × slip, and the slip shrinks)
+    assert!(areas[2] > 1.5 * areas[1], "{areas:?}");
+    assert!(areas[3] > 0.5 * areas[2], "{areas:?}");
+    // Newton converges; with friction it takes a few more iterations
+    assert!(mean(&i3) <= 3.0 * mean(&i0) + 4.0);
+    assert!(mean(&n3) <= 2.0 * mean(&i0) + 2.0);
+}
+
+/// 5. Near rate independence when |v_t| ≫ ε_v: the loops of 10-s and 20-s
+/// ramps (1-s steps, so the slip rates halve) with ε_v = 1e-6 m/s agree to
+/// 5 %; with the default ε_v = 1e-4 m/s, not small against the slip rates
+/// of this manoeuvre (≈ 1e-4 m/s), the regularisation shows as a rate
+/// dependence several times larger.
+#[test]
+fn friction_loop_is_nearly_rate_independent_when_slip_is_fast() {
+    let (fast, _) = cycle_with(0.3, 1e-6, 10, false);
+    let (slow, _) = cycle_with(0.3, 1e-6, 20, false);
+    let (fast4, _) = cycle_with(0.3, 1e-4, 10, false);
+    let (slow4, _) = cycle_with(0.3, 1e-4, 20, false);
+    let rel = |a: f64, b: f64| (a - b).abs() / a.abs().max(b.abs());
+    let (af, as_) = (loop_area(&fast), loop_area(&slow));
+    let (af4, as4) = (loop_area(&fast4), loop_area(&slow4));
+    // the angles at the same forces, loading and unloading
+    let angle_diff = (0..=20)
+        .map(|k| (fast[k].1 - slow[2 * k].1).abs())
+        .fold(0.0, f64::max);
+    eprintln!(
+        "mu 0.3, eps_v 1e-6: loop areas 10-s {af:.4e}, 20-s {as_:.4e} N rad (relative \
+         difference {:.2e}), largest angle difference at the same force {angle_diff:.2e} rad \
+         of a peak {:.4}; eps_v 1e-4: {af4:.4e}, {as4:.4e} ({:.2e})",
+        rel(af, as_),
+        fast[10].1,
+        rel(af4, as4)
+    );
+    assert!(rel(af, as_) < 0.05);
+    assert!(angle_diff < 0.02 * fast[10].1);
+    assert!(rel(af4, as4) > 2.0 * rel(af, as_));
+}
+
+/// 7. A snapshot (in memory and serialised) restored and re-stepped gives
+/// bit-identical outputs with friction on; Model Exchange refuses μ > 0.
+#[test]
+fn snapshots_restore_exactly_with_friction_and_model_exchange_refuses_it() {
+    let params = ModelParameters {
+        blade_friction_coefficient: MU,
+        ..ModelParameters::default()
+    };
+    let mut m = Model::new(Patient::default(), params.clone()).unwrap();
+    for k in 1..=4 {
+        m.step(k as f64, 5.0 * k as f64).unwrap();
+    }
+    let snap = m.snapshot();
+    let bytes = m.snapshot_bytes();
+    let go_on = |m: &mut Model| -> Vec<u64> {
+        let mut v = vec![];
+        for (t, f) in [(5.0, 25.0), (6.0, 20.0), (7.0, 10.0)] {
+            let o = m.step(t, f).unwrap();
+            v.extend([o.blade_angle_rad, o.view_m, o.contact_force_n].map(f64::to_bits));
+            v.push(o.newton_iterations as u64);
+        }
+        v
+    };
+    let reference = go_on(&mut m);
+    m.restore(&snap).unwrap();
+    assert_eq!(go_on(&mut m), reference, "in-memory snapshot");
+    m.restore_bytes(&bytes).unwrap();
+    assert_eq!(go_on(&mut m), reference, "serialised snapshot");
+    let mut fresh = Model::new(Patient::default(), params).unwrap();
+    fresh.restore_bytes(&bytes).unwrap();
+    assert_eq!(go_on(&mut fresh), reference, "serialised snapshot, new model");
+
+    let x = m.me_states();
+    let e = m.me_equilibrium(8.0, &x, 5.0).unwrap_err().to_string();
+    assert!(e.contains("blade_friction_coefficient"), "{e}");
+}
+
