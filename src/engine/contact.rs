@@ -1,5 +1,6 @@
-//! Frictionless penalty contact with rigid surfaces, solved monolithically
-//! with the tissue and the blade's rotation in the same Newton iteration.
+//! Penalty contact with rigid surfaces, frictionless or with regularised
+//! Coulomb friction, solved monolithically with the tissue and the blade's
+//! rotation in the same Newton iteration.
 //!
 //! For a contact point with signed gap g (g ≥ 0 admissible) the penalty
 //! energy is ψ = ½ k ⟨−g⟩², so the contact pressure force is k⟨−g⟩ along the
@@ -15,6 +16,8 @@
 //!   { |(ξ − c)ₓ₂| = R, φ ∈ [φ₀, φ₁], |ξ_y| ≤ w/2 }, axis ∥ y, with the
 //!   admissible side inside (tongue nodes under the concave blade) or outside
 //!   (the incisor point above it).
+//! * [`FrictionalArcContact`]: an [`ArcContact`] with regularised Coulomb
+//!   friction (the blade-tongue friction, see "Friction" below).
 //! * [`PlaneContact`]: nodes against a fixed plane (the bony limit of the
 //!   mandible).
 //!
@@ -54,6 +57,45 @@
 //! rows at |y| = 15 mm at t_y ≈ 0.2 to 0.4) does not converge at about 8 s
 //! of the paper's curve, with full Newton too; a 7.5 mm band converged at
 //! every width tried but changes the default runs.
+//!
+//! # Friction
+//!
+//! [`FrictionalArcContact`] adds a velocity-regularised Coulomb law (Oden
+//! and Martins 1985) to the normal penalty: on a point in contact the blade
+//! exerts, in its body frame,
+//!
+//! f_t = −μ f_n v_t/√(|v_t|² + ε_v²),  f_n = k w ⟨−g⟩ (the normal force with the edge weight),
+//! v_t = P_t (ξ(q) − ξ(q_old))/Δt,  P_t = I − n nᵀ,
+//!
+//! ξ = p + R(θ)ᵀ(x − p) the point in the body frame, q_old the last
+//! converged configuration ([`Configuration::u_old`]), Δt the increment
+//! ([`Configuration::dt`]), n the surface's radial normal at the current ξ
+//! (so v_t is the slip on the surface, backward Euler over the increment).
+//! The force goes back to global coordinates as R(θ) f_t on the node and its
+//! reaction turns the blade: the generalised force is r = Jᵀ T, J = ∂ξ/∂q =
+//! [R(θ)ᵀ, ∂ξ/∂θ], T = −f_t, whose angle entry is the friction moment about
+//! the pivot. |f_t| < μ f_n always and → μ f_n for |v_t| ≫ ε_v; below ε_v
+//! the point sticks elastically with the tangential stiffness
+//! μ f_n/(ε_v Δt).
+//!
+//! * Zero-time steps (Δt = 0: the initial state, the difficult case's
+//!   insertion under the prosthesis, the Model Exchange equilibria) have no
+//!   slip rate: friction is off there, and the contact is exactly the
+//!   frictionless one. So it is with μ = 0.
+//! * Friction is not conservative: it adds no energy. The solver uses no
+//!   energy functional (its line search works on the slope Δu · R(u + ηΔu)
+//!   and its convergence test on ηΔu · R, both from the residual), so
+//!   nothing else changes.
+//! * The exact tangent (see [`FrictionalArcContact::evaluate`]) is not
+//!   symmetric, so with μ > 0 the interaction reports itself unsymmetric and
+//!   the solver factorises with sparse LU.
+//! * Known limits: the slip is measured at the current normal and tangent
+//!   plane (no objective transport of the old point over a large rotation
+//!   within one increment); the regularisation makes the law rate dependent
+//!   for slips not fast against ε_v (measured in `tests/contact_friction.rs`:
+//!   at μ = 0.3 the hysteresis loops of 10-s and 20-s ramps differ by 15 %
+//!   with ε_v = 1e-4 m/s, the slip rates of the manoeuvre being about 1e-4
+//!   m/s, and by 2.5 % with ε_v = 1e-6 m/s).
 
 use crate::engine::mesh::Point;
 use crate::engine::problem::{Anchor, Configuration, Interaction, LocalContribution};

@@ -9,7 +9,8 @@
 //! * [`material`] — the constitutive trait and its models;
 //! * [`problem`] — constraints, loads, springs, rigid bodies, interactions;
 //! * [`rigid`] — rigid bodies rotating about a pivot;
-//! * [`contact`] — frictionless penalty contact with rigid surfaces;
+//! * [`contact`] — penalty contact with rigid surfaces, frictionless or with
+//!   regularised Coulomb friction;
 //! * [`surface`] — pressure (dead and follower) and traction kernels on one
 //!   quad face;
 //! * [`assembly`] — equation numbering, the fixed sparsity pattern and its

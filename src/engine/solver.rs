@@ -27,7 +27,16 @@
 //! * Line search (Crisfield 1991, §9.3): if |s(η)| > ρ|s(0)| with
 //!   s(η) = Δu · R(u + ηΔu), η is updated by the secant rule
 //!   η ← η s(0)/(s(0) − s(η)) clamped to [0.1η, 1] (or halved after an
-//!   inverted element), at most `line_search_max` times.
+//!   inverted element), at most `line_search_max` times. It needs no
+//!   potential energy (the assembled energies are not used), so
+//!   non-conservative interactions (follower loads, friction) need no other
+//!   merit function; the "energy" of the convergence test is ηΔu · R too.
+//! * Rate-dependent interactions (friction) see the start of the increment,
+//!   the last converged state, as [`crate::engine::problem::Configuration::u_old`]
+//!   with the increment's Δt; [`Solver::linear_response`] and
+//!   [`Solver::assemble_tangent`] linearise about a converged state as the
+//!   start of an increment (u_old = u: a friction contact answers with its
+//!   stick stiffness).
 //! * Divergence ([`Divergence`]: too many iterations, non-finite numbers, an
 //!   inverted element that line search cannot avoid, a diverging residual;
 //!   or a singular tangent) restores the last converged state and retries

@@ -18,8 +18,11 @@
 //! * the bony limit of the mandible below the base: a rigid plane (penalty);
 //! * the blade: a rigid body hinged about a fixed point near the hyoid,
 //!   loaded by two follower face loads on its middle, normal to its face,
-//!   pushing the tongue down; frictionless penalty contact with every dorsum
-//!   node; seven low-stiffness axial springs from the blade edges to the
+//!   pushing the tongue down; penalty contact with every dorsum node,
+//!   frictionless by default (`blade_friction_coefficient` > 0 adds
+//!   regularised Coulomb friction,
+//!   [`crate::engine::contact::FrictionalArcContact`]; the incisor contact
+//!   stays frictionless); seven low-stiffness axial springs from the blade edges to the
 //!   tongue periphery (they carry the blade when the load is zero);
 //! * the incisor limit: penalty contact of the blade's sight-side surface
 //!   with the upper-incisor point (or the prosthesis tip).
