@@ -111,7 +111,12 @@ fn old_state(mesh: &Mesh, u: &[f64], s: f64) -> Vec<f64> {
     o
 }
 
-fn body_frame_polar(mesh: &Mesh, bodies: &[RigidBody], c: &ArcContact, u: &[f64]) -> (f64, f64, f64) {
+fn body_frame_polar(
+    mesh: &Mesh,
+    bodies: &[RigidBody],
+    c: &ArcContact,
+    u: &[f64],
+) -> (f64, f64, f64) {
     let cf = config(mesh, bodies, u, u, 0.0);
     let x = match c.point {
         Anchor::Node(n) => cf.node_position(n),
@@ -132,7 +137,14 @@ enum Place {
 }
 
 /// An arc contact with the point 2 mm into the surface, placed in the strip.
-fn placed(mesh: &Mesh, bodies: &[RigidBody], point: Anchor, side: Side, u: &[f64], place: Place) -> ArcContact {
+fn placed(
+    mesh: &Mesh,
+    bodies: &[RigidBody],
+    point: Anchor,
+    side: Side,
+    u: &[f64],
+    place: Place,
+) -> ArcContact {
     let mut c = ArcContact {
         point,
         body: 0,
@@ -193,7 +205,11 @@ fn tangent_errors(
         let (_, fm, _) = evaluate(c, &config(mesh, bodies, &um, u_old, DT));
         for i in 0..m {
             let err = ((fp[i] - fm[i]) / (2.0 * H) - k[i * m + j]).abs();
-            let slot = if i == a || j == a { &mut angle } else { &mut node };
+            let slot = if i == a || j == a {
+                &mut angle
+            } else {
+                &mut node
+            };
             slot[0] = slot[0].max(err);
             slot[1] = slot[1].max(k[i * m + j].abs());
         }
@@ -202,13 +218,19 @@ fn tangent_errors(
 }
 
 /// The slip speed |v_t| of a case (m/s).
-fn slip_speed(mesh: &Mesh, bodies: &[RigidBody], c: &FrictionalArcContact, u: &[f64], u_old: &[f64]) -> f64 {
+fn slip_speed(
+    mesh: &Mesh,
+    bodies: &[RigidBody],
+    c: &FrictionalArcContact,
+    u: &[f64],
+    u_old: &[f64],
+) -> f64 {
     c.friction(&config(mesh, bodies, u, u_old, DT))
         .slip_velocity
         .norm()
 }
 
-/// 1. The exact non-symmetric tangent against central differences.
+/// Check 1: The exact non-symmetric tangent against central differences.
 #[test]
 fn friction_tangent_matches_finite_differences() {
     let mesh = mesh();
@@ -223,8 +245,16 @@ fn friction_tangent_matches_finite_differences() {
             (Anchor::Node(NODE), Side::Inside, Place::Lateral(0.5)),
             (Anchor::Node(NODE), Side::Inside, Place::Lateral(0.2)),
             (Anchor::Node(NODE), Side::Inside, Place::End(0.6)),
-            (Anchor::Ground(Point::new(-0.01, 0.0, -0.001)), Side::Outside, Place::Clear),
-            (Anchor::Ground(Point::new(-0.01, 0.0, -0.001)), Side::Outside, Place::End(0.4)),
+            (
+                Anchor::Ground(Point::new(-0.01, 0.0, -0.001)),
+                Side::Outside,
+                Place::Clear,
+            ),
+            (
+                Anchor::Ground(Point::new(-0.01, 0.0, -0.001)),
+                Side::Outside,
+                Place::End(0.4),
+            ),
         ];
         for (point, side, place) in cases {
             let c = frictional(placed(&mesh, &bodies, point, side, &u, place), MU);
@@ -257,11 +287,24 @@ fn friction_tangent_matches_finite_differences() {
                 assert!(asym > 1e-3 * node[1], "{label} {place:?}: symmetric?");
             }
             assert!(angle[1] > 0.0);
-            assert!(angle[0] <= TOL * angle[1], "{label} {point:?} {place:?}: angle");
+            assert!(
+                angle[0] <= TOL * angle[1],
+                "{label} {point:?} {place:?}: angle"
+            );
             worst = worst.max(angle[0] / angle[1]);
         }
         // the cases cover the regimes they are named for
-        let c = frictional(placed(&mesh, &bodies, Anchor::Node(NODE), Side::Inside, &u, Place::Clear), MU);
+        let c = frictional(
+            placed(
+                &mesh,
+                &bodies,
+                Anchor::Node(NODE),
+                Side::Inside,
+                &u,
+                Place::Clear,
+            ),
+            MU,
+        );
         let v = slip_speed(&mesh, &bodies, &c, &u, &u_old) / EPS_V;
         if label == "sliding" {
             assert!(v > 10.0, "{v}");
@@ -272,7 +315,7 @@ fn friction_tangent_matches_finite_differences() {
     eprintln!("worst relative tangent error {worst:.2e}");
 }
 
-/// 2. μ = 0, or Δt = 0, is exactly the frictionless contact.
+/// Check 2: μ = 0, or Δt = 0, is exactly the frictionless contact.
 #[test]
 fn no_friction_is_exactly_the_frictionless_contact() {
     let mesh = mesh();
@@ -295,20 +338,34 @@ fn no_friction_is_exactly_the_frictionless_contact() {
         assert_eq!(bits(evaluate(&zero, &cf)), reference, "{place:?}: mu = 0");
         let with_mu = frictional(plain.clone(), MU);
         let cf0 = config(&mesh, &bodies, &u, &u_old, 0.0);
-        assert_eq!(bits(evaluate(&with_mu, &cf0)), reference, "{place:?}: dt = 0");
+        assert_eq!(
+            bits(evaluate(&with_mu, &cf0)),
+            reference,
+            "{place:?}: dt = 0"
+        );
         // and with friction on, the energy is the frictionless one (none added)
-        assert_eq!(evaluate(&with_mu, &cf).0.to_bits(), evaluate(&plain, &cf).0.to_bits());
+        assert_eq!(
+            evaluate(&with_mu, &cf).0.to_bits(),
+            evaluate(&plain, &cf).0.to_bits()
+        );
     }
 }
 
-/// 3. |f_t| ≤ μ f_n, → μ f_n for |v_t| ≫ ε_v; the node's generalised
+/// Check 3: |f_t| ≤ μ f_n, → μ f_n for |v_t| ≫ ε_v; the node's generalised
 /// friction force is the global friction force.
 #[test]
 fn friction_force_obeys_the_coulomb_limit() {
     let mesh = mesh();
     let bodies = blade();
     let u = state(&mesh);
-    let plain = placed(&mesh, &bodies, Anchor::Node(NODE), Side::Inside, &u, Place::Lateral(0.6));
+    let plain = placed(
+        &mesh,
+        &bodies,
+        Anchor::Node(NODE),
+        Side::Inside,
+        &u,
+        Place::Lateral(0.6),
+    );
     let c = frictional(plain.clone(), MU);
     let mut ratios = vec![];
     for e in -10..=20 {
@@ -397,7 +454,7 @@ fn mean(v: &[usize]) -> f64 {
     v.iter().sum::<usize>() as f64 / v.len() as f64
 }
 
-/// 4 and 6. Hysteresis with friction, none without, the loop area against
+/// Check 4 and 6: Hysteresis with friction, none without, the loop area against
 /// μ, and Newton's iterations (quasi-Newton, the model's default, and full
 /// Newton).
 #[test]
@@ -428,10 +485,18 @@ fn friction_gives_a_hysteresis_loop_growing_with_small_mu() {
     );
     // μ = 0: no loop (loading = unloading to solver tolerance)
     assert!(gaps[0] < 1e-6 * theta_span, "mu = 0 gap {:e}", gaps[0]);
-    assert!(areas[0].abs() < 1e-6 * 30.0 * theta_span, "mu = 0 area {:e}", areas[0]);
+    assert!(
+        areas[0].abs() < 1e-6 * 30.0 * theta_span,
+        "mu = 0 area {:e}",
+        areas[0]
+    );
     // μ = 0.3: a clear loop, unloading above loading (friction holds the
     // blade down as the load falls)
-    assert!(gaps[3] > 0.1 * theta_span, "mu = 0.3 gap {:e} of {theta_span:e}", gaps[3]);
+    assert!(
+        gaps[3] > 0.1 * theta_span,
+        "mu = 0.3 gap {:e} of {theta_span:e}",
+        gaps[3]
+    );
     assert!(areas.iter().skip(1).all(|&a| a > 1e6 * areas[0].abs()));
     // the area grows with μ while the contact slides (0.05 → 0.15); towards
     // stick it falls again (dissipation μ f_n × slip, and the slip shrinks)
@@ -442,7 +507,7 @@ fn friction_gives_a_hysteresis_loop_growing_with_small_mu() {
     assert!(mean(&n3) <= 2.0 * mean(&i0) + 2.0);
 }
 
-/// 5. Near rate independence when |v_t| ≫ ε_v: the loops of 10-s and 20-s
+/// Check 5: Near rate independence when |v_t| ≫ ε_v: the loops of 10-s and 20-s
 /// ramps (1-s steps, so the slip rates halve) with ε_v = 1e-6 m/s agree to
 /// 5 %; with the default ε_v = 1e-4 m/s, not small against the slip rates
 /// of this manoeuvre (≈ 1e-4 m/s), the regularisation shows as a rate
@@ -473,7 +538,7 @@ fn friction_loop_is_nearly_rate_independent_when_slip_is_fast() {
     assert!(rel(af4, as4) > 2.0 * rel(af, as_));
 }
 
-/// 7. A snapshot (in memory and serialised) restored and re-stepped gives
+/// Check 7: A snapshot (in memory and serialised) restored and re-stepped gives
 /// bit-identical outputs with friction on; Model Exchange refuses μ > 0.
 #[test]
 fn snapshots_restore_exactly_with_friction_and_model_exchange_refuses_it() {
@@ -503,10 +568,13 @@ fn snapshots_restore_exactly_with_friction_and_model_exchange_refuses_it() {
     assert_eq!(go_on(&mut m), reference, "serialised snapshot");
     let mut fresh = Model::new(Patient::default(), params).unwrap();
     fresh.restore_bytes(&bytes).unwrap();
-    assert_eq!(go_on(&mut fresh), reference, "serialised snapshot, new model");
+    assert_eq!(
+        go_on(&mut fresh),
+        reference,
+        "serialised snapshot, new model"
+    );
 
     let x = m.me_states();
     let e = m.me_equilibrium(8.0, &x, 5.0).unwrap_err().to_string();
     assert!(e.contains("blade_friction_coefficient"), "{e}");
 }
-

@@ -382,9 +382,7 @@ impl ArcContact {
         let body = &c.bodies[self.body];
         let theta = u[c.body_offsets[self.body]];
         let x = match self.point {
-            Anchor::Node(n) => {
-                c.mesh.nodes[n] + Vector3::new(u[3 * n], u[3 * n + 1], u[3 * n + 2])
-            }
+            Anchor::Node(n) => c.mesh.nodes[n] + Vector3::new(u[3 * n], u[3 * n + 1], u[3 * n + 2]),
             Anchor::Ground(p) => p,
             Anchor::Body { .. } => return None,
         };
@@ -615,7 +613,8 @@ impl Interaction for FrictionalArcContact {
         let nmat = (proj_xz - n * n.transpose()) / geo.dist;
         let p_t = Matrix3::identity() - n * n.transpose();
         let dv_dxi = (p_t - nmat * sl.dn - n * (nmat * sl.dxi).transpose()) / c.dt;
-        let dt_dv = (Matrix3::identity() / sl.s - sl.v * sl.v.transpose() / sl.s.powi(3)) * (mu * f_n);
+        let dt_dv =
+            (Matrix3::identity() / sl.s - sl.v * sl.v.transpose() / sl.s.powi(3)) * (mu * f_n);
         let b = dt_dv * dv_dxi;
         let dt_dfn = sl.v * (mu / sl.s);
         // (∂J/∂q)ᵀ T: ∂²ξ/∂x_i∂θ = Q_θ e_i, ∂²ξ/∂θ² = ξ_θθ
