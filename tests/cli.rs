@@ -245,6 +245,29 @@ fn stiffness_changes_the_run_and_its_unit_is_dyn_per_cm2_or_pa() {
     );
 }
 
+/// `--friction` reaches the model: 0 is the default run exactly, 0.3 holds
+/// the blade back (a smaller blade angle at the peak, 11 s).
+#[test]
+fn friction_flag_changes_the_run_and_zero_is_the_default() {
+    let default = simulate_csv(&[]);
+    let zero = simulate_csv(&["--friction", "0"]);
+    let rough = simulate_csv(&["--friction", "0.3", "--friction-velocity", "1e-4"]);
+    assert_eq!(default, zero, "--friction 0 is the frictionless run");
+    assert_ne!(default, rough, "--friction is not ignored");
+    let angle_at_peak = |text: &str| -> f64 {
+        let mut r = csv::Reader::from_reader(text.as_bytes());
+        let h = r.headers().unwrap().clone();
+        let t = h.iter().position(|c| c == "time_s").unwrap();
+        let a = h.iter().position(|c| c == "blade_angle_rad").unwrap();
+        r.records()
+            .map(|x| x.unwrap())
+            .find(|x| x[t].parse::<f64>().unwrap() == 11.0)
+            .map(|x| x[a].parse().unwrap())
+            .unwrap()
+    };
+    assert!(angle_at_peak(&rough) < angle_at_peak(&default));
+}
+
 #[test]
 fn simulate_rejects_bad_patient_files_and_arguments_naming_the_field_and_keeps_output() {
     let tmp = tempdir();
@@ -279,6 +302,11 @@ fn simulate_rejects_bad_patient_files_and_arguments_naming_the_field_and_keeps_o
             "--poisson-ratio",
         ),
         (vec!["--dt".into(), "0".into()], "--dt"),
+        (vec!["--friction".into(), "3".into()], "--friction"),
+        (
+            vec!["--friction-velocity".into(), "0".into()],
+            "--friction-velocity",
+        ),
     ];
     for (args, field) in cases {
         let out = larynx()

@@ -812,4 +812,58 @@ mod tests {
         }
         assert!(i.set_continuous_states(&x[1..]).is_err());
     }
+    /// Blade friction under Co-Simulation: get/set state and a serialised
+    /// state round trip re-step bit for bit; Model Exchange refuses it,
+    /// naming the parameter.
+    #[test]
+    fn friction_states_restore_exactly_and_model_exchange_refuses_friction() {
+        let mut i = Instance::with_interface(None, Interface::CoSimulation);
+        i.setup_experiment(0.0, None).unwrap();
+        i.state = State::InitializationMode;
+        i.set(
+            VariableId::BladeFrictionCoefficient.variable(),
+            Scalar::Real(0.3),
+        )
+        .unwrap();
+        i.set(
+            VariableId::UseBuiltinLoadCurve.variable(),
+            Scalar::Boolean(false),
+        )
+        .unwrap();
+        i.exit_initialization().unwrap();
+        i.state = State::StepComplete;
+        let step = |i: &mut Instance, t: f64| {
+            i.set(
+                VariableId::BladeForce.variable(),
+                Scalar::Real(3.0 * (t + 1.0)),
+            )
+            .unwrap();
+            i.do_step(t, 1.0).unwrap();
+            *i.model.as_ref().unwrap().outputs()
+        };
+        for k in 0..3 {
+            step(&mut i, k as f64);
+        }
+        let s = i.get_state();
+        let bytes = i.serialize_state(&s).unwrap();
+        let reference: Vec<Outputs> = (3..6).map(|k| step(&mut i, k as f64)).collect();
+        i.set_state(&s).unwrap();
+        let again: Vec<Outputs> = (3..6).map(|k| step(&mut i, k as f64)).collect();
+        assert_eq!(again, reference, "get/set state");
+        let s2 = i.deserialize_state(&bytes).unwrap();
+        i.set_state(&s2).unwrap();
+        let again: Vec<Outputs> = (3..6).map(|k| step(&mut i, k as f64)).collect();
+        assert_eq!(again, reference, "serialised state");
+
+        let mut me = Instance::with_interface(None, Interface::ModelExchange);
+        me.setup_experiment(0.0, None).unwrap();
+        me.state = State::InitializationMode;
+        me.set(
+            VariableId::BladeFrictionCoefficient.variable(),
+            Scalar::Real(0.3),
+        )
+        .unwrap();
+        let e = me.exit_initialization().unwrap_err().to_string();
+        assert!(e.contains("blade_friction_coefficient"), "{e}");
+    }
 }
