@@ -27,9 +27,14 @@
 //! 7. Snapshots: get/set state (in memory and serialised) and re-step give
 //!    bit-identical outputs with friction on; Model Exchange refuses μ > 0.
 
+use laryngoscopy::engine::assembly::Assembler;
 use laryngoscopy::engine::contact::{ArcContact, FrictionalArcContact, Side};
+use laryngoscopy::engine::linsolve::Symmetry;
+use laryngoscopy::engine::material::LinearElastic;
 use laryngoscopy::engine::mesh::{Mesh, Point, StructuredBlock};
-use laryngoscopy::engine::problem::{Anchor, Configuration, Interaction, LocalContribution};
+use laryngoscopy::engine::problem::{
+    Anchor, Configuration, Interaction, LocalContribution, Problem,
+};
 use laryngoscopy::engine::rigid::RigidBody;
 use laryngoscopy::model::anatomy::Patient;
 use laryngoscopy::model::{Model, ModelParameters};
@@ -348,6 +353,32 @@ fn no_friction_is_exactly_the_frictionless_contact() {
             evaluate(&with_mu, &cf).0.to_bits(),
             evaluate(&plain, &cf).0.to_bits()
         );
+    }
+}
+
+/// Check 2 (continued): a problem with a μ = 0 friction contact is
+/// assembled as symmetric (Cholesky), with μ > 0 as unsymmetric (LU).
+#[test]
+fn friction_selects_the_lu_factorisation_only_when_on() {
+    let mesh = mesh();
+    let u = state(&mesh);
+    for (mu, expected) in [(0.0, Symmetry::Symmetric), (MU, Symmetry::Unsymmetric)] {
+        let mut p = Problem::new(
+            mesh.clone(),
+            std::sync::Arc::new(LinearElastic::new(1e5, 0.3).unwrap()),
+        );
+        p.bodies = blade();
+        let c = placed(
+            &mesh,
+            &p.bodies,
+            Anchor::Node(NODE),
+            Side::Inside,
+            &u,
+            Place::Clear,
+        );
+        p.add(frictional(c, mu));
+        let a = Assembler::new(&p).unwrap();
+        assert_eq!(a.symmetry(), expected, "mu = {mu}");
     }
 }
 

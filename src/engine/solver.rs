@@ -456,10 +456,12 @@ impl Solver {
         Ok(())
     }
 
-    /// The algorithmic memory (the kept factorisation) for a snapshot.
+    /// The algorithmic memory (the kept factorisation) for a snapshot; none
+    /// when increments do not reuse it (`reuse_across_increments` false, as
+    /// the model sets with friction, whose LU factor would not serialise).
     pub fn memory(&self) -> SolverMemory {
         SolverMemory {
-            factor: if self.factor_valid {
+            factor: if self.factor_valid && self.settings.reuse_across_increments {
                 self.linear.factor_copy()
             } else {
                 None
