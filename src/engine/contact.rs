@@ -94,8 +94,10 @@
 //!   within one increment); the regularisation makes the law rate dependent
 //!   for slips not fast against ε_v (measured in `tests/contact_friction.rs`:
 //!   at μ = 0.3 the hysteresis loops of 10-s and 20-s ramps differ by 15 %
-//!   with ε_v = 1e-4 m/s, the slip rates of the manoeuvre being about 1e-4
-//!   m/s, and by 2.5 % with ε_v = 1e-6 m/s).
+//!   with ε_v = 1e-4 m/s and by 2.5 % with ε_v = 1e-6 m/s: the slip rates
+//!   of this manoeuvre are of order 1e-4 m/s, an estimate from the blade
+//!   turning by about 3 mrad per 1-s step, its surface some centimetres from
+//!   the pivot, not a measured slip).
 
 use crate::engine::mesh::Point;
 use crate::engine::problem::{Anchor, Configuration, Interaction, LocalContribution};

@@ -308,7 +308,9 @@ impl Model {
         // tongue before any load (the tongue starts pre-compressed and the
         // blade's range is limited). The tip is moved out from the bare
         // incisor edge (which the validation keeps clear of the blade) in
-        // steps of at most 1 mm, each an equilibrium at t = 0.
+        // steps of at most 1 mm, each an equilibrium at t = 0 (zero-time
+        // steps: blade friction, a rate over Δt > 0, is off during the
+        // insertion).
         let depth = bl.radius_m + bl.thickness_m - dist(incisor, t.dorsum_centre_m);
         if params.prosthesis_thickness_m > 0.0 && depth > 0.0 {
             let steps = ((params.prosthesis_thickness_m / 1e-3).ceil() as usize).max(2);

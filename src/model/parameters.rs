@@ -699,8 +699,8 @@ declare_settings! {
         ),
         /// Regularisation velocity ε_v of the friction law, m/s (1e-4: a
         /// slip well below 0.1 mm/s sticks elastically). The slip rates of
-        /// the 1-s steps of a 10-s ramp to 30 N are about 1e-4 m/s, so with
-        /// the default the law is still noticeably rate dependent there
+        /// the 1-s steps of a 10-s ramp to 30 N are of order 1e-4 m/s (an
+        /// estimate), so with the default the law is noticeably rate dependent there
         /// (15 % between 10-s and 20-s ramps at μ = 0.3); 1e-6 m/s gives a
         /// nearly rate-independent Coulomb law (2.5 %), with more Newton
         /// iterations (`tests/contact_friction.rs`).
