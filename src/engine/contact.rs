@@ -1,5 +1,6 @@
-//! Frictionless penalty contact with rigid surfaces, solved monolithically
-//! with the tissue and the blade's rotation in the same Newton iteration.
+//! Penalty contact with rigid surfaces, frictionless or with regularised
+//! Coulomb friction, solved monolithically with the tissue and the blade's
+//! rotation in the same Newton iteration.
 //!
 //! For a contact point with signed gap g (g ≥ 0 admissible) the penalty
 //! energy is ψ = ½ k ⟨−g⟩², so the contact pressure force is k⟨−g⟩ along the
@@ -15,6 +16,8 @@
 //!   { |(ξ − c)ₓ₂| = R, φ ∈ [φ₀, φ₁], |ξ_y| ≤ w/2 }, axis ∥ y, with the
 //!   admissible side inside (tongue nodes under the concave blade) or outside
 //!   (the incisor point above it).
+//! * [`FrictionalArcContact`]: an [`ArcContact`] with regularised Coulomb
+//!   friction (the blade-tongue friction, see "Friction" below).
 //! * [`PlaneContact`]: nodes against a fixed plane (the bony limit of the
 //!   mandible).
 //!
@@ -54,6 +57,47 @@
 //! rows at |y| = 15 mm at t_y ≈ 0.2 to 0.4) does not converge at about 8 s
 //! of the paper's curve, with full Newton too; a 7.5 mm band converged at
 //! every width tried but changes the default runs.
+//!
+//! # Friction
+//!
+//! [`FrictionalArcContact`] adds a velocity-regularised Coulomb law (Oden
+//! and Martins 1985) to the normal penalty: on a point in contact the blade
+//! exerts, in its body frame,
+//!
+//! f_t = −μ f_n v_t/√(|v_t|² + ε_v²),  f_n = k w ⟨−g⟩ (the normal force with the edge weight),
+//! v_t = P_t (ξ(q) − ξ(q_old))/Δt,  P_t = I − n nᵀ,
+//!
+//! ξ = p + R(θ)ᵀ(x − p) the point in the body frame, q_old the last
+//! converged configuration ([`Configuration::u_old`]), Δt the increment
+//! ([`Configuration::dt`]), n the surface's radial normal at the current ξ
+//! (so v_t is the slip on the surface, backward Euler over the increment).
+//! The force goes back to global coordinates as R(θ) f_t on the node and its
+//! reaction turns the blade: the generalised force is r = Jᵀ T, J = ∂ξ/∂q =
+//! [R(θ)ᵀ, ∂ξ/∂θ], T = −f_t, whose angle entry is the friction moment about
+//! the pivot. |f_t| < μ f_n always and → μ f_n for |v_t| ≫ ε_v; below ε_v
+//! the point sticks elastically with the tangential stiffness
+//! μ f_n/(ε_v Δt).
+//!
+//! * Zero-time steps (Δt = 0: the initial state, the difficult case's
+//!   insertion under the prosthesis, the Model Exchange equilibria) have no
+//!   slip rate: friction is off there, and the contact is exactly the
+//!   frictionless one. So it is with μ = 0.
+//! * Friction is not conservative: it adds no energy. The solver uses no
+//!   energy functional (its line search works on the slope Δu · R(u + ηΔu)
+//!   and its convergence test on ηΔu · R, both from the residual), so
+//!   nothing else changes.
+//! * The exact tangent (see [`FrictionalArcContact::evaluate`]) is not
+//!   symmetric, so with μ > 0 the interaction reports itself unsymmetric and
+//!   the solver factorises with sparse LU.
+//! * Known limits: the slip is measured at the current normal and tangent
+//!   plane (no objective transport of the old point over a large rotation
+//!   within one increment); the regularisation makes the law rate dependent
+//!   for slips not fast against ε_v (measured in `tests/contact_friction.rs`:
+//!   at μ = 0.3 the hysteresis loops of 10-s and 20-s ramps differ by 15 %
+//!   with ε_v = 1e-4 m/s and by 2.5 % with ε_v = 1e-6 m/s: the slip rates
+//!   of this manoeuvre are of order 1e-4 m/s, an estimate from the blade
+//!   turning by about 3 mrad per 1-s step, its surface some centimetres from
+//!   the pivot, not a measured slip).
 
 use crate::engine::mesh::Point;
 use crate::engine::problem::{Anchor, Configuration, Interaction, LocalContribution};
@@ -190,6 +234,14 @@ struct ArcGeometry {
     gap: Jet,
     weight: Jet,
     m: usize,
+    /// The body-frame map at the point.
+    frame: BodyFrame,
+    /// Body-frame position ξ of the point.
+    xi: Vector3<f64>,
+    /// Unit outward radial direction of the surface at ξ (in xz).
+    normal: Vector3<f64>,
+    /// Radial distance |(ξ − c)ₓ₂| of the point from the axis.
+    dist: f64,
 }
 
 /// The body-frame map ξ(x, θ) = p + Q(θ)(x − p), Q = R(−θ), and its
@@ -319,7 +371,25 @@ impl ArcContact {
             gap,
             weight,
             m: np + 1,
+            frame,
+            xi,
+            normal: n,
+            dist,
         })
+    }
+
+    /// The body-frame position ξ = p + R(θ)ᵀ(x − p) of the point at the dof
+    /// vector `u` (the angle at the body's offset in it).
+    fn body_frame_position(&self, c: &Configuration, u: &[f64]) -> Option<Vector3<f64>> {
+        let body = &c.bodies[self.body];
+        let theta = u[c.body_offsets[self.body]];
+        let x = match self.point {
+            Anchor::Node(n) => c.mesh.nodes[n] + Vector3::new(u[3 * n], u[3 * n + 1], u[3 * n + 2]),
+            Anchor::Ground(p) => p,
+            Anchor::Body { .. } => return None,
+        };
+        let p = body.pivot;
+        Some(p + body.rotation(&[-theta]) * (x - p))
     }
 
     /// Gap, edge weight and contact force at a configuration.
@@ -377,6 +447,191 @@ impl Interaction for ArcContact {
                 t[i] += psi.h[i];
             }
         }
+    }
+}
+
+/// An [`ArcContact`] with regularised Coulomb friction between the point and
+/// the arc surface (see the module documentation, "Friction"): the normal
+/// penalty contact of `contact` plus the tangential force
+/// f_t = −μ f_n v_t/√(|v_t|² + ε_v²) in the body frame.
+///
+/// Rate-dependent through the increment: it reads the last converged state
+/// [`Configuration::u_old`] and the time step [`Configuration::dt`]; with
+/// Δt = 0 (or μ = 0) it is exactly the frictionless `contact`. It has no
+/// energy (non-conservative) and, for μ > 0, a non-symmetric tangent.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FrictionalArcContact {
+    /// The normal contact (geometry, penalty, edge band).
+    pub contact: ArcContact,
+    /// Friction coefficient μ ≥ 0 (0: frictionless).
+    pub coefficient: f64,
+    /// Regularisation velocity ε_v > 0 (m/s): below it the contact sticks
+    /// elastically, far above it the tangential force is μ f_n.
+    pub regularisation_velocity: f64,
+}
+
+/// The friction part of a [`FrictionalArcContact`] at a configuration.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FrictionInfo {
+    /// Normal force f_n = k w ⟨−g⟩ (N).
+    pub normal_force: f64,
+    /// Slip velocity v_t relative to the surface, in the body frame (m/s).
+    pub slip_velocity: Vector3<f64>,
+    /// Friction force on the point in global coordinates (N).
+    pub force: Vector3<f64>,
+}
+
+impl FrictionalArcContact {
+    /// The friction force and the slip velocity at a configuration (zero
+    /// without contact, with Δt = 0 or μ = 0).
+    pub fn friction(&self, c: &Configuration) -> FrictionInfo {
+        let zero = FrictionInfo {
+            normal_force: 0.0,
+            slip_velocity: Vector3::zeros(),
+            force: Vector3::zeros(),
+        };
+        let Some(geo) = self.contact.geometry(c) else {
+            return zero;
+        };
+        let f_n = self.contact.penalty * geo.weight.v * (-geo.gap.v).max(0.0);
+        let Some(fr) = self.slip(c, &geo) else {
+            return FrictionInfo {
+                normal_force: f_n,
+                ..zero
+            };
+        };
+        let t = fr.v * (self.coefficient * f_n / fr.s);
+        let body = &c.bodies[self.contact.body];
+        let theta = c.body_angles(self.contact.body)[0];
+        FrictionInfo {
+            normal_force: f_n,
+            slip_velocity: fr.v,
+            // the force on the point, −T, back in global coordinates
+            force: -(body.rotation(&[theta]) * t),
+        }
+    }
+
+    /// The slip of the point over the increment; `None` where friction is
+    /// off (μ = 0, Δt = 0, no contact, no old position).
+    fn slip(&self, c: &Configuration, geo: &ArcGeometry) -> Option<Slip> {
+        if !(self.coefficient > 0.0) || !(c.dt > 0.0) || geo.gap.v > 0.0 {
+            return None;
+        }
+        let xi_old = self.contact.body_frame_position(c, c.u_old)?;
+        let dxi = geo.xi - xi_old;
+        let n = geo.normal;
+        let dn = n.dot(&dxi);
+        let v = (dxi - n * dn) / c.dt;
+        let eps = self.regularisation_velocity;
+        Some(Slip {
+            dxi,
+            dn,
+            v,
+            s: (v.norm_squared() + eps * eps).sqrt(),
+        })
+    }
+}
+
+/// The slip of a frictional contact point over an increment (body frame).
+struct Slip {
+    /// Δξ = ξ − ξ_old.
+    dxi: Vector3<f64>,
+    /// n · Δξ.
+    dn: f64,
+    /// v_t = P_t Δξ/Δt.
+    v: Vector3<f64>,
+    /// √(|v_t|² + ε_v²).
+    s: f64,
+}
+
+impl Interaction for FrictionalArcContact {
+    fn dofs(&self, c: &Configuration) -> Vec<usize> {
+        self.contact.dofs(c)
+    }
+
+    /// Symmetric only without friction.
+    fn symmetric(&self) -> bool {
+        !(self.coefficient > 0.0)
+    }
+
+    /// The normal contact's force and tangent, plus the friction's:
+    /// generalised force r = Jᵀ T with J = ∂ξ/∂q = [Q, ξ_θ] and
+    /// T = μ f_n v_t/s, s = √(|v_t|² + ε_v²) (the resistance, −f_t in the
+    /// body frame), and the exact (non-symmetric) tangent
+    /// ∂r_i/∂q_j = J_iᵀ ∂T/∂q_j + (∂J_i/∂q_j)ᵀ T,
+    /// ∂T/∂q = μ (v_t/s) ∇f_n ᵀ + μ f_n (I/s − v_t v_tᵀ/s³) (∂v_t/∂ξ) J,
+    /// ∂v_t/∂ξ = (P_t − (n·Δξ) N − n (N Δξ)ᵀ)/Δt, N = ∂n/∂ξ = (P_xz − n nᵀ)/|d_xz|,
+    /// ∇f_n = −k (w ∇g + g ∇w). No energy is added.
+    fn evaluate(&self, c: &Configuration, out: LocalContribution) {
+        let LocalContribution {
+            energy,
+            force,
+            tangent,
+        } = out;
+        let mut tangent = tangent;
+        self.contact.evaluate(
+            c,
+            LocalContribution {
+                energy,
+                force,
+                tangent: tangent.as_deref_mut(),
+            },
+        );
+        if !(self.coefficient > 0.0) || !(c.dt > 0.0) {
+            return;
+        }
+        let Some(geo) = self.contact.geometry(c) else {
+            return;
+        };
+        let Some(sl) = self.slip(c, &geo) else {
+            return;
+        };
+        let (g, w) = (&geo.gap, &geo.weight);
+        let m = geo.m;
+        let np = geo.frame.np;
+        let k = self.contact.penalty;
+        let mu = self.coefficient;
+        let f_n = -k * w.v * g.v;
+        let mut dfn = [0.0; 4];
+        for (i, d) in dfn.iter_mut().enumerate().take(m) {
+            *d = -k * (w.v * g.g[i] + g.v * w.g[i]);
+        }
+        let t = sl.v * (mu * f_n / sl.s);
+        // columns of J = ∂ξ/∂q
+        let frame = &geo.frame;
+        let col = |j: usize| -> Vector3<f64> {
+            if j < np {
+                frame.q.column(j).into_owned()
+            } else {
+                frame.xi_t
+            }
+        };
+        for (i, f) in force.iter_mut().enumerate().take(m) {
+            *f += col(i).dot(&t);
+        }
+        let Some(kt) = tangent else { return };
+        let n = geo.normal;
+        let proj_xz = Matrix3::new(1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0);
+        let nmat = (proj_xz - n * n.transpose()) / geo.dist;
+        let p_t = Matrix3::identity() - n * n.transpose();
+        let dv_dxi = (p_t - nmat * sl.dn - n * (nmat * sl.dxi).transpose()) / c.dt;
+        let dt_dv =
+            (Matrix3::identity() / sl.s - sl.v * sl.v.transpose() / sl.s.powi(3)) * (mu * f_n);
+        let b = dt_dv * dv_dxi;
+        let dt_dfn = sl.v * (mu / sl.s);
+        // (∂J/∂q)ᵀ T: ∂²ξ/∂x_i∂θ = Q_θ e_i, ∂²ξ/∂θ² = ξ_θθ
+        let dqt = frame.dq.transpose() * t;
+        for j in 0..m {
+            let dtj = dt_dfn * dfn[j] + b * col(j);
+            for i in 0..m {
+                kt[i * m + j] += col(i).dot(&dtj);
+            }
+        }
+        for i in 0..np {
+            kt[i * m + np] += dqt[i];
+            kt[np * m + i] += dqt[i];
+        }
+        kt[np * m + np] += frame.xi_tt.dot(&t);
     }
 }
 
@@ -489,6 +744,8 @@ mod tests {
                     bodies: &bodies,
                     u: &u,
                     body_offsets: &offsets,
+                    u_old: &u,
+                    dt: 0.0,
                 };
                 let g0 = contact.gap(&c).gap;
                 let dist = match contact.side {
@@ -507,6 +764,8 @@ mod tests {
                     bodies: &bodies,
                     u,
                     body_offsets: &offsets,
+                    u_old: u,
+                    dt: 0.0,
                 };
                 let m = contact.dofs(&c).len();
                 let mut e = 0.0;
@@ -528,6 +787,8 @@ mod tests {
                 bodies: &bodies,
                 u: &u,
                 body_offsets: &offsets,
+                u_old: &u,
+                dt: 0.0,
             };
             let dofs = contact.dofs(&c0);
             assert!(contact.gap(&c0).gap < 0.0, "case must be in contact");

@@ -27,7 +27,16 @@
 //! * Line search (Crisfield 1991, §9.3): if |s(η)| > ρ|s(0)| with
 //!   s(η) = Δu · R(u + ηΔu), η is updated by the secant rule
 //!   η ← η s(0)/(s(0) − s(η)) clamped to [0.1η, 1] (or halved after an
-//!   inverted element), at most `line_search_max` times.
+//!   inverted element), at most `line_search_max` times. It needs no
+//!   potential energy (the assembled energies are not used), so
+//!   non-conservative interactions (follower loads, friction) need no other
+//!   merit function; the "energy" of the convergence test is ηΔu · R too.
+//! * Rate-dependent interactions (friction) see the start of the increment,
+//!   the last converged state, as [`crate::engine::problem::Configuration::u_old`]
+//!   with the increment's Δt; [`Solver::linear_response`] and
+//!   [`Solver::assemble_tangent`] linearise about a converged state as the
+//!   start of an increment (u_old = u: a friction contact answers with its
+//!   stick stiffness).
 //! * Divergence ([`Divergence`]: too many iterations, non-finite numbers, an
 //!   inverted element that line search cannot avoid, a diverging residual;
 //!   or a singular tangent) restores the last converged state and retries
@@ -447,10 +456,12 @@ impl Solver {
         Ok(())
     }
 
-    /// The algorithmic memory (the kept factorisation) for a snapshot.
+    /// The algorithmic memory (the kept factorisation) for a snapshot; none
+    /// when increments do not reuse it (`reuse_across_increments` false, as
+    /// the model sets with friction, whose LU factor would not serialise).
     pub fn memory(&self) -> SolverMemory {
         SolverMemory {
-            factor: if self.factor_valid {
+            factor: if self.factor_valid && self.settings.reuse_across_increments {
                 self.linear.factor_copy()
             } else {
                 None
@@ -589,6 +600,7 @@ impl Solver {
             Evaluation {
                 problem: &self.problem,
                 u: &self.u_trial,
+                u_old: &self.u_conv,
                 history_old: &self.hist_old,
                 history_new: &mut self.hist_new,
                 time: t,
@@ -915,6 +927,7 @@ impl Solver {
     pub fn assemble_tangent(&mut self) -> Result<Norms> {
         let t = self.time;
         self.u_trial.copy_from_slice(&self.u);
+        self.u_conv.copy_from_slice(&self.u);
         self.assemble(t, 0.0, Want::Tangent)
             .map_err(|e| Error::NoConvergence {
                 time: t,
@@ -964,6 +977,10 @@ impl Solver {
         }
         let t = self.time;
         self.u_trial.copy_from_slice(&self.u);
+        // rate-dependent interactions see the converged state as the start
+        // of an increment of length `dt` (no rate): a friction contact
+        // answers with its stick stiffness
+        self.u_conv.copy_from_slice(&self.u);
         self.assemble(t, dt, Want::Tangent)
             .map_err(|e| Error::NoConvergence {
                 time: t,

@@ -2,7 +2,7 @@
 //! paper's §3, the blade, its loads and contacts.
 
 use super::*;
-use crate::engine::contact::{ArcContact, PlaneContact, Side};
+use crate::engine::contact::{ArcContact, FrictionalArcContact, PlaneContact, Side};
 use crate::engine::element::Formulation;
 use crate::engine::mesh::{Point, StructuredBlock};
 use crate::engine::problem::{Anchor, BodyForce, Curve, Dirichlet, Problem, Spring, SpringKind};
@@ -215,8 +215,19 @@ impl Model {
                 });
             }
         }
+        // Blade-tongue friction (μ > 0 only, so that the frictionless model
+        // is the same problem as without the option, bit for bit).
+        let mu = params.blade_friction_coefficient;
         for c in &contacts {
-            problem.add(c.clone());
+            if mu > 0.0 {
+                problem.add(FrictionalArcContact {
+                    contact: c.clone(),
+                    coefficient: mu,
+                    regularisation_velocity: params.friction_regularisation_velocity,
+                });
+            } else {
+                problem.add(c.clone());
+            }
         }
         // The incisor point in use: the prosthesis tip, moved by the
         // incisor offset (both along the prosthesis direction).
@@ -280,6 +291,11 @@ impl Model {
         let blade_tip = p3(patient.arc_point(bl.end_deg, bl.radius_m));
         let settings = SolverSettings {
             residual_tolerance: 1e-8,
+            // With friction the tangent is non-symmetric (LU), and an LU
+            // factorisation is not part of a serialised snapshot: each
+            // increment forms its own tangent, so that a model restored from
+            // bytes continues bit for bit as the original.
+            reuse_across_increments: mu == 0.0,
             ..SolverSettings::quasi_newton()
         };
         let mut solver = Solver::new(problem, settings)?;
@@ -297,8 +313,10 @@ impl Model {
         // tongue before any load (the tongue starts pre-compressed and the
         // blade's range is limited). The tip is moved out from the bare
         // incisor edge (which the validation keeps clear of the blade) in
-        // steps of at most 1 mm, each an equilibrium at t = 0. The same for an
-        // incisor offset that moves the incisor point into the blade.
+        // steps of at most 1 mm, each an equilibrium at t = 0 (zero-time
+        // steps: blade friction, a rate over Δt > 0, is off during the
+        // insertion). The same for an incisor offset that moves the incisor
+        // point into the blade.
         let depth = bl.radius_m + bl.thickness_m - dist(incisor, t.dorsum_centre_m);
         if thickness != 0.0 && depth > 0.0 {
             let steps = ((thickness.abs() / 1e-3).ceil() as usize).max(2);

@@ -323,6 +323,12 @@ pub struct SimulateArgs {
     /// Stiffness added to the patient's ligament from the condyles to the dorsum, N/m (0: none).
     #[arg(long, default_value_t = 0.0, value_parser = real(Closed(0.0), Closed(1e5)))]
     pub added_ligament_stiffness: f64,
+    /// Blade-tongue Coulomb friction coefficient mu, 1 (0 = frictionless; regularised Coulomb law).
+    #[arg(long, default_value_t = 0.0, value_parser = real(Closed(0.0), Closed(2.0)))]
+    pub friction: f64,
+    /// Regularisation velocity eps_v of the friction law, m/s (slips slower than it stick elastically).
+    #[arg(long, default_value_t = 1e-4, value_parser = real(Open(0.0), Closed(1.0)))]
+    pub friction_velocity: f64,
     /// Patient file (JSON; default: the embedded paper subject). `larynx patient` prints the default.
     #[arg(long)]
     pub patient: Option<PathBuf>,
@@ -764,6 +770,8 @@ pub fn simulate_plan(
         relaxation_strength: a.relaxation_strength,
         incisor_offset_m: a.incisor_offset,
         added_ligament_stiffness_n_per_m: a.added_ligament_stiffness,
+        blade_friction_coefficient: a.friction,
+        friction_regularisation_velocity: a.friction_velocity,
     };
     params.validate()?;
     let curve = match &a.load_curve {

@@ -51,11 +51,11 @@ use crate::fmi2::variables::{rows, Causality, Variable, VariableId, TYPE_DEFINIT
 /// [`GUID_INTERFACE_FINGERPRINT`] and regenerate `modelDescription.xml`
 /// (`LARYNX_BLESS=1 cargo test --test model_description`). The test fails
 /// until both are done.
-pub const GUID: &str = "{5ae4c449-79b9-498b-8b46-eee427d2bc55}";
+pub const GUID: &str = "{2ec978d2-489d-441a-b6e2-6f649f9614e2}";
 
 /// [`crate::fmi2::variables::interface_fingerprint`] of the variable table
 /// that [`GUID`] was issued for.
-pub const GUID_INTERFACE_FINGERPRINT: u64 = 0x122c_cdd1_6581_eea3;
+pub const GUID_INTERFACE_FINGERPRINT: u64 = 0x8e56_22e6_511f_adfc;
 
 /// Whether `<ModelExchange>` is declared: true, Model Exchange is
 /// implemented in the same FMU (see [`crate::model::exchange`]).
@@ -161,6 +161,17 @@ pub const UNITS: &[UnitDefinition] = &[
             name: "cm",
             factor: 100.0,
         }],
+    },
+    UnitDefinition {
+        name: "m/s",
+        base: BaseUnit {
+            kg: 0,
+            m: 1,
+            s: -1,
+            rad: 0,
+            ..BaseUnit::DIMENSIONLESS
+        },
+        display_units: &[],
     },
     UnitDefinition {
         name: "Pa/s",

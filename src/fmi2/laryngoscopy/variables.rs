@@ -146,6 +146,11 @@ pub enum VariableId {
     IncisorOffset = ModelParameters::INCISOR_OFFSET.value_reference,
     /// Parameter `added_ligament_stiffness`, N/m.
     AddedLigamentStiffness = ModelParameters::ADDED_LIGAMENT_STIFFNESS.value_reference,
+    /// Parameter `blade_friction_coefficient`, 1.
+    BladeFrictionCoefficient = ModelParameters::BLADE_FRICTION_COEFFICIENT.value_reference,
+    /// Parameter `friction_regularisation_velocity`, m/s.
+    FrictionRegularisationVelocity =
+        ModelParameters::FRICTION_REGULARISATION_VELOCITY.value_reference,
     /// The family of continuous states `q[z].c` (Model Exchange), Pa:
     /// value references 1000 + k.
     ContinuousState = 1000,
@@ -436,6 +441,14 @@ pub const SCALAR_VARIABLES: &[Variable] = &[
     parameter(
         VariableId::AddedLigamentStiffness,
         ModelParameters::ADDED_LIGAMENT_STIFFNESS,
+    ),
+    parameter(
+        VariableId::BladeFrictionCoefficient,
+        ModelParameters::BLADE_FRICTION_COEFFICIENT,
+    ),
+    parameter(
+        VariableId::FrictionRegularisationVelocity,
+        ModelParameters::FRICTION_REGULARISATION_VELOCITY,
     ),
 ];
 
