@@ -109,8 +109,16 @@ fn hidden_relaxation_is_named_and_recovered() {
         after["holdout_chi2"].as_f64().unwrap(),
     );
     let hn = after["holdout_n"].as_f64().unwrap();
-    assert!(ha < hb && ha / hn <= 1.2, "held out: {hb} -> {ha} (n = {hn})");
-    assert!(stdout.trim_end().lines().last().unwrap().starts_with("verdict: named: relaxation"));
+    assert!(
+        ha < hb && ha / hn <= 1.2,
+        "held out: {hb} -> {ha} (n = {hn})"
+    );
+    assert!(stdout
+        .trim_end()
+        .lines()
+        .last()
+        .unwrap()
+        .starts_with("verdict: named: relaxation"));
     let out = root.path().join("out");
     for f in ["report.md", "start_values.json", "iteration-1.png"] {
         assert!(out.join(f).exists(), "{f}");
@@ -159,19 +167,42 @@ fn bad_data_names_file_row_and_column_and_keeps_the_output() {
     std::fs::create_dir(&out).unwrap();
     std::fs::write(out.join("summary.json"), "keep").unwrap();
     let o = larynx()
-        .args(["discover", "--data", data.to_str().unwrap(), "--out", out.to_str().unwrap()])
+        .args([
+            "discover",
+            "--data",
+            data.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
         .output()
         .unwrap();
     assert_eq!(o.status.code(), Some(2));
     let err = String::from_utf8_lossy(&o.stderr);
-    assert!(err.contains("t.csv") && err.contains("row 4") && err.contains("blade_force"), "{err}");
-    assert_eq!(std::fs::read_to_string(out.join("summary.json")).unwrap(), "keep");
+    assert!(
+        err.contains("t.csv") && err.contains("row 4") && err.contains("blade_force"),
+        "{err}"
+    );
+    assert_eq!(
+        std::fs::read_to_string(out.join("summary.json")).unwrap(),
+        "keep"
+    );
     // an unknown candidate is refused naming the flag and the library
     let o = larynx()
-        .args(["discover", "--data", data.to_str().unwrap(), "--out", out.to_str().unwrap(), "--effects", "magic"])
+        .args([
+            "discover",
+            "--data",
+            data.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--effects",
+            "magic",
+        ])
         .output()
         .unwrap();
     assert_eq!(o.status.code(), Some(2));
     let err = String::from_utf8_lossy(&o.stderr);
-    assert!(err.contains("--effects") && err.contains("relaxation"), "{err}");
+    assert!(
+        err.contains("--effects") && err.contains("relaxation"),
+        "{err}"
+    );
 }

@@ -51,10 +51,16 @@ struct Outcome {
 fn outcomes(root: &Path, sets: &[&str], extra: &[&str]) -> Vec<Outcome> {
     let n = seeds();
     let data = root.join("data");
-    let mut a: Vec<String> = ["synth", "--out", data.to_str().unwrap(), "--seeds", &n.to_string()]
-        .iter()
-        .map(|s| s.to_string())
-        .collect();
+    let mut a: Vec<String> = [
+        "synth",
+        "--out",
+        data.to_str().unwrap(),
+        "--seeds",
+        &n.to_string(),
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
     for s in sets {
         a.extend(["--set".to_string(), s.to_string()]);
     }
@@ -136,7 +142,9 @@ fn single(name: &str, sets: &[&str], param: &str, truth: f64) {
     let root = tempfile::tempdir().unwrap();
     let o = outcomes(root.path(), sets, &[]);
     let named = rate(&o, |x| x.named == [name.to_string()]);
-    let recovered = rate(&o, |x| value(x, param).is_some_and(|v| (v / truth - 1.0).abs() <= 0.10));
+    let recovered = rate(&o, |x| {
+        value(x, param).is_some_and(|v| (v / truth - 1.0).abs() <= 0.10)
+    });
     let chi = rate(&o, |x| x.reduced_after <= 1.2 && x.holdout_after <= 1.2);
     println!(
         "| {name} ({}) | {} | named {:.0} % | {param} within 10 %: {:.0} % | reduced chi2 <= 1.2 (fit and held out): {:.0} % | verdicts: {:?} |",
@@ -153,7 +161,12 @@ fn single(name: &str, sets: &[&str], param: &str, truth: f64) {
 #[test]
 #[ignore = "long: the full study of issue 11"]
 fn relaxation() {
-    single("relaxation", &["relaxation_strength=0.3", "relaxation_time=5"], "relaxation_strength", 0.3);
+    single(
+        "relaxation",
+        &["relaxation_strength=0.3", "relaxation_time=5"],
+        "relaxation_strength",
+        0.3,
+    );
 }
 
 #[test]
@@ -165,13 +178,23 @@ fn stiffening() {
 #[test]
 #[ignore = "long: the full study of issue 11"]
 fn incisor_offset() {
-    single("incisor_offset", &["incisor_offset=0.003"], "incisor_offset", 0.003);
+    single(
+        "incisor_offset",
+        &["incisor_offset=0.003"],
+        "incisor_offset",
+        0.003,
+    );
 }
 
 #[test]
 #[ignore = "long: the full study of issue 11"]
 fn friction() {
-    single("friction", &["blade_friction_coefficient=0.3"], "blade_friction_coefficient", 0.3);
+    single(
+        "friction",
+        &["blade_friction_coefficient=0.3"],
+        "blade_friction_coefficient",
+        0.3,
+    );
 }
 
 /// The ligament is parallel stiffness: never named, whatever the seed.
@@ -181,7 +204,12 @@ fn ligament_is_confounded_with_the_stiffness() {
     let root = tempfile::tempdir().unwrap();
     let o = outcomes(root.path(), &["added_ligament_stiffness=5000"], &[]);
     let named = rate(&o, |x| x.named.iter().any(|n| n == "ligament"));
-    println!("| ligament (5000 N/m) | {} | named {:.0} % | verdicts {:?} |", o.len(), 100.0 * named, o.iter().map(|x| x.kind.as_str()).collect::<Vec<_>>());
+    println!(
+        "| ligament (5000 N/m) | {} | named {:.0} % | verdicts {:?} |",
+        o.len(),
+        100.0 * named,
+        o.iter().map(|x| x.kind.as_str()).collect::<Vec<_>>()
+    );
     assert!(named <= 0.05);
 }
 
@@ -191,7 +219,11 @@ fn no_hidden_effect() {
     let root = tempfile::tempdir().unwrap();
     let o = outcomes(root.path(), &[], &[]);
     let none = rate(&o, |x| x.named.is_empty());
-    println!("| none | {} | nothing named {:.0} % |", o.len(), 100.0 * none);
+    println!(
+        "| none | {} | nothing named {:.0} % |",
+        o.len(),
+        100.0 * none
+    );
     assert!(none >= 0.95);
 }
 
@@ -201,20 +233,41 @@ fn double(sets: &[&str], a: &str, b: &str) {
     let both = rate(&o, |x| {
         x.named.len() == 2 && x.named.contains(&a.to_string()) && x.named.contains(&b.to_string())
     });
-    println!("| {a} + {b} | {} | both named {:.0} % | {:?} |", o.len(), 100.0 * both, o.iter().map(|x| x.named.join("+")).collect::<Vec<_>>());
+    println!(
+        "| {a} + {b} | {} | both named {:.0} % | {:?} |",
+        o.len(),
+        100.0 * both,
+        o.iter().map(|x| x.named.join("+")).collect::<Vec<_>>()
+    );
     assert!(both >= 0.95);
 }
 
 #[test]
 #[ignore = "long: the full study of issue 11"]
 fn relaxation_and_incisor_offset() {
-    double(&["relaxation_strength=0.3", "relaxation_time=5", "incisor_offset=0.003"], "relaxation", "incisor_offset");
+    double(
+        &[
+            "relaxation_strength=0.3",
+            "relaxation_time=5",
+            "incisor_offset=0.003",
+        ],
+        "relaxation",
+        "incisor_offset",
+    );
 }
 
 #[test]
 #[ignore = "long: the full study of issue 11"]
 fn relaxation_and_stiffening() {
-    double(&["relaxation_strength=0.3", "relaxation_time=5", "yeoh_c20=4e4"], "relaxation", "stiffening");
+    double(
+        &[
+            "relaxation_strength=0.3",
+            "relaxation_time=5",
+            "yeoh_c20=4e4",
+        ],
+        "relaxation",
+        "stiffening",
+    );
 }
 
 /// The detection threshold of relaxation for this protocol and noise
@@ -249,6 +302,11 @@ fn breathing_is_unexplained() {
     let root = tempfile::tempdir().unwrap();
     let o = outcomes(root.path(), &[], &["--breathing", "5.2e-3,4"]);
     let unexplained = rate(&o, |x| x.named.is_empty() && x.kind == "unexplained");
-    println!("| breathing (0.3 deg, 4 s; outside the library) | {} | unexplained {:.0} % | {:?} |", o.len(), 100.0 * unexplained, o.iter().map(|x| x.kind.as_str()).collect::<Vec<_>>());
+    println!(
+        "| breathing (0.3 deg, 4 s; outside the library) | {} | unexplained {:.0} % | {:?} |",
+        o.len(),
+        100.0 * unexplained,
+        o.iter().map(|x| x.kind.as_str()).collect::<Vec<_>>()
+    );
     assert!(unexplained >= 0.95);
 }

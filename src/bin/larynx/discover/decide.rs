@@ -6,7 +6,10 @@
 //! A candidate *passes* when its refit (the current model plus the effect,
 //! every parameter free) improves the fit by ΔBIC ≥ [`MIN_DELTA_BIC`], the
 //! 95 % interval of its switch parameter excludes the null value, the
-//! held-out χ² (if any trial is held out) does not grow, and no run failed.
+//! held-out χ² (if any trial is held out) does not grow, it explains at
+//! least [`MIN_SHARE`] of the current model's excess χ² (χ² − degrees of
+//! freedom: an effect that removes a sliver of a large misfit is not *the*
+//! missing effect), and no run failed.
 //! Then, in order:
 //! * no candidate passes: "nothing named" if the current model's reduced χ²
 //!   is at most [`MAX_REDUCED_CHI2`], else "unexplained residual remains";
@@ -31,6 +34,8 @@ pub const MIN_DELTA_BIC: f64 = 10.0;
 pub const MIN_LEAD_BIC: f64 = 10.0;
 /// Parameters correlated beyond this are confounded.
 pub const MAX_CORRELATION: f64 = 0.95;
+/// Smallest share of the current excess χ² that a named effect explains.
+pub const MIN_SHARE: f64 = 0.25;
 /// Reduced χ² at or below which the current model explains the data.
 pub const MAX_REDUCED_CHI2: f64 = 1.2;
 
@@ -55,6 +60,8 @@ pub struct Score {
     pub failures: usize,
     /// Reduced χ² after.
     pub reduced_chi2: f64,
+    /// Δχ² over the current model's excess χ² (χ² − degrees of freedom).
+    pub explained_share: f64,
     /// Whether it passes (module documentation).
     pub passes: bool,
     /// Wall time of the refit, s, and its model evaluations.
@@ -66,7 +73,9 @@ pub struct Score {
 /// Scores the refit `with` of `effect` against the current fit `current`
 /// (whose parameters are the base ones for this comparison).
 pub fn score(effect: &Effect, current: &FitResult, with: &FitResult) -> Score {
-    let i = with.index(effect.switch().name).expect("the switch is fitted");
+    let i = with
+        .index(effect.switch().name)
+        .expect("the switch is fitted");
     let null = effect.switch().null.unwrap_or(0.0);
     let (lo, hi) = with.interval(i);
     let excludes_null = lo.is_finite() && hi.is_finite() && (lo > null || hi < null);
@@ -88,6 +97,12 @@ pub fn score(effect: &Effect, current: &FitResult, with: &FitResult) -> Score {
     let delta_bic = current.bic() - with.bic();
     let failures = with.evaluation.failures.len();
     let holdout_ok = holdout.is_none_or(|(b, a)| a <= b * (1.0 + 1e-9));
+    let excess = current.chi2 - (current.n as f64 - current.values.len() as f64);
+    let explained_share = if excess > 0.0 {
+        delta_chi2 / excess
+    } else {
+        f64::INFINITY
+    };
     Score {
         effect: effect.name,
         delta_chi2,
@@ -98,7 +113,12 @@ pub fn score(effect: &Effect, current: &FitResult, with: &FitResult) -> Score {
         base_correlation,
         failures,
         reduced_chi2: with.reduced_chi2(),
-        passes: delta_bic >= MIN_DELTA_BIC && excludes_null && holdout_ok && failures == 0,
+        explained_share,
+        passes: delta_bic >= MIN_DELTA_BIC
+            && excludes_null
+            && holdout_ok
+            && explained_share >= MIN_SHARE
+            && failures == 0,
         seconds: with.seconds,
         evaluations: with.evaluations,
     }
@@ -165,7 +185,12 @@ impl Verdict {
             } => format!(
                 "not identifiable: {effect} is confounded with {with} (|rho| = {correlation:.3})"
             ),
-            Verdict::Ambiguous { a, b, separating_protocol, .. } => {
+            Verdict::Ambiguous {
+                a,
+                b,
+                separating_protocol,
+                ..
+            } => {
                 format!("ambiguous between {a} and {b}; to separate them: {separating_protocol}")
             }
         }
@@ -299,6 +324,7 @@ mod tests {
             base_correlation: (0.3, "stiffness"),
             failures: 0,
             reduced_chi2: 1.0,
+            explained_share: 0.9,
             passes,
             seconds: 0.0,
             evaluations: 0,
@@ -307,10 +333,35 @@ mod tests {
 
     #[test]
     fn the_rule_names_only_a_clear_winner() {
-        let named = decide(&[s("relaxation", 200.0, true), s("friction", 20.0, true)], &LIBRARY, 5.0, None);
-        assert_eq!(named, Verdict::Named { effect: "relaxation" });
-        let amb = decide(&[s("relaxation", 200.0, true), s("friction", 195.0, true)], &LIBRARY, 5.0, None);
-        assert!(matches!(amb, Verdict::Ambiguous { a: "relaxation", b: "friction", .. }), "{amb:?}");
+        let named = decide(
+            &[s("relaxation", 200.0, true), s("friction", 20.0, true)],
+            &LIBRARY,
+            5.0,
+            None,
+        );
+        assert_eq!(
+            named,
+            Verdict::Named {
+                effect: "relaxation"
+            }
+        );
+        let amb = decide(
+            &[s("relaxation", 200.0, true), s("friction", 195.0, true)],
+            &LIBRARY,
+            5.0,
+            None,
+        );
+        assert!(
+            matches!(
+                amb,
+                Verdict::Ambiguous {
+                    a: "relaxation",
+                    b: "friction",
+                    ..
+                }
+            ),
+            "{amb:?}"
+        );
         let none = decide(&[s("relaxation", 5.0, false)], &LIBRARY, 1.05, None);
         assert!(matches!(none, Verdict::NothingNamed { .. }));
         let unexplained = decide(&[s("relaxation", 5.0, false)], &LIBRARY, 3.0, None);
@@ -318,6 +369,13 @@ mod tests {
         let mut c = s("ligament", 50.0, true);
         c.base_correlation = (0.99, "stiffness");
         let ni = decide(&[c], &LIBRARY, 3.0, None);
-        assert!(matches!(ni, Verdict::NotIdentifiable { effect: "ligament", with: "stiffness", .. }));
+        assert!(matches!(
+            ni,
+            Verdict::NotIdentifiable {
+                effect: "ligament",
+                with: "stiffness",
+                ..
+            }
+        ));
     }
 }

@@ -219,7 +219,9 @@ mod tests {
     fn noise(n: usize, seed: u64) -> Vec<f64> {
         let mut s = seed;
         let mut u = || {
-            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             ((s >> 11) as f64 + 0.5) / (1u64 << 53) as f64
         };
         (0..n)
@@ -232,7 +234,17 @@ mod tests {
         let t: Vec<f64> = (0..=30).map(|i| i as f64).collect();
         let f: Vec<f64> = t
             .iter()
-            .map(|&t| if t <= 10.0 { 3.0 * t } else if t <= 20.0 { 30.0 } else if t <= 25.0 { 30.0 - 6.0 * (t - 20.0) } else { 0.0 })
+            .map(|&t| {
+                if t <= 10.0 {
+                    3.0 * t
+                } else if t <= 20.0 {
+                    30.0
+                } else if t <= 25.0 {
+                    30.0 - 6.0 * (t - 20.0)
+                } else {
+                    0.0
+                }
+            })
             .collect();
         let p = phases(&t, &f);
         assert_eq!(p[0], Phase::Rest);
@@ -242,7 +254,10 @@ mod tests {
         assert_eq!(p[28], Phase::Rest);
         // a smooth single peak has a peak phase at its top
         let t: Vec<f64> = (0..=34).map(|i| i as f64 * 0.5).collect();
-        let f: Vec<f64> = t.iter().map(|&t| 35.0 * (std::f64::consts::PI * t / 17.0).sin().powi(2)).collect();
+        let f: Vec<f64> = t
+            .iter()
+            .map(|&t| 35.0 * (std::f64::consts::PI * t / 17.0).sin().powi(2))
+            .collect();
         let p = phases(&t, &f);
         assert_eq!(p[17], Phase::Peak);
         assert_eq!(p[5], Phase::Loading);

@@ -154,7 +154,9 @@ pub const FRICTION: Effect = Effect {
     params: &[ParamSpec {
         name: "blade_friction_coefficient",
         unit: "1",
-        bounds: (0.0, 1.0),
+        // soft-tissue on steel is about 0.1-0.5; above 0.6 the contact
+        // mostly sticks and runs slow down (more Newton iterations)
+        bounds: (0.0, 0.6),
         null: Some(0.0),
         start: 0.05,
         scale: Scale::Linear,

@@ -71,28 +71,28 @@ impl Data {
     /// Runs every trial and observation at `params`.
     pub fn evaluate(&self, params: &ModelParameters) -> Evaluation {
         let n = self.trials.len();
-        let runs: Vec<std::result::Result<Vec<Vec<f64>>, String>> = (0..n
-            + self.observations.len())
-            .into_par_iter()
-            .map(|k| {
-                if k < n {
-                    let t = &self.trials[k];
-                    simulate_trial(params, &t.patient, &t.trial, self.max_dt)
-                        .map(|out| {
-                            t.sigma
-                                .iter()
-                                .map(|&(o, _, _)| out.iter().map(|x| o.of(x)).collect())
-                                .collect()
-                        })
-                        .map_err(|e| format!("{}: {e}", t.trial.name))
-                } else {
-                    let o = &self.observations[k - n];
-                    simulate_observation(params, &o.patient, &o.obs, self.max_dt)
-                        .map(|v| vec![vec![v]])
-                        .map_err(|e| format!("{}: {e}", o.obs.name))
-                }
-            })
-            .collect();
+        let runs: Vec<std::result::Result<Vec<Vec<f64>>, String>> =
+            (0..n + self.observations.len())
+                .into_par_iter()
+                .map(|k| {
+                    if k < n {
+                        let t = &self.trials[k];
+                        simulate_trial(params, &t.patient, &t.trial, self.max_dt)
+                            .map(|out| {
+                                t.sigma
+                                    .iter()
+                                    .map(|&(o, _, _)| out.iter().map(|x| o.of(x)).collect())
+                                    .collect()
+                            })
+                            .map_err(|e| format!("{}: {e}", t.trial.name))
+                    } else {
+                        let o = &self.observations[k - n];
+                        simulate_observation(params, &o.patient, &o.obs, self.max_dt)
+                            .map(|v| vec![vec![v]])
+                            .map_err(|e| format!("{}: {e}", o.obs.name))
+                    }
+                })
+                .collect();
         let mut ev = Evaluation {
             trial_residuals: vec![],
             trial_predictions: vec![],
@@ -149,7 +149,8 @@ impl Data {
                     }
                     Err(e) => {
                         ev.failures.push(e);
-                        ev.observation_residuals.push((FAILED_RUN_RESIDUAL, f64::NAN));
+                        ev.observation_residuals
+                            .push((FAILED_RUN_RESIDUAL, f64::NAN));
                     }
                 }
             }
@@ -207,7 +208,9 @@ fn to_u(s: &ParamSpec, p: f64) -> f64 {
     let (lo, hi) = s.bounds;
     match s.scale {
         Scale::Log => (p.clamp(lo, hi) / s.typical).ln(),
-        Scale::Linear => (2.0 * (p.clamp(lo, hi) - lo) / (hi - lo) - 1.0).clamp(-1.0, 1.0).asin(),
+        Scale::Linear => (2.0 * (p.clamp(lo, hi) - lo) / (hi - lo) - 1.0)
+            .clamp(-1.0, 1.0)
+            .asin(),
     }
 }
 
@@ -293,7 +296,9 @@ impl Problem<'_> {
     fn residuals_at(&self, u: &[f64]) -> Option<DVector<f64>> {
         let p = self.params_at(u).ok()?;
         self.evaluations.fetch_add(1, Ordering::Relaxed);
-        Some(DVector::from_vec(self.data.evaluate(&p).fitted_vector(self.data)))
+        Some(DVector::from_vec(
+            self.data.evaluate(&p).fitted_vector(self.data),
+        ))
     }
 }
 
@@ -341,7 +346,12 @@ impl LeastSquaresProblem<f64, Dyn, Dyn> for Problem<'_> {
 }
 
 /// Fits `specs` (starting from `start`, physical values) on top of `base`.
-pub fn fit(data: &Data, base: &ModelParameters, specs: &[ParamSpec], start: &[f64]) -> Result<FitResult> {
+pub fn fit(
+    data: &Data,
+    base: &ModelParameters,
+    specs: &[ParamSpec],
+    start: &[f64],
+) -> Result<FitResult> {
     let t0 = Instant::now();
     let evaluations = AtomicUsize::new(0);
     let u0: Vec<f64> = specs.iter().zip(start).map(|(s, &p)| to_u(s, p)).collect();
@@ -371,7 +381,8 @@ pub fn fit(data: &Data, base: &ModelParameters, specs: &[ParamSpec], start: &[f6
     }
     let evaluation = data.evaluate(&params);
     evaluations.fetch_add(1, Ordering::Relaxed);
-    let (std_errors, correlation) = covariance(data, base, specs, &values, &evaluation, &evaluations)?;
+    let (std_errors, correlation) =
+        covariance(data, base, specs, &values, &evaluation, &evaluations)?;
     let chi2 = evaluation.chi2(data);
     let holdout = evaluation.holdout_chi2(data);
     Ok(FitResult {
@@ -386,7 +397,10 @@ pub fn fit(data: &Data, base: &ModelParameters, specs: &[ParamSpec], start: &[f6
         evaluation,
         evaluations: evaluations.load(Ordering::Relaxed),
         seconds: t0.elapsed().as_secs_f64(),
-        termination: format!("{:?} after {} evaluations", report.termination, report.number_of_evaluations),
+        termination: format!(
+            "{:?} after {} evaluations",
+            report.termination, report.number_of_evaluations
+        ),
     })
 }
 

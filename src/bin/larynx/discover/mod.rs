@@ -140,7 +140,9 @@ impl Discovery {
 /// Reads and prepares the data: patients, and the σ of every observed column.
 pub fn prepare(ds: DataSet, default_patient: &Path, refine: usize, max_dt: f64) -> CliResult<Data> {
     let load = |p: Option<PathBuf>| -> CliResult<Patient> {
-        Ok(Patient::from_file_or_builtin(p.as_deref().unwrap_or(default_patient))?)
+        Ok(Patient::from_file_or_builtin(
+            p.as_deref().unwrap_or(default_patient),
+        )?)
     };
     let mut trials = vec![];
     for t in ds.trials {
@@ -265,7 +267,11 @@ pub fn identifiability(
         if (null <= sw.bounds.0 && step < 0.0) || (null >= sw.bounds.1 && step > 0.0) {
             step = 0.0;
         }
-        let dchi2 = if norm2 > 0.0 { step * step * norm2 } else { 0.0 };
+        let dchi2 = if norm2 > 0.0 {
+            step * step * norm2
+        } else {
+            0.0
+        };
         screening.push(decide::Screen {
             effect: e.name,
             step,
@@ -333,10 +339,12 @@ pub fn discover(
             ));
         }
         let mut candidates = vec![];
-        for e in remaining
-            .iter()
-            .filter(|e| ident.screening.iter().any(|s| s.effect == e.name && s.refit))
-        {
+        for e in remaining.iter().filter(|e| {
+            ident
+                .screening
+                .iter()
+                .any(|s| s.effect == e.name && s.refit)
+        }) {
             let mut s = specs.clone();
             let mut start = current.values.clone();
             // the switch starts at the score test's linearised step when
@@ -371,7 +379,11 @@ pub fn discover(
         }
         let scores: Vec<Score> = candidates.iter().map(|c| c.2.clone()).collect();
         let verdict = decide(&scores, library, current.reduced_chi2(), Some(&ident));
-        progress(&format!("iteration {}: {}", iterations.len() + 1, verdict.words()));
+        progress(&format!(
+            "iteration {}: {}",
+            iterations.len() + 1,
+            verdict.words()
+        ));
         let named = match &verdict {
             Verdict::Named { effect } => candidates.iter().find(|c| c.0.name == *effect).cloned(),
             _ => None,

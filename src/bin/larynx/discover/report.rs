@@ -40,7 +40,11 @@ pub fn gap(data: &Data, f: &FitResult) -> BTreeMap<String, BTreeMap<String, f64>
         }
         m.insert(t.trial.name.clone(), cols);
     }
-    for (o, (r, _)) in data.observations.iter().zip(&f.evaluation.observation_residuals) {
+    for (o, (r, _)) in data
+        .observations
+        .iter()
+        .zip(&f.evaluation.observation_residuals)
+    {
         let mut cols = BTreeMap::new();
         cols.insert("view".to_string(), (r * o.obs.sigma * 100.0).abs());
         m.insert(format!("observation {}", o.obs.name), cols);
@@ -92,7 +96,11 @@ pub fn summary(d: &Discovery) -> Value {
         .named()
         .iter()
         .map(|(it, e, f)| {
-            let sc = it.candidates.iter().find(|c| c.0.name == e.name).map(|c| &c.2);
+            let sc = it
+                .candidates
+                .iter()
+                .find(|c| c.0.name == e.name)
+                .map(|c| &c.2);
             json!({
                 "name": e.name,
                 "parameters": params_json(f, &e.params.iter().map(|p| p.name).collect::<Vec<_>>()),
@@ -106,7 +114,9 @@ pub fn summary(d: &Discovery) -> Value {
     let verdict = d.final_verdict();
     let (kind, words) = match verdict {
         Some(v) => (
-            serde_json::to_value(v).ok().and_then(|v| v["kind"].as_str().map(str::to_string)),
+            serde_json::to_value(v)
+                .ok()
+                .and_then(|v| v["kind"].as_str().map(str::to_string)),
             v.words(),
         ),
         None => (None, String::new()),
@@ -182,14 +192,28 @@ pub fn markdown(d: &Discovery) -> String {
     let _ = writeln!(
         s,
         "**Verdict:** {}{}\n",
-        if names.is_empty() { String::new() } else { format!("named {}; ", names.join(", then ")) },
+        if names.is_empty() {
+            String::new()
+        } else {
+            format!("named {}; ", names.join(", then "))
+        },
         d.final_verdict().map(|v| v.words()).unwrap_or_default()
     );
     let _ = writeln!(s, "## Data and noise\n\n| trial | role | samples | column | sigma | given |\n|---|---|---|---|---|---|");
     for t in &data.trials {
         for &(o, sig, given) in &t.sigma {
             let (k, u) = o.display();
-            let _ = writeln!(s, "| {} | {:?} | {} | {} [{}] | {} {u} | {} |", t.trial.name, t.trial.sidecar.role, t.trial.time.len(), o.name(), o.unit(), g(sig * k), if given { "yes" } else { "estimated" });
+            let _ = writeln!(
+                s,
+                "| {} | {:?} | {} | {} [{}] | {} {u} | {} |",
+                t.trial.name,
+                t.trial.sidecar.role,
+                t.trial.time.len(),
+                o.name(),
+                o.unit(),
+                g(sig * k),
+                if given { "yes" } else { "estimated" }
+            );
         }
     }
     for (k, it) in d.iterations.iter().enumerate() {
@@ -199,7 +223,12 @@ pub fn markdown(d: &Discovery) -> String {
             f.specs.iter().zip(&f.values).map(|(p, v)| format!("{} = {} {}", p.name, g(*v), p.unit)).collect::<Vec<_>>().join(", "),
             f.reduced_chi2(), f.n, f.bic(), g(f.holdout.0), f.holdout.1);
         let _ = writeln!(s, "### Where the model and the data disagree\n");
-        let _ = writeln!(s, "| trial | column | RMS | mean | Ljung-Box p (10 lags) | {} |\n|---|---|---|---|---|{}", PHASES.map(|p| format!("RMS {}", p.name())).join(" | "), "---|".repeat(PHASES.len()));
+        let _ = writeln!(
+            s,
+            "| trial | column | RMS | mean | Ljung-Box p (10 lags) | {} |\n|---|---|---|---|---|{}",
+            PHASES.map(|p| format!("RMS {}", p.name())).join(" | "),
+            "---|".repeat(PHASES.len())
+        );
         for (t, res) in data.trials.iter().zip(&f.evaluation.trial_residuals) {
             let ph = phases(&t.trial.time, &t.trial.force);
             for (&(o, sig, _), r) in t.sigma.iter().zip(res) {
@@ -207,52 +236,143 @@ pub fn markdown(d: &Discovery) -> String {
                 let vals: Vec<f64> = r.iter().flatten().map(|x| x * sig * kd).collect();
                 let sm = diagnostics::summarize(&vals);
                 let norm: Vec<f64> = r.iter().flatten().copied().collect();
-                let lb = diagnostics::ljung_box(&norm, 10).map(|l| format!("{:.2e}", l.p_value)).unwrap_or("-".into());
-                let by_phase: Vec<String> = PHASES.iter().map(|p| {
-                    let v: Vec<f64> = r.iter().zip(&ph).filter(|(x, q)| x.is_some() && *q == p).map(|(x, _)| x.unwrap() * sig * kd).collect();
-                    if v.is_empty() { "-".into() } else { g(diagnostics::summarize(&v).rms) }
-                }).collect();
-                let _ = writeln!(s, "| {} | {} ({u}) | {} | {} | {} | {} |", t.trial.name, o.name(), g(sm.rms), g(sm.mean), lb, by_phase.join(" | "));
+                let lb = diagnostics::ljung_box(&norm, 10)
+                    .map(|l| format!("{:.2e}", l.p_value))
+                    .unwrap_or("-".into());
+                let by_phase: Vec<String> = PHASES
+                    .iter()
+                    .map(|p| {
+                        let v: Vec<f64> = r
+                            .iter()
+                            .zip(&ph)
+                            .filter(|(x, q)| x.is_some() && *q == p)
+                            .map(|(x, _)| x.unwrap() * sig * kd)
+                            .collect();
+                        if v.is_empty() {
+                            "-".into()
+                        } else {
+                            g(diagnostics::summarize(&v).rms)
+                        }
+                    })
+                    .collect();
+                let _ = writeln!(
+                    s,
+                    "| {} | {} ({u}) | {} | {} | {} | {} |",
+                    t.trial.name,
+                    o.name(),
+                    g(sm.rms),
+                    g(sm.mean),
+                    lb,
+                    by_phase.join(" | ")
+                );
             }
         }
-        for (o, (r, v)) in data.observations.iter().zip(&f.evaluation.observation_residuals) {
-            let _ = writeln!(s, "| observation {} | view (cm) | {} | model {} cm, observed {} cm | - |{}", o.obs.name, g((r * o.obs.sigma * 100.0).abs()), g(v * 100.0), g(o.obs.view * 100.0), " - |".repeat(PHASES.len()));
+        for (o, (r, v)) in data
+            .observations
+            .iter()
+            .zip(&f.evaluation.observation_residuals)
+        {
+            let _ = writeln!(
+                s,
+                "| observation {} | view (cm) | {} | model {} cm, observed {} cm | - |{}",
+                o.obs.name,
+                g((r * o.obs.sigma * 100.0).abs()),
+                g(v * 100.0),
+                g(o.obs.view * 100.0),
+                " - |".repeat(PHASES.len())
+            );
         }
         let _ = writeln!(s, "\nMean residual (in sigma) against force and against time, five equal bins each (a trend is a missing effect, noise averages out):\n\n| trial | column | against force: bin centre (N) = mean | against time: bin centre (s) = mean |\n|---|---|---|---|");
         for (t, res) in data.trials.iter().zip(&f.evaluation.trial_residuals) {
             for (&(o, _, _), r) in t.sigma.iter().zip(res) {
-                let (x_f, x_t, rr): (Vec<f64>, Vec<f64>, Vec<f64>) = r.iter().enumerate().filter_map(|(i, x)| x.map(|x| (t.trial.force[i], t.trial.time[i], x))).fold((vec![], vec![], vec![]), |mut a, (f_, t_, x)| { a.0.push(f_); a.1.push(t_); a.2.push(x); a });
-                let fmt = |b: Vec<(f64, diagnostics::Summary)>| b.iter().map(|(c, sm)| format!("{c:.1} = {:+.2}", sm.mean)).collect::<Vec<_>>().join(", ");
-                let _ = writeln!(s, "| {} | {} | {} | {} |", t.trial.name, o.name(), fmt(diagnostics::binned(&x_f, &rr, 5)), fmt(diagnostics::binned(&x_t, &rr, 5)));
+                let (x_f, x_t, rr): (Vec<f64>, Vec<f64>, Vec<f64>) = r
+                    .iter()
+                    .enumerate()
+                    .filter_map(|(i, x)| x.map(|x| (t.trial.force[i], t.trial.time[i], x)))
+                    .fold((vec![], vec![], vec![]), |mut a, (f_, t_, x)| {
+                        a.0.push(f_);
+                        a.1.push(t_);
+                        a.2.push(x);
+                        a
+                    });
+                let fmt = |b: Vec<(f64, diagnostics::Summary)>| {
+                    b.iter()
+                        .map(|(c, sm)| format!("{c:.1} = {:+.2}", sm.mean))
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                };
+                let _ = writeln!(
+                    s,
+                    "| {} | {} | {} | {} |",
+                    t.trial.name,
+                    o.name(),
+                    fmt(diagnostics::binned(&x_f, &rr, 5)),
+                    fmt(diagnostics::binned(&x_t, &rr, 5))
+                );
             }
         }
         let _ = writeln!(s, "\nOptimiser: {}.", f.termination);
         if let Some(id) = &it.identifiability {
             let _ = writeln!(s, "\n### Score test (linearised refit of every candidate at the current fit)\n\n| effect | linearised step of its parameter | linearised dchi2 | linearised dBIC | refitted in full |\n|---|---|---|---|---|");
             for sc in &id.screening {
-                let _ = writeln!(s, "| {} | {} | {:.1} | {:.1} | {} |", sc.effect, g(sc.step), sc.delta_chi2, sc.delta_bic, if sc.refit { "yes" } else { "no (screened out)" });
+                let _ = writeln!(
+                    s,
+                    "| {} | {} | {:.1} | {:.1} | {} |",
+                    sc.effect,
+                    g(sc.step),
+                    sc.delta_chi2,
+                    sc.delta_bic,
+                    if sc.refit { "yes" } else { "no (screened out)" }
+                );
             }
         }
-        let _ = writeln!(s, "\n### Candidates (full refits)\n\n| effect | dchi2 | dBIC | switch value | 95 % interval | excludes null | held-out chi2 before -> after | max abs corr. with base | reduced chi2 after | passes | evaluations | s |\n|---|---|---|---|---|---|---|---|---|---|---|---|");
+        let _ = writeln!(s, "\n### Candidates (full refits)\n\n| effect | dchi2 | dBIC | share of the excess chi2 | switch value | 95 % interval | excludes null | held-out chi2 before -> after | max abs corr. with base | reduced chi2 after | passes | evaluations | s |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|");
         for (e, _, sc) in &it.candidates {
-            let _ = writeln!(s, "| {} | {:.1} | {:.1} | {} {} | [{}, {}] | {} | {} | {:.3} ({}) | {:.3} | {} | {} | {:.1} |",
-                e.name, sc.delta_chi2, sc.delta_bic, g(sc.switch.0), e.switch().unit, g(sc.switch.1 .0), g(sc.switch.1 .1),
+            let _ = writeln!(s, "| {} | {:.1} | {:.1} | {:.2} | {} {} | [{}, {}] | {} | {} | {:.3} ({}) | {:.3} | {} | {} | {:.1} |",
+                e.name, sc.delta_chi2, sc.delta_bic, sc.explained_share, g(sc.switch.0), e.switch().unit, g(sc.switch.1 .0), g(sc.switch.1 .1),
                 sc.excludes_null, sc.holdout.map(|(b, a)| format!("{} -> {}", g(b), g(a))).unwrap_or("-".into()),
                 sc.base_correlation.0, sc.base_correlation.1, sc.reduced_chi2, if sc.passes { "yes" } else { "no" }, sc.evaluations, sc.seconds);
         }
         if let Some(id) = &it.identifiability {
             let _ = writeln!(s, "\n### Identifiability under this protocol\n\nCorrelations of the parameters' estimates from the Fisher information of secant sensitivities (each effect switched on at its typical size at the current fit); |rho| > {} is confounded.\n", super::decide::MAX_CORRELATION);
-            let _ = writeln!(s, "| | {} |\n|---|{}", id.names.join(" | "), "---|".repeat(id.names.len()));
+            let _ = writeln!(
+                s,
+                "| | {} |\n|---|{}",
+                id.names.join(" | "),
+                "---|".repeat(id.names.len())
+            );
             for (a, na) in id.names.iter().enumerate() {
-                let row: Vec<String> = (0..id.names.len()).map(|b| { let r = id.correlation[(a, b)]; if r.is_nan() { "n/a".into() } else { format!("{r:.2}") } }).collect();
+                let row: Vec<String> = (0..id.names.len())
+                    .map(|b| {
+                        let r = id.correlation[(a, b)];
+                        if r.is_nan() {
+                            "n/a".into()
+                        } else {
+                            format!("{r:.2}")
+                        }
+                    })
+                    .collect();
                 let _ = writeln!(s, "| {na} | {} |", row.join(" | "));
             }
             let _ = writeln!(s, "\nDetection thresholds (the effect size at which the expected, linearised, dBIC reaches {}):\n", super::decide::MIN_DELTA_BIC);
             for (n, v, u) in &id.thresholds {
-                let _ = writeln!(s, "- {n}: {} {u}", if v.is_finite() { g(*v) } else { "not seen by these data".into() });
+                let _ = writeln!(
+                    s,
+                    "- {n}: {} {u}",
+                    if v.is_finite() {
+                        g(*v)
+                    } else {
+                        "not seen by these data".into()
+                    }
+                );
             }
         }
-        let _ = writeln!(s, "\n**Verdict of iteration {}:** {}", k + 1, it.verdict.words());
+        let _ = writeln!(
+            s,
+            "\n**Verdict of iteration {}:** {}",
+            k + 1,
+            it.verdict.words()
+        );
         if let Verdict::Named { effect } = it.verdict {
             if let Some((_, fa, _)) = it.candidates.iter().find(|c| c.0.name == effect) {
                 let _ = writeln!(s, "\nGap before -> after (RMS in cm / deg):\n");
@@ -262,19 +382,31 @@ pub fn markdown(d: &Discovery) -> String {
                         let _ = writeln!(s, "- {t}, {c}: {} -> {}", g(*v), g(a[t][c]));
                     }
                 }
-                let _ = writeln!(s, "- reduced chi2: {:.3} -> {:.3}\n", it.before.reduced_chi2(), fa.reduced_chi2());
+                let _ = writeln!(
+                    s,
+                    "- reduced chi2: {:.3} -> {:.3}\n",
+                    it.before.reduced_chi2(),
+                    fa.reduced_chi2()
+                );
                 let _ = writeln!(s, "![iteration {}](iteration-{}.png)", k + 1, k + 1);
             }
         }
     }
-    let _ = writeln!(s, "\n## Final model (FMU start values, `start_values.json`)\n\n```json\n{}\n```", serde_json::to_string_pretty(&start_values(&d.last)).unwrap_or_default());
+    let _ = writeln!(
+        s,
+        "\n## Final model (FMU start values, `start_values.json`)\n\n```json\n{}\n```",
+        serde_json::to_string_pretty(&start_values(&d.last)).unwrap_or_default()
+    );
     s
 }
 
 /// Writes everything into `out` (a temporary folder first, so that a
 /// failure leaves `out` as it was).
 pub fn write(d: &Discovery, out: &Path, figures: bool) -> CliResult<()> {
-    let parent = out.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    let parent = out
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
     std::fs::create_dir_all(parent).map_err(io_err(parent))?;
     let tmp = tempfile::Builder::new()
         .prefix(".discover-")
@@ -285,8 +417,14 @@ pub fn write(d: &Discovery, out: &Path, figures: bool) -> CliResult<()> {
         std::fs::write(&p, text).map_err(io_err(&p))
     };
     w("report.md", markdown(d))?;
-    w("summary.json", serde_json::to_string_pretty(&summary(d)).unwrap_or_default() + "\n")?;
-    w("start_values.json", serde_json::to_string_pretty(&start_values(&d.last)).unwrap_or_default() + "\n")?;
+    w(
+        "summary.json",
+        serde_json::to_string_pretty(&summary(d)).unwrap_or_default() + "\n",
+    )?;
+    w(
+        "start_values.json",
+        serde_json::to_string_pretty(&start_values(&d.last)).unwrap_or_default() + "\n",
+    )?;
     if figures {
         for (k, it) in d.iterations.iter().enumerate() {
             if let Verdict::Named { effect } = it.verdict {
@@ -303,7 +441,14 @@ pub fn write(d: &Discovery, out: &Path, figures: bool) -> CliResult<()> {
             }
         }
         if d.named().is_empty() {
-            crate::figures::discover::overlay_png(&d.data, &d.base, &d.base, &d.last, "none", &tmp.path().join("fit.png"))?;
+            crate::figures::discover::overlay_png(
+                &d.data,
+                &d.base,
+                &d.base,
+                &d.last,
+                "none",
+                &tmp.path().join("fit.png"),
+            )?;
         }
     }
     std::fs::create_dir_all(out).map_err(io_err(out))?;

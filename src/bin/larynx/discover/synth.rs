@@ -12,8 +12,9 @@
 //! * `ramp-hold` (default): four trials of 25 s. `fast` and `slow` ramp to
 //!   the peak force in 3 and 8 s, hold it 10 and 5 s, release over 3 and 8
 //!   s, then rest; `fast-half` is `fast` to half the force; `paper` is the
-//!   paper's 17-s curve (peak at 11 s) to 35 N, then 8 s of rest, and is
-//!   held out (scored, not fitted).
+//!   paper's 17-s curve (peak at 11 s) to the same peak force, then 8 s of
+//!   rest, and is held out (scored, not fitted): a different load history
+//!   within the fitted range of forces.
 //! * `paper`: the paper's curve only, at the peak force.
 //!
 //! # An effect outside the library
@@ -21,8 +22,8 @@
 //! measured blade angle (rad) and view (m, scaled by the trial's dview/dθ at
 //! its peak): A sin(2π t/T). No candidate effect can produce it.
 
-use super::trial::{Observable, Role, Sidecar, Trial};
 use super::simulate::simulate_trial;
+use super::trial::{Observable, Role, Sidecar, Trial};
 use crate::error::CliResult;
 use crate::ranges::{int, real, End::Closed, End::Open};
 use laryngoscopy::error::Error;
@@ -95,7 +96,7 @@ pub struct SynthArgs {
     pub patient: PathBuf,
     /// An effect outside the library: AMPLITUDE_RAD,PERIOD_S of a periodic
     /// head motion added to the measured angle (and view).
-    #[arg(long, value_delimiter = ',', num_args = 2)]
+    #[arg(long, value_delimiter = ',', value_name = "AMPLITUDE,PERIOD")]
     pub breathing: Vec<f64>,
 }
 
@@ -134,10 +135,22 @@ pub fn protocol_trials(p: Protocol, peak: f64, dt: f64) -> CliResult<Vec<(String
     };
     Ok(match p {
         Protocol::RampHold => vec![
-            ("fast".into(), ramp_hold(peak, 3.0, 10.0, 25.0, dt), Role::Fit),
-            ("slow".into(), ramp_hold(peak, 8.0, 5.0, 25.0, dt), Role::Fit),
-            ("fast-half".into(), ramp_hold(0.5 * peak, 3.0, 10.0, 25.0, dt), Role::Fit),
-            ("paper".into(), paper(35.0, 25.0)?, Role::Holdout),
+            (
+                "fast".into(),
+                ramp_hold(peak, 3.0, 10.0, 25.0, dt),
+                Role::Fit,
+            ),
+            (
+                "slow".into(),
+                ramp_hold(peak, 8.0, 5.0, 25.0, dt),
+                Role::Fit,
+            ),
+            (
+                "fast-half".into(),
+                ramp_hold(0.5 * peak, 3.0, 10.0, 25.0, dt),
+                Role::Fit,
+            ),
+            ("paper".into(), paper(peak, 25.0)?, Role::Holdout),
         ],
         Protocol::Paper => vec![("paper".into(), paper(peak, 17.0)?, Role::Fit)],
     })
@@ -207,7 +220,10 @@ pub fn run(a: &SynthArgs) -> CliResult<()> {
     for (name, (time, force), role) in protocol_trials(a.protocol, a.peak_force, a.dt)? {
         let mut noise_map = BTreeMap::new();
         noise_map.insert(Observable::View.name().to_string(), a.noise_view.max(1e-9));
-        noise_map.insert(Observable::BladeAngle.name().to_string(), a.noise_angle.max(1e-9));
+        noise_map.insert(
+            Observable::BladeAngle.name().to_string(),
+            a.noise_angle.max(1e-9),
+        );
         let sidecar = Sidecar {
             prosthesis_thickness: a.prosthesis,
             patient_file: None,

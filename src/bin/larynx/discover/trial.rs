@@ -183,13 +183,7 @@ fn data_err(
 }
 
 /// Parses one cell: a finite number (empty → None).
-fn cell(
-    s: &str,
-    file: &Path,
-    row: usize,
-    column: &str,
-    required: bool,
-) -> CliResult<Option<f64>> {
+fn cell(s: &str, file: &Path, row: usize, column: &str, required: bool) -> CliResult<Option<f64>> {
     let s = s.trim();
     if s.is_empty() {
         return if required {
@@ -233,9 +227,8 @@ impl Trial {
                 format!("the trial's sidecar cannot be read: {e}"),
             )
         })?;
-        let sidecar: Sidecar = serde_json::from_str(&text).map_err(|e| {
-            data_err(&json_path, Some(e.line()), None, format!("{e}"))
-        })?;
+        let sidecar: Sidecar = serde_json::from_str(&text)
+            .map_err(|e| data_err(&json_path, Some(e.line()), None, format!("{e}")))?;
         sidecar.check(&json_path)?;
         let mut rd = csv::ReaderBuilder::new()
             .has_headers(true)
@@ -257,14 +250,17 @@ impl Trial {
                 "the first column must be `time` [s]",
             ));
         }
-        let force_col = header.iter().position(|h| h == "blade_force").ok_or_else(|| {
-            data_err(
-                csv_path,
-                Some(1),
-                Some("blade_force"),
-                "missing column `blade_force` [N]",
-            )
-        })?;
+        let force_col = header
+            .iter()
+            .position(|h| h == "blade_force")
+            .ok_or_else(|| {
+                data_err(
+                    csv_path,
+                    Some(1),
+                    Some("blade_force"),
+                    "missing column `blade_force` [N]",
+                )
+            })?;
         let mut obs_cols = vec![];
         let mut ignored = vec![];
         for (k, h) in header.iter().enumerate().skip(1) {
@@ -443,7 +439,11 @@ impl ClinicalObservation {
             )
         };
         if !(0.0..=0.05).contains(&self.prosthesis_thickness) {
-            return Err(bad("prosthesis_thickness", self.prosthesis_thickness, "[0, 0.05] m"));
+            return Err(bad(
+                "prosthesis_thickness",
+                self.prosthesis_thickness,
+                "[0, 0.05] m",
+            ));
         }
         if !(self.force > 0.0 && self.force <= 1e3) {
             return Err(bad("force", self.force, "(0, 1000] N"));
@@ -474,7 +474,8 @@ impl DataSet {
             .collect::<CliResult<Vec<_>>>()?;
         let obs_path = dir.join("observations.json");
         let observations = if obs_path.exists() {
-            let text = std::fs::read_to_string(&obs_path).map_err(crate::error::io_err(&obs_path))?;
+            let text =
+                std::fs::read_to_string(&obs_path).map_err(crate::error::io_err(&obs_path))?;
             let obs: Vec<ClinicalObservation> = serde_json::from_str(&text)
                 .map_err(|e| data_err(&obs_path, Some(e.line()), None, format!("{e}")))?;
             for o in &obs {
@@ -559,11 +560,31 @@ mod tests {
         let cases = [
             ("t,blade_force,view\n0,0,0\n1,1,0\n", "row 1", "column `t`"),
             ("time,view\n0,0\n1,0\n", "row 1", "column `blade_force`"),
-            ("time,blade_force\n0,0\n1,0\n", "row 1", "no observed column"),
-            ("time,blade_force,view\n0,0,0\n1,x,0\n", "row 3", "column `blade_force`"),
-            ("time,blade_force,view\n0,0,0\n1,1,NaN\n", "row 3", "column `view`"),
-            ("time,blade_force,view\n0,0,0\n0,1,0\n", "row 3", "does not increase"),
-            ("time,blade_force,view\n0,0,0\n1,,0\n", "row 3", "empty cell"),
+            (
+                "time,blade_force\n0,0\n1,0\n",
+                "row 1",
+                "no observed column",
+            ),
+            (
+                "time,blade_force,view\n0,0,0\n1,x,0\n",
+                "row 3",
+                "column `blade_force`",
+            ),
+            (
+                "time,blade_force,view\n0,0,0\n1,1,NaN\n",
+                "row 3",
+                "column `view`",
+            ),
+            (
+                "time,blade_force,view\n0,0,0\n0,1,0\n",
+                "row 3",
+                "does not increase",
+            ),
+            (
+                "time,blade_force,view\n0,0,0\n1,,0\n",
+                "row 3",
+                "empty cell",
+            ),
             ("time,blade_force,view\n0,0,0\n1,1\n", "row 3", "cells"),
             ("time,blade_force,view\n0,0,0\n1,-1,0\n", "row 3", "outside"),
         ];
@@ -581,7 +602,10 @@ mod tests {
             r#"{"prosthesis_thickness": 0.2}"#,
         );
         let m = message(Trial::read(&p));
-        assert!(m.contains("side.json") && m.contains("prosthesis_thickness"), "{m}");
+        assert!(
+            m.contains("side.json") && m.contains("prosthesis_thickness"),
+            "{m}"
+        );
         let p = write(
             d.path(),
             "noise",
@@ -589,6 +613,9 @@ mod tests {
             r#"{"prosthesis_thickness": 0.0, "noise": {"blade_angle": 0.01}}"#,
         );
         let m = message(Trial::read(&p));
-        assert!(m.contains("blade_angle") && m.contains("does not observe"), "{m}");
+        assert!(
+            m.contains("blade_angle") && m.contains("does not observe"),
+            "{m}"
+        );
     }
 }

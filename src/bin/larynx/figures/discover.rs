@@ -8,7 +8,10 @@ use std::path::Path;
 
 use plotters::style::colors::BLACK;
 
-use super::canvas::{auto_range, legend, legend_size, lw, opaque, rgb, rgba, Axes, Canvas, Handle, LineStyle, Marker, P};
+use super::canvas::{
+    auto_range, legend, legend_size, lw, opaque, rgb, rgba, Axes, Canvas, Handle, LineStyle,
+    Marker, P,
+};
 use super::FigureError;
 use crate::discover::fit::{Data, FitResult};
 use crate::discover::trial::Observable;
@@ -82,7 +85,13 @@ pub fn overlay_png(
         };
         top_ax.grid(&c, 0.3)?;
         for p in &measured {
-            c.marker(Marker::Circle, top_ax.px(*p), 4.0, rgba(0x000000, 0.5), rgba(0x000000, 0.5))?;
+            c.marker(
+                Marker::Circle,
+                top_ax.px(*p),
+                4.0,
+                rgba(0x000000, 0.5),
+                rgba(0x000000, 0.5),
+            )?;
         }
         for (pts, color, dash) in [
             (&lb, BASE, LineStyle::Dashed),
@@ -93,12 +102,22 @@ pub fn overlay_png(
         }
         top_ax.frame(&c)?;
         top_ax.ylabel(&c, &format!("{} ({unit})", o.name()))?;
-        top_ax.title(&c, &[&format!("{} ({:?})", t.trial.name, t.trial.sidecar.role)], 11.0)?;
+        top_ax.title(
+            &c,
+            &[&format!("{} ({:?})", t.trial.name, t.trial.sidecar.role)],
+            11.0,
+        )?;
         bot_ax.grid(&c, 0.3)?;
         bot_ax.hline(&c, 0.0, opaque(BLACK), lw(0.8) * FONT, LineStyle::Solid)?;
         for (pts, color) in [(&rb, BEFORE), (&ra, AFTER)] {
             for p in pts.iter() {
-                c.marker(Marker::Circle, bot_ax.px(*p), 4.0, opaque(rgb(color)), opaque(rgb(color)))?;
+                c.marker(
+                    Marker::Circle,
+                    bot_ax.px(*p),
+                    4.0,
+                    opaque(rgb(color)),
+                    opaque(rgb(color)),
+                )?;
             }
         }
         bot_ax.frame(&c)?;
@@ -107,24 +126,48 @@ pub fn overlay_png(
         if k == 0 {
             let entries = vec![
                 (
-                    Handle::Mark { kind: Marker::Circle, size: 5.0, face: rgba(0, 0.5), edge: rgba(0, 0.5) },
+                    Handle::Mark {
+                        kind: Marker::Circle,
+                        size: 5.0,
+                        face: rgba(0, 0.5),
+                        edge: rgba(0, 0.5),
+                    },
                     "measured".to_string(),
                 ),
                 (
-                    Handle::Line { color: opaque(rgb(BASE)), width: lw(1.5) * FONT, dash: LineStyle::Dashed },
+                    Handle::Line {
+                        color: opaque(rgb(BASE)),
+                        width: lw(1.5) * FONT,
+                        dash: LineStyle::Dashed,
+                    },
                     "base model".to_string(),
                 ),
                 (
-                    Handle::Line { color: opaque(rgb(BEFORE)), width: lw(1.5) * FONT, dash: LineStyle::Solid },
+                    Handle::Line {
+                        color: opaque(rgb(BEFORE)),
+                        width: lw(1.5) * FONT,
+                        dash: LineStyle::Solid,
+                    },
                     "before".to_string(),
                 ),
                 (
-                    Handle::Line { color: opaque(rgb(AFTER)), width: lw(1.5) * FONT, dash: LineStyle::Solid },
+                    Handle::Line {
+                        color: opaque(rgb(AFTER)),
+                        width: lw(1.5) * FONT,
+                        dash: LineStyle::Solid,
+                    },
                     format!("after: + {effect}"),
                 ),
             ];
             let (lw_, _, _) = legend_size(&c, &entries, 1, 8.0 * FONT);
-            legend(&c, &entries, 1, 8.0 * FONT, (top_ax.x0 + top_ax.w - lw_ - 8.0, top_ax.y0 + 8.0), true)?;
+            legend(
+                &c,
+                &entries,
+                1,
+                8.0 * FONT,
+                (top_ax.x0 + top_ax.w - lw_ - 8.0, top_ax.y0 + 8.0),
+                true,
+            )?;
         }
     }
     c.finish()
