@@ -131,7 +131,9 @@ fn hidden_relaxation_is_named_and_recovered() {
 
 /// The held-out criterion: after relaxation is named, the held-out
 /// trial (the paper's curve) has a reduced χ² ≤ 1.2. It fails: 1.24 for
-/// this seed (124 over 100 samples; the fitted trials reach 1.08), with the
+/// this seed and 0.25-s generating steps (124 over 100 samples; the fitted
+/// trials reach 1.08; the shipped example, seed 1 and 0.1-s steps, gives
+/// 0.92), with the
 /// held-out curve at the ramps' force and at 35 N alike, so it is not an
 /// extrapolation in force; the cause (mesh or time-step error of the
 /// refinement-1 fit against the refinement-2 data, or the relaxation time

@@ -169,10 +169,12 @@ fn relaxation() {
     );
 }
 
+/// C20 = 1.6e5 Pa: twice the detection threshold on the shipped example
+/// (8.0e4 Pa for the ramp-hold protocol to 30 N and its noise).
 #[test]
 #[ignore = "long: the full study of issue 11"]
 fn stiffening() {
-    single("stiffening", &["yeoh_c20=4e4"], "yeoh_c20", 4e4);
+    single("stiffening", &["yeoh_c20=1.6e5"], "yeoh_c20", 1.6e5);
 }
 
 #[test]
@@ -197,7 +199,8 @@ fn friction() {
     );
 }
 
-/// The ligament is parallel stiffness: never named, whatever the seed.
+/// The ligament is parallel stiffness (the score test's correlation with
+/// the stiffness is −0.998 on the shipped example): never named.
 #[test]
 #[ignore = "long: the full study of issue 11"]
 fn ligament_is_confounded_with_the_stiffness() {
@@ -263,7 +266,7 @@ fn relaxation_and_stiffening() {
         &[
             "relaxation_strength=0.3",
             "relaxation_time=5",
-            "yeoh_c20=4e4",
+            "yeoh_c20=1.6e5",
         ],
         "relaxation",
         "stiffening",
