@@ -136,24 +136,11 @@ pub fn estimate_noise(y: &[f64]) -> Option<f64> {
         return None;
     }
     let mut d: Vec<f64> = y.windows(3).map(|w| w[2] - 2.0 * w[1] + w[0]).collect();
-    let med = median(&mut d.clone());
+    let med = crate::bench::median(d.clone());
     for x in &mut d {
         *x = (*x - med).abs();
     }
-    Some(1.4826 * median(&mut d) / 6f64.sqrt())
-}
-
-/// The median (sorts in place).
-pub fn median(v: &mut [f64]) -> f64 {
-    v.sort_by(f64::total_cmp);
-    let n = v.len();
-    if n == 0 {
-        f64::NAN
-    } else if n % 2 == 1 {
-        v[n / 2]
-    } else {
-        0.5 * (v[n / 2 - 1] + v[n / 2])
-    }
+    Some(1.4826 * crate::bench::median(d) / 6f64.sqrt())
 }
 
 /// Mean, RMS, largest magnitude and count of a set of residuals.

@@ -138,7 +138,7 @@ impl Discovery {
 }
 
 /// Reads and prepares the data: patients, and the σ of every observed column.
-pub fn prepare(ds: DataSet, default_patient: &Path, refine: usize, max_dt: f64) -> CliResult<Data> {
+pub fn prepare(ds: DataSet, default_patient: &Path, max_dt: f64) -> CliResult<Data> {
     let load = |p: Option<PathBuf>| -> CliResult<Patient> {
         Ok(Patient::from_file_or_builtin(
             p.as_deref().unwrap_or(default_patient),
@@ -180,7 +180,6 @@ pub fn prepare(ds: DataSet, default_patient: &Path, refine: usize, max_dt: f64) 
             Ok(PreparedObservation { obs, patient })
         })
         .collect::<CliResult<Vec<_>>>()?;
-    let _ = refine;
     Ok(Data {
         trials,
         observations,
@@ -453,7 +452,7 @@ pub fn run(a: &DiscoverArgs) -> CliResult<()> {
             .collect::<CliResult<_>>()?
     };
     let ds = DataSet::read(&a.data)?;
-    let data = prepare(ds, &a.patient, a.refine, a.max_dt)?;
+    let data = prepare(ds, &a.patient, a.max_dt)?;
     eprintln!(
         "discover: {} trials ({} samples fitted), {} observations, base {}, {} candidates",
         data.trials.len(),
