@@ -47,9 +47,11 @@ ensure_apt() {
 #   builtin headers (stddef.h, from libclang-common-*-dev, a dependency);
 # * libc6-dev, gcc: the C headers bindgen parses and the linker cargo calls;
 # * binutils: `nm -D` and `readelf -S` in tests/fmu/test_fmu.py and
-#   tests/fmu/test_checklist.py.
+#   tests/fmu/test_checklist.py;
+# * libtbb12: the runtime of the `ecospy` wheel (Ecos, the SSP engine of
+#   scripts/cosim_engines.py and tests/fmu/test_engines.py).
 ensure_build_deps() {
-    ensure_apt libclang-dev libc6-dev gcc binutils
+    ensure_apt libclang-dev libc6-dev gcc binutils libtbb12
 }
 
 # Python venv in .venv with the packages of scripts/requirements.txt.
