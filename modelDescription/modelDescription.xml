@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="Laryngoscopy" guid="{2ec978d2-489d-441a-b6e2-6f649f9614e2}" description="Finite-element model of the tongue during rigid laryngoscopy (Rodrigues, Gillies and Charters): a nearly incompressible tongue compressed by a hinged rigid blade, with the view of the vocal cords as output" version="0.1.0" license="MIT OR Apache-2.0" generationTool="laryngoscopy 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="Laryngoscopy" guid="{a5f3485f-ef10-485a-9569-88b3c87b0cd7}" description="Finite-element model of the tongue during rigid laryngoscopy (Rodrigues, Gillies and Charters): a nearly incompressible tongue compressed by a hinged rigid blade, with the view of the vocal cords as output" version="0.1.0" license="MIT OR Apache-2.0" generationTool="laryngoscopy 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
   <ModelExchange modelIdentifier="Laryngoscopy" needsExecutionTool="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <CoSimulation modelIdentifier="Laryngoscopy" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="true"/>
   <UnitDefinitions>
@@ -35,16 +35,6 @@
       <BaseUnit s="1"/>
     </Unit>
   </UnitDefinitions>
-  <TypeDefinitions>
-    <SimpleType name="Material" description="Constitutive model of the tongue">
-      <Enumeration>
-        <Item name="linear" value="1" description="Small-strain linear elastic (stiffness, poisson_ratio): infinitesimal strain, a rigid rotation strains it"/>
-        <Item name="mooney_rivlin" value="2" description="Uncoupled Mooney-Rivlin, C10 + C01 = mu/2, C01 = mooney_rivlin_c01_ratio * C10"/>
-        <Item name="viscoelastic" value="3" description="Mooney-Rivlin with one Prony term (relaxation_time, relaxation_long_term_ratio)"/>
-        <Item name="st_venant_kirchhoff" value="4" description="St Venant-Kirchhoff (stiffness, poisson_ratio), finite strain, uncoupled: Hooke's law between PK2 stress and the isochoric Green-Lagrange strain, volume change through kappa/2 (J - 1)^2; the paper's MARC linear elastic in its large-displacement analysis"/>
-      </Enumeration>
-    </SimpleType>
-  </TypeDefinitions>
   <LogCategories>
     <Category name="logStatusError" description="Calls that return fmi2Error or fmi2Fatal, with the reason (always logged)"/>
     <Category name="logStatusWarning" description="Calls that return fmi2Warning or fmi2Discard (fmi2Discard always logged), e.g. a step that did not converge and was rolled back to the last communication point"/>
@@ -90,8 +80,8 @@
     <ScalarVariable name="view_limited_by_wall" valueReference="110" description="The line of sight passes the anterior commissure by 1 cm or more (or is unobstructed): the view is the anterior wall's bound, cords length + 1 cm" causality="output" variability="discrete" initial="calculated">
       <Boolean/>
     </ScalarVariable>
-    <ScalarVariable name="material" valueReference="200" description="Constitutive model of the tongue: 1 linear (small strain), 2 Mooney-Rivlin, 3 viscoelastic, 4 St Venant-Kirchhoff (the paper's MARC linear elastic in a large-displacement analysis)" causality="parameter" variability="fixed" initial="exact">
-      <Enumeration declaredType="Material" start="2"/>
+    <ScalarVariable name="material" valueReference="200" description="Constitutive model of the tongue (an Integer): 1 linear (small strain), 2 Mooney-Rivlin (the start value), 3 viscoelastic (Mooney-Rivlin with one Prony term), 4 St Venant-Kirchhoff (the paper's MARC linear elastic in a large-displacement analysis)" causality="parameter" variability="fixed" initial="exact">
+      <Integer min="1" max="4" start="2"/>
     </ScalarVariable>
     <ScalarVariable name="stiffness" valueReference="201" description="Small-strain Young's modulus of the tongue, Pa, &gt; 0 (the paper's stiffness: 0 to 14e6 dyn/cm2 = 1.4e6 Pa; Fig. 19: 3e6 dyn/cm2 = 3e5 Pa); the instantaneous modulus of the viscoelastic model" causality="parameter" variability="fixed" initial="exact">
       <Real unit="Pa" displayUnit="dyn/cm2" min="0" max="1000000000" start="300000"/>
@@ -117,7 +107,7 @@
     <ScalarVariable name="peak_force" valueReference="208" description="Peak of the built-in load curve, N, &gt; 0 (paper, Fig. 19: 35 N, the start value: the easy case; its range: 20 to 52 N); used only when use_builtin_load_curve is true" causality="parameter" variability="fixed" initial="exact">
       <Real unit="N" min="0" start="35"/>
     </ScalarVariable>
-    <ScalarVariable name="patient_file" valueReference="209" description="Patient file (JSON, SI units, as printed by `larynx patient`); empty: the embedded default subject of the paper" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="patient_file" valueReference="209" description="Patient file (JSON, SI units, as printed by `larynx patient`; a relative path is read from the FMU's resources), or the name of a built-in patient when no such file exists (default, calibrated, plausible-v1: `larynx patient --name NAME`); empty: the embedded default subject of the paper" causality="parameter" variability="fixed" initial="exact">
       <String start=""/>
     </ScalarVariable>
     <ScalarVariable name="mesh_refinement" valueReference="210" description="Mesh refinement factor of the tongue (1: 7 x 8 x 5 = 280 bricks; each factor multiplies the divisions in every direction)" causality="parameter" variability="fixed" initial="exact">

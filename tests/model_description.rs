@@ -610,64 +610,45 @@ fn variables_are_legal() {
     }
 }
 
+/// `material` is an Integer in [1, 4] (libcosim sets no Enumeration), with
+/// no enumeration type left in the description; its range is exactly the
+/// material kinds, and its description names every value.
 #[test]
-fn enumeration_type_matches_material_kind() {
+fn material_is_an_integer_whose_range_is_the_material_kinds() {
     let root = generated();
-    let types = root.child("TypeDefinitions").expect("TypeDefinitions");
-    let svs = scalar_variables(&root);
-    let var_names: BTreeSet<&str> = svs.iter().map(|v| v.name).collect();
-    let mut declared = BTreeMap::new();
-    for t in types.children_named("SimpleType") {
-        let name = t.req("name");
-        assert!(
-            !var_names.contains(name),
-            "SimpleType {name} shares a variable's name"
-        );
-        let e = t.child("Enumeration").expect("an Enumeration type");
-        let items: Vec<(String, i32)> = e
-            .children_named("Item")
-            .map(|i| (i.req("name").to_string(), i.req("value").parse().unwrap()))
-            .collect();
-        let values: BTreeSet<i32> = items.iter().map(|(_, v)| *v).collect();
-        assert_eq!(values.len(), items.len(), "{name}: item values not unique");
-        declared.insert(name.to_string(), items);
-    }
-    let material = &declared["Material"];
-    assert_eq!(
-        material,
-        &[
-            ("linear".to_string(), 1),
-            ("mooney_rivlin".to_string(), 2),
-            ("viscoelastic".to_string(), 3),
-            ("st_venant_kirchhoff".to_string(), 4)
-        ]
+    assert!(
+        root.child("TypeDefinitions").is_none(),
+        "no enumeration type is declared"
     );
-    for (kind, (_, value)) in [
+    let svs = scalar_variables(&root);
+    assert!(svs.iter().all(|v| v.ty.name != "Enumeration"));
+    let material = svs.iter().find(|v| v.name == "material").expect("material");
+    assert_eq!(material.ty.name, "Integer");
+    assert_eq!(material.ty.req("min"), "1");
+    assert_eq!(material.ty.req("max"), "4");
+    assert_eq!(material.ty.req("start"), "2");
+    let kinds = [
         MaterialKind::Linear,
         MaterialKind::MooneyRivlin,
         MaterialKind::Viscoelastic,
         MaterialKind::StVenantKirchhoff,
-    ]
-    .into_iter()
-    .zip(material)
-    {
-        assert_eq!(kind.code(), *value);
-        assert_eq!(MaterialKind::from_code(*value).unwrap(), kind);
+    ];
+    assert_eq!(MATERIAL_ITEMS.len(), kinds.len());
+    for (kind, item) in kinds.into_iter().zip(MATERIAL_ITEMS) {
+        assert_eq!(kind.code(), item.value);
+        assert_eq!(MaterialKind::from_code(item.value).unwrap(), kind);
     }
-    assert_eq!(MATERIAL_ITEMS.len(), 4);
-    for v in svs.iter().filter(|v| v.ty.name == "Enumeration") {
-        let dt = v.ty.req("declaredType");
-        let items = declared
-            .get(dt)
-            .unwrap_or_else(|| panic!("{}: type {dt} not declared", v.name));
-        if let Some(s) = v.ty.attr("start") {
-            let s: i32 = s.parse().unwrap();
-            assert!(
-                items.iter().any(|(_, x)| *x == s),
-                "{}: start not an item",
-                v.name
-            );
-        }
+    for c in [0, 5] {
+        assert!(MaterialKind::from_code(c).is_err(), "{c} is not a material");
+    }
+    let description = ModelParameters::MATERIAL.description;
+    for needle in [
+        "1 linear",
+        "2 Mooney-Rivlin",
+        "3 viscoelastic",
+        "4 St Venant-Kirchhoff",
+    ] {
+        assert!(description.contains(needle), "{needle} in {description}");
     }
 }
 

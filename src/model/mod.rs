@@ -65,7 +65,6 @@ pub use outputs::{Combine, OutputColumn, OutputDeclaration, Outputs};
 pub(crate) use parameters::declare_settings;
 pub use parameters::{
     Declaration, Field, Kind, MaterialKind, ModelParameters, ModulusBasis, Range, Scalar, Value,
-    MATERIAL_TYPE,
 };
 pub(crate) use step::Linearisation;
 pub use step::LinearisedStepping;

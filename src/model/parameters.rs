@@ -41,7 +41,7 @@ pub enum MaterialKind {
 }
 
 impl MaterialKind {
-    /// The FMU's enumeration value (1, 2, 3, 4).
+    /// The FMU's Integer value of `material` (1, 2, 3, 4).
     pub fn code(self) -> i32 {
         match self {
             MaterialKind::Linear => 1,
@@ -51,7 +51,7 @@ impl MaterialKind {
         }
     }
 
-    /// From the FMU's enumeration value.
+    /// From the FMU's Integer value of `material`.
     pub fn from_code(c: i32) -> Result<Self> {
         match c {
             1 => Ok(MaterialKind::Linear),
@@ -560,28 +560,25 @@ macro_rules! declare_settings {
 }
 pub(crate) use declare_settings;
 
-fn material_code(c: i32) -> Result<()> {
-    MaterialKind::from_code(c).map(|_| ())
-}
-
 declare_settings! {
     /// Parameters of a laryngoscopy simulation (SI units). The defaults are
     /// the paper's Fig. 19 configuration: Mooney-Rivlin, 3e6 dyn/cm² = 3e5
     /// Pa. Each field is declared once, with its FMU variable.
     pub struct ModelParameters {
-        /// Constitutive model.
-        material: MaterialKind => MATERIAL = Declaration {
-            name: "material",
-            value_reference: 200,
-            kind: Kind::Enumeration(MATERIAL_TYPE),
-            unit: None,
-            display_unit: None,
-            start: Value::Integer(2),
-            range: Range::Enumeration { check: material_code },
-            description: "Constitutive model of the tongue: 1 linear (small strain), 2 Mooney-Rivlin, \
-                          3 viscoelastic, 4 St Venant-Kirchhoff (the paper's MARC linear elastic \
-                          in a large-displacement analysis)",
-        },
+        /// Constitutive model: an FMU Integer in [1, 4] (not an Enumeration,
+        /// so that masters that set Integers only, such as libcosim, can
+        /// choose it; fmu/README.md gives the reasons), the meaning of each
+        /// value in its description and in [`MaterialKind::code`].
+        material: MaterialKind => MATERIAL = Declaration::integer(
+            "material",
+            200,
+            2,
+            (1, 4),
+            "Constitutive model of the tongue (an Integer): 1 linear (small strain), 2 \
+             Mooney-Rivlin (the start value), 3 viscoelastic (Mooney-Rivlin with one Prony \
+             term), 4 St Venant-Kirchhoff (the paper's MARC linear elastic in a \
+             large-displacement analysis)",
+        ),
         /// Small-strain Young's modulus E of the tongue, Pa (the paper's
         /// "stiffness", 0 to 14e6 dyn/cm² = 1.4e6 Pa; Fig. 19: 3e5 Pa). For the
         /// viscoelastic model it is the instantaneous modulus.
@@ -802,9 +799,6 @@ declare_settings! {
         ),
     }
 }
-
-/// Name of the enumeration type of the `material` parameter.
-pub const MATERIAL_TYPE: &str = "Material";
 
 impl ModelParameters {
     /// Whether the tongue relaxes (material 3, or `relaxation_strength` > 0):

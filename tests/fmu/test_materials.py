@@ -1,4 +1,4 @@
-"""fmpy tests of the St Venant-Kirchhoff material (material = 4), the
+"""fmpy tests of the St Venant-Kirchhoff material (material = 4, an Integer), the
 modulus_basis parameter (Integer: 1 instantaneous, 2 long-term) and the
 bounded view (view finite, view_limited_by_wall). Build the FMU first:
 `bash scripts/build-fmu`."""
@@ -28,14 +28,19 @@ def cli(tmp_path, *args):
     return np.genfromtxt(out / "timeseries.csv", delimiter=",", names=True)
 
 
-def test_declared_as_an_integer_and_an_enumeration_item():
+def test_material_and_modulus_basis_are_integers():
+    """Both are Integers with their range declared, so that an importer that
+    sets no Enumeration (libcosim) can set them; no enumeration type is left."""
     md = read_model_description(str(FMU))
     v = {x.name: x for x in md.modelVariables}
     basis = v["modulus_basis"]
     assert basis.type == "Integer" and basis.causality == "parameter"
     assert (basis.start, basis.min, basis.max) == ("1", "1", "2")
-    items = {i.name: int(i.value) for t in md.typeDefinitions for i in t.items}
-    assert items["st_venant_kirchhoff"] == 4 and items["linear"] == 1
+    material = v["material"]
+    assert material.type == "Integer" and material.causality == "parameter"
+    assert (material.start, material.min, material.max) == ("2", "1", "4")
+    assert "4 St Venant-Kirchhoff" in material.description
+    assert not md.typeDefinitions
     wall = v["view_limited_by_wall"]
     assert wall.type == "Boolean" and wall.causality == "output"
 

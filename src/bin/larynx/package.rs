@@ -130,7 +130,7 @@ fn table_html(md: &str) -> String {
 /// `documentation/index.html`.
 pub fn documentation_html() -> String {
     let md = markdown_table();
-    // markdown_table may hold two tables (variables, then the enumeration).
+    // markdown_table holds two tables (variables, then the values of `material`).
     let mut tables = String::new();
     for block in md.split("\n\n") {
         if block.trim_start().starts_with('|') {

@@ -232,7 +232,21 @@ impl Instance {
             (Some(r), true) => r.join(path),
             _ => path,
         };
-        Patient::from_file(&path).map_err(|e| Error::invalid("patient_file", file, e.to_string()))
+        if !path.exists() {
+            if let Some(p) = Patient::builtin(file) {
+                return Ok(p);
+            }
+        }
+        Patient::from_file(&path).map_err(|e| {
+            Error::invalid(
+                "patient_file",
+                file,
+                format!(
+                    "{e}; or a built-in patient: {}",
+                    crate::model::anatomy::BUILTIN_PATIENTS.join(", ")
+                ),
+            )
+        })
     }
 
     /// Sets a variable. Parameters only before the end of initialisation;
@@ -772,6 +786,42 @@ mod tests {
                 assert_eq!(o.blade_force_n, 35.0, "the peak at 11 s");
             }
         }
+    }
+
+    /// `patient_file` takes a built-in patient's name when no such file
+    /// exists: "calibrated" runs the calibrated patient (its first step
+    /// equals the library's with `Patient::calibrated()`, bit for bit, and
+    /// differs from the default's); an unknown name is refused at
+    /// initialisation, naming the field and listing the built-in names.
+    #[test]
+    fn patient_file_accepts_a_built_in_patient_name() {
+        let run = |name: &str| {
+            let mut fmu = Instance::with_interface(None, Interface::CoSimulation);
+            fmu.setup_experiment(0.0, Some(17.0)).unwrap();
+            fmu.state = State::InitializationMode;
+            for (id, v) in [
+                (VariableId::UseBuiltinLoadCurve, Scalar::Boolean(false)),
+                (VariableId::PatientFile, Scalar::String(name.to_string())),
+            ] {
+                fmu.set(id.variable(), v).unwrap();
+            }
+            fmu.exit_initialization().map(|()| {
+                fmu.state = State::StepComplete;
+                fmu.set(VariableId::BladeForce.variable(), Scalar::Real(20.0))
+                    .unwrap();
+                fmu.do_step(0.0, 1.0).unwrap();
+                *fmu.model.as_ref().unwrap().outputs()
+            })
+        };
+        let calibrated = run("calibrated").unwrap();
+        let mut lib = Model::new(Patient::calibrated(), ModelParameters::default()).unwrap();
+        assert_eq!(calibrated, *lib.step(1.0, 20.0).unwrap());
+        assert_ne!(calibrated.view_m, run("default").unwrap().view_m);
+        let e = run("no-such-patient").unwrap_err().to_string();
+        assert!(
+            e.contains("patient_file") && e.contains("calibrated"),
+            "{e}"
+        );
     }
 
     /// The candidate effects of issue 11 through the FMU: each of

@@ -53,8 +53,10 @@ declare_settings! {
             "patient_file",
             209,
             Value::String(""),
-            "Patient file (JSON, SI units, as printed by `larynx patient`); empty: the embedded \
-             default subject of the paper",
+            "Patient file (JSON, SI units, as printed by `larynx patient`; a relative path is \
+             read from the FMU's resources), or the name of a built-in patient when no such \
+             file exists (default, calibrated, plausible-v1: `larynx patient --name NAME`); \
+             empty: the embedded default subject of the paper",
         ),
         /// Most successive halvings of the load increment in one step (the
         /// solver's default, [`crate::engine::solver::SolverSettings::max_cuts`]).

@@ -76,7 +76,7 @@ pub use crate::fmi2::generic::description::{
 };
 pub use crate::fmi2::generic::BaseType;
 
-pub use crate::model::{Value, MATERIAL_TYPE};
+pub use crate::model::Value;
 
 /// Every variable of the FMU; the discriminant is its value reference
 /// (module documentation). A `match` on it is checked for exhaustiveness,
@@ -108,7 +108,7 @@ pub enum VariableId {
     ViewBeyondCords = Outputs::VIEW_BEYOND_CORDS.value_reference,
     /// Output `view_limited_by_wall`.
     ViewLimitedByWall = Outputs::VIEW_LIMITED_BY_WALL.value_reference,
-    /// Parameter `material` (enumeration [`MATERIAL_TYPE`]).
+    /// Parameter `material` (an Integer in [1, 4], [`MATERIAL_ITEMS`]).
     Material = ModelParameters::MATERIAL.value_reference,
     /// Parameter `stiffness`, Pa.
     Stiffness = ModelParameters::STIFFNESS.value_reference,
@@ -236,10 +236,10 @@ impl Variable {
     }
 }
 
-/// Description of the [`MATERIAL_TYPE`] enumeration.
-pub const MATERIAL_TYPE_DESCRIPTION: &str = "Constitutive model of the tongue";
-
-/// The items of [`MATERIAL_TYPE`]; each value is [`MaterialKind::code`].
+/// The values of the Integer parameter `material` (documentation: the
+/// table of `documentation/index.html` and fmu/README.md); each value is
+/// [`MaterialKind::code`]. `material` was an Enumeration of these items
+/// until libcosim, which sets no Enumeration, needed to choose it.
 pub const MATERIAL_ITEMS: &[EnumerationItem] = &[
     EnumerationItem {
         name: "linear",
@@ -269,15 +269,8 @@ pub const MATERIAL_ITEMS: &[EnumerationItem] = &[
     },
 ];
 
-/// The `<SimpleType>` [`MATERIAL_TYPE`] of `<TypeDefinitions>`.
-pub const MATERIAL_ENUMERATION: EnumerationType = EnumerationType {
-    name: MATERIAL_TYPE,
-    description: MATERIAL_TYPE_DESCRIPTION,
-    items: MATERIAL_ITEMS,
-};
-
-/// The enumeration types of the unit.
-pub const TYPE_DEFINITIONS: &[EnumerationType] = &[MATERIAL_ENUMERATION];
+/// The enumeration types of the unit: none (`material` is an Integer).
+pub const TYPE_DEFINITIONS: &[EnumerationType] = &[];
 
 const fn variable_type(kind: Kind) -> VariableType {
     match kind {
@@ -568,7 +561,7 @@ pub fn start(id: VariableId) -> Option<Value> {
     id.variable().start
 }
 
-/// The [`MaterialKind`] of an enumeration value of [`MATERIAL_TYPE`].
+/// The [`MaterialKind`] of a value of the Integer `material`.
 pub fn material_from_value(value: i32) -> crate::Result<MaterialKind> {
     MaterialKind::from_code(value)
 }
@@ -594,7 +587,7 @@ pub fn rows() -> Vec<description::Variable> {
 /// value reference, type, causality, variability, initial, start, unit,
 /// display unit, bounds and description, in `<ModelVariables>` order
 /// (each generated family as one row naming its first and last member),
-/// followed by the items of the `Material` enumeration.
+/// followed by the values of the Integer `material`.
 pub fn markdown_table() -> String {
     let cell = |s: &str| s.replace('|', "\\|");
     let opt = |v: Option<Value>| v.map(|x| x.to_string()).unwrap_or_default();
@@ -641,10 +634,8 @@ pub fn markdown_table() -> String {
             cell(v.description),
         );
     }
-    let _ = write!(
-        out,
-        "\nEnumeration `{MATERIAL_TYPE}` ({}):\n\n| Item | Value | Description |\n|---|---:|---|\n",
-        MATERIAL_TYPE_DESCRIPTION
+    out.push_str(
+        "\nValues of the Integer `material`:\n\n| Name | Value | Description |\n|---|---:|---|\n",
     );
     for item in MATERIAL_ITEMS {
         let _ = writeln!(
@@ -682,7 +673,7 @@ mod tests {
         let converged = VariableId::Converged.value_reference();
         assert!(by_value_reference(BaseType::Real, converged).is_none());
         assert!(by_value_reference(BaseType::Boolean, converged).is_some());
-        // The enumeration is accessed through fmi2SetInteger.
+        // `material` is an Integer.
         let material = VariableId::Material.value_reference();
         assert!(by_value_reference(BaseType::Integer, material).is_some());
         assert_eq!(material_from_value(2).unwrap(), MaterialKind::MooneyRivlin);
