@@ -409,9 +409,37 @@ def read_csv(path: Path) -> dict:
     return _result(data["time"], data["blade_force"], data["view"])
 
 
-def engines_vs_reference(cases, h, t_end, controller=None, out_dir=OUT_DIR):
+def plot(results: dict, path: Path, title: str = "") -> Path:
+    """view (cm) and blade_force (N) against time of {label: result}."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (ax1, ax2) = plt.subplots(2, 1, sharex=True, figsize=(7, 5.5))
+    styles = ["-", "--", ":", "-."]
+    for i, (label, r) in enumerate(results.items()):
+        ax1.plot(r["time"], r["blade_force"], styles[i % 4], label=label)
+        ax2.plot(r["time"], 100 * r["view"], styles[i % 4], label=label)
+    ax1.set_ylabel("blade_force (N)")
+    ax2.set_ylabel("view (cm)")
+    ax2.set_xlabel("time (s)")
+    ax1.legend(fontsize=8)
+    ax1.set_title(title)
+    for ax in (ax1, ax2):
+        ax.grid(alpha=0.3)
+    fig.tight_layout()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def engines_vs_reference(cases, h, t_end, controller=None, out_dir=OUT_DIR, plot_dir=None):
     """Runs both engines and the Jacobi and Gauss-Seidel references, writes
-    the CSVs, prints timings and differences. Returns the rows."""
+    the CSVs (and with plot_dir a figure per case), prints timings and
+    differences. Returns the rows."""
     rows = []
     for case in cases:
         res = {}
@@ -421,6 +449,10 @@ def engines_vs_reference(cases, h, t_end, controller=None, out_dir=OUT_DIR):
             dt = time.perf_counter() - t0
             path = write_csv(res[engine], Path(out_dir) / f"{engine}_{case}_h{h:g}.csv")
             print(f"{engine:>12} {case:>9}: {dt:6.2f} s  -> {path.relative_to(ROOT)}")
+        if plot_dir is not None:
+            p = plot(res, Path(plot_dir) / f"cosim_engines_{case}_h{h:g}.png",
+                     f"{case} case, h = {h:g} s (controller {Path(controller or default_controller()).stem})")
+            print(f"{'':>12} figure -> {p}")
         for engine in ENGINES:
             for ref in SCHEMES:
                 dv, dF = compare(res[engine], res[ref])
@@ -454,6 +486,44 @@ def convergence_table(cases, h, t_end, controller=None, levels=3, engine="ecos")
     return rows
 
 
+def controller_open_loop(controller: Path, h: float = 0.01, t_end: float = 12.0) -> dict:
+    """The controller alone (fmpy), driven by a piecewise-constant view that
+    exercises every branch of the law with the default parameters: -4 cm
+    (0-4 s: rate-limited rise, demand saturated at force_limit, integrator
+    frozen), +6 cm (4-8 s: demand saturated at 0, integrator frozen, force
+    falling at the rate limit), -3 cm (8-12 s: PI without saturation, then
+    the lag). Returns {"time", "blade_force", "force_demand", "view"}."""
+    hand = _Slave(Path(controller), "hand")
+
+    def view(t):
+        return -0.04 if t < 4.0 - 1e-9 else (0.06 if t < 8.0 - 1e-9 else -0.03)
+
+    try:
+        ts, fs, us, vs = [], [], [], []
+        t = 0.0
+        for k in range(n_steps(h, t_end)):
+            v = view(t)
+            hand.set("view", v)
+            hand.s.doStep(t, h)
+            t = (k + 1) * h
+            ts.append(t)
+            fs.append(hand.real("blade_force"))
+            us.append(hand.real("force_demand"))
+            vs.append(v)
+    finally:
+        hand.close()
+    return {"time": np.array(ts), "blade_force": np.array(fs),
+            "force_demand": np.array(us), "view": np.array(vs)}
+
+
+def compare_controllers(a: Path, b: Path, h: float = 0.01, t_end: float = 12.0):
+    """max |ΔF| and max |Δu| (N) of two controller FMUs in the open-loop
+    test of controller_open_loop (e.g. the Rust FMU and its PythonFMU twin)."""
+    ra, rb = controller_open_loop(a, h, t_end), controller_open_loop(b, h, t_end)
+    return (float(np.max(np.abs(ra["blade_force"] - rb["blade_force"]))),
+            float(np.max(np.abs(ra["force_demand"] - rb["force_demand"]))))
+
+
 def write_committed_osp(h: float = DEFAULT_H) -> list[Path]:
     """scripts/osp/<case>/OspSystemStructure.xml for both cases, with the
     Rust controller fmu/HandForceController.fmu (a build product: the files
@@ -476,9 +546,18 @@ def main(argv=None):
                     help="also the Jacobi-vs-Gauss-Seidel table for h, h/2, h/4")
     ap.add_argument("--levels", type=int, default=3)
     ap.add_argument("--out", type=Path, default=OUT_DIR)
+    ap.add_argument("--plot", type=Path, default=None, metavar="DIR",
+                    help="also a figure per case (view and blade_force against time) in DIR")
+    ap.add_argument("--compare-controllers", nargs=2, type=Path, metavar=("A", "B"),
+                    help="only compare two controller FMUs open loop (max |dF|, |du|) for --h and stop")
     ap.add_argument("--write-osp", action="store_true",
                     help="(re)write scripts/osp/<case>/OspSystemStructure.xml (Rust controller, step --h) and stop")
     a = ap.parse_args(argv)
+    if a.compare_controllers:
+        for hh in (a.h, a.h / 10):
+            dF, du = compare_controllers(*a.compare_controllers, h=hh)
+            print(f"h = {hh:g} s: max |dF| = {dF:.3e} N, max |du| = {du:.3e} N")
+        return
     if a.write_osp:
         for p in write_committed_osp(a.h):
             print(p.relative_to(ROOT))
@@ -486,7 +565,7 @@ def main(argv=None):
     controller = a.controller or default_controller()
     print(f"tongue {TONGUE_FMU.relative_to(ROOT)}, controller {controller}")
     build_ssp(DEFAULT_SSP, controller)
-    engines_vs_reference(a.cases, a.h, a.t_end, controller, a.out)
+    engines_vs_reference(a.cases, a.h, a.t_end, controller, a.out, a.plot)
     if a.convergence:
         convergence_table(a.cases, a.h, a.t_end, controller, a.levels)
 
