@@ -330,3 +330,17 @@ def test_libcosim_sets_material(tongue, tongue_vars, controller, tmp_path):
     assert dv <= TOL_VIEW and dF <= TOL_FORCE, (dv, dF)
     # material 4 is another tongue: the views differ by more than 0.1 mm.
     assert np.max(np.abs(r4["view"] - r2["view"])) > 1e-4
+
+
+def test_committed_osp_structure_runs(tongue):
+    """scripts/osp/easy/OspSystemStructure.xml as committed (the Rust
+    controller, its BaseStepSize) runs in libcosim and matches the Jacobi
+    reference."""
+    if not RUST_CONTROLLER.exists():
+        pytest.skip(f"{RUST_CONTROLLER} not built (the committed OSP files name it)")
+    osp = ROOT / "scripts" / "osp" / "easy" / "OspSystemStructure.xml"
+    h = float(ET.parse(osp).getroot().find("{*}BaseStepSize").text)
+    r = ce.run_libcosim("easy", h, 1.0, osp=osp)
+    ref = ce.run_reference("easy", h, 1.0, "jacobi", RUST_CONTROLLER)
+    dv, dF = ce.compare(r, ref)
+    assert dv <= TOL_VIEW and dF <= TOL_FORCE, (dv, dF)
