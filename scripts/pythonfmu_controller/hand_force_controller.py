@@ -4,21 +4,23 @@ The same interface and law as the Rust `HandForceController.fmu` (issue 12),
 so that a controller FMU from a second toolchain can be coupled to the tongue
 (`fmu/Laryngoscopy.fmu`) in fmpy, Ecos and libcosim.
 
-Law (inside one communication step the input `view` is held, the step is cut
-into n = ceil(h / 1 ms) equal substeps of dt = h / n, each integrated by
-explicit Euler):
+Law:
 
     e = target_view - view
-    v = proportional_gain * e + I
+    v = proportional_gain * e + I                    (unclamped demand)
     u = clamp(v, 0, force_limit)                     (force_demand)
-    dI/dt = integral_gain * e, frozen while v is outside [0, force_limit]
-            and e pushes it further out (conditional integration)
-    dF/dt = clamp((u - F) / neuromuscular_time_constant,
-                  -force_rate_limit, force_rate_limit)  (blade_force = F)
+    dI/dt = integral_gain * e, frozen while v is saturated and e pushes it
+            further in (v >= force_limit and e > 0, or v <= 0 and e < 0)
+    tau dF/dt = u - F with |dF/dt| <= force_rate_limit   (blade_force = F)
+    at the start F = I = initial_force; at_force_limit = (v >= force_limit)
 
-Outputs after a step (and after initialisation) are F, the demand u and
-the error e of the held input with the integrator's current value, and
-at_force_limit = (u >= force_limit).
+Integration, the same as the Rust FMU's (src/controller/mod.rs): inside a
+step of length h the view is held; n = ceil(h / 1 ms) equal substeps
+dt = h / n, over each, with u from the state at its start: the lag exactly
+(F_lag = u + (F - u) exp(-dt / tau); u for tau = 0), then the rate limit
+(F += clamp(F_lag - F, -R dt, R dt), F kept in [0, force_limit]), then the
+integrator exactly for the held e, stopped at the boundary of the
+saturation it moves towards.
 
 pythonfmu 0.7 writes no units; scripts/pythonfmu_controller/build.py adds
 them (and the unit definitions) to the built FMU's modelDescription.xml.
@@ -76,7 +78,7 @@ class PyHandForceController(Fmi2Slave):
         self.force_demand = 0.0
         self.view_error = 0.0
         self.at_force_limit = False
-        # State: the integral term, N.
+        # State: the integrator I, N (F is self.blade_force).
         self._integral = 0.0
 
         self.register_variable(
@@ -97,15 +99,17 @@ class PyHandForceController(Fmi2Slave):
                     variability=Fmi2Variability.discrete,
                     description="The demand is at force_limit")
         )
+        # Variabilities as in the Rust FMU: the target and the gains tunable.
         for name, desc, var in [
             ("target_view", "Target view, m", Fmi2Variability.tunable),
             ("proportional_gain", "Proportional gain Kp, N/m", Fmi2Variability.tunable),
             ("integral_gain", "Integral gain Ki, N/(m s)", Fmi2Variability.tunable),
-            ("force_limit", "Largest force demand, N", Fmi2Variability.tunable),
-            ("force_rate_limit", "Largest |dF/dt|, N/s", Fmi2Variability.tunable),
-            ("neuromuscular_time_constant", "Lag tau of the hand force, s",
-             Fmi2Variability.tunable),
-            ("initial_force", "Hand force at the start time, N", Fmi2Variability.fixed),
+            ("force_limit", "Largest hand force, N", Fmi2Variability.fixed),
+            ("force_rate_limit", "Largest |dF/dt|, N/s", Fmi2Variability.fixed),
+            ("neuromuscular_time_constant",
+             "Time constant tau of the neuromuscular lag, s (0: F follows u at the rate limit)",
+             Fmi2Variability.fixed),
+            ("initial_force", "Hand force and integrator at the start, N", Fmi2Variability.fixed),
         ]:
             self.register_variable(
                 Real(name, causality=Fmi2Causality.parameter, variability=var,
@@ -114,40 +118,44 @@ class PyHandForceController(Fmi2Slave):
 
     # -- the law -----------------------------------------------------------
 
-    def _demand(self, e):
-        """(v, u) for the error e and the current integral."""
-        v = self.proportional_gain * e + self._integral
-        return v, min(max(v, 0.0), self.force_limit)
-
     def _update_outputs(self):
         e = self.target_view - self.view
-        _, u = self._demand(e)
+        v = self.proportional_gain * e + self._integral
         self.view_error = e
-        self.force_demand = u
-        self.at_force_limit = bool(u >= self.force_limit)
+        self.force_demand = min(max(v, 0.0), self.force_limit)
+        self.at_force_limit = bool(v >= self.force_limit)
 
     def exit_initialization_mode(self):
-        self._integral = 0.0
+        self._integral = float(self.initial_force)
         self.blade_force = float(self.initial_force)
         self._update_outputs()
 
-    def do_step(self, current_time, step_size):
-        if step_size <= 0.0:
-            self._update_outputs()
-            return True
-        n = max(1, math.ceil(step_size / MAX_SUBSTEP - 1e-9))
-        dt = step_size / n
+    def _substep(self, e, dt):
+        limit = self.force_limit
+        kp = self.proportional_gain
+        i = self._integral
+        v = kp * e + i
+        u = min(max(v, 0.0), limit)
+        # 1. the lag, exactly for the held demand
         tau = self.neuromuscular_time_constant
-        rate = self.force_rate_limit
-        e = self.target_view - self.view  # held over the step
-        F = self.blade_force
-        for _ in range(n):
-            v, u = self._demand(e)
-            frozen = (v > self.force_limit and e > 0.0) or (v < 0.0 and e < 0.0)
-            if not frozen:
-                self._integral += self.integral_gain * e * dt
-            dF = min(max((u - F) / tau, -rate), rate)
-            F += dF * dt
-        self.blade_force = F
+        f = self.blade_force
+        lagged = u + (f - u) * math.exp(-dt / tau) if tau > 0.0 else u
+        # 2. the rate limit
+        dmax = self.force_rate_limit * dt
+        self.blade_force = min(max(f + min(max(lagged - f, -dmax), dmax), 0.0), limit)
+        # 3. the integrator, conditional, stopped at the saturation boundary
+        di = self.integral_gain * e * dt
+        if e > 0.0:
+            self._integral = i if v >= limit else min(i + di, limit - kp * e)
+        elif e < 0.0:
+            self._integral = i if v <= 0.0 else max(i + di, -kp * e)
+
+    def do_step(self, current_time, step_size):
+        if step_size > 0.0:
+            n = max(1, math.ceil((step_size / MAX_SUBSTEP) * (1.0 - 1e-12)))
+            dt = step_size / n
+            e = self.target_view - self.view  # held over the step
+            for _ in range(n):
+                self._substep(e, dt)
         self._update_outputs()
         return True

@@ -63,17 +63,26 @@ def tongue():
     return TONGUE
 
 
+def _build_pythonfmu_twin(tmp_path_factory):
+    if importlib.util.find_spec("pythonfmu") is None:
+        pytest.skip("pythonfmu is not installed: cannot build the PythonFMU controller")
+    sys.path.insert(0, str(ROOT / "scripts" / "pythonfmu_controller"))
+    from build import build
+
+    return build(tmp_path_factory.mktemp("pythonfmu"))
+
+
 @pytest.fixture(scope="module")
 def controller(tmp_path_factory):
     """The Rust controller FMU if built, else the PythonFMU one built here."""
     if RUST_CONTROLLER.exists():
         return RUST_CONTROLLER
-    if importlib.util.find_spec("pythonfmu") is None:
-        pytest.skip("no fmu/HandForceController.fmu and no pythonfmu to build the twin")
-    sys.path.insert(0, str(ROOT / "scripts" / "pythonfmu_controller"))
-    from build import build
+    return _build_pythonfmu_twin(tmp_path_factory)
 
-    return build(tmp_path_factory.mktemp("pythonfmu"))
+
+@pytest.fixture(scope="module")
+def pythonfmu_twin(tmp_path_factory):
+    return _build_pythonfmu_twin(tmp_path_factory)
 
 
 @pytest.fixture(scope="module")
@@ -115,6 +124,30 @@ def test_controller_interface(controller_vars, controller):
         assert v.type == typ, name
         if start is not None:
             assert _start(v) == pytest.approx(start), name
+
+
+def test_pythonfmu_twin_matches_the_rust_controller(pythonfmu_twin):
+    """The PythonFMU controller (a second toolchain) and the Rust FMU give the
+    same force and demand, open loop through every branch of the law
+    (rate limit, saturation at force_limit and at 0 with the integrator
+    frozen, the lag): the same substeps and formulas (measured: identical
+    to the last bit; an explicit-Euler twin differed by 1.8e-3 N)."""
+    if not RUST_CONTROLLER.exists():
+        pytest.skip(f"{RUST_CONTROLLER} not built")
+    for h in (0.01, 0.1):
+        dF, du = ce.compare_controllers(RUST_CONTROLLER, pythonfmu_twin, h=h)
+        assert dF <= 1e-9 and du <= 1e-9, (h, dF, du)
+
+
+def test_pythonfmu_twin_couples_like_the_rust_controller(tongue, pythonfmu_twin):
+    """In the closed loop with the tongue (fmpy Jacobi master, easy case) the
+    PythonFMU controller gives the same run as the Rust one."""
+    if not RUST_CONTROLLER.exists():
+        pytest.skip(f"{RUST_CONTROLLER} not built")
+    a = ce.run_reference("easy", H, 3.0, "jacobi", RUST_CONTROLLER)
+    b = ce.run_reference("easy", H, 3.0, "jacobi", pythonfmu_twin)
+    dv, dF = ce.compare(a, b)
+    assert dv <= TOL_VIEW and dF <= TOL_FORCE, (dv, dF)
 
 
 # ---------------------------------------------------------------------------
