@@ -67,11 +67,20 @@ def default_controller() -> Path:
     if RUST_CONTROLLER.exists():
         return RUST_CONTROLLER
     if not PY_CONTROLLER.exists():
-        sys.path.insert(0, str(ROOT / "scripts" / "pythonfmu_controller"))
-        from build import build
-
-        build(FMU_DIR)
+        build_pythonfmu_controller(FMU_DIR)
     return PY_CONTROLLER
+
+
+def build_pythonfmu_controller(dest: Path) -> Path:
+    """scripts/pythonfmu_controller/build.py's build(dest), imported by path
+    (its module name `build` would clash with the PyPI package)."""
+    import importlib.util
+
+    path = ROOT / "scripts" / "pythonfmu_controller" / "build.py"
+    spec = importlib.util.spec_from_file_location("pythonfmu_controller_build", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod.build(Path(dest))
 
 
 def _value(kind: str, value) -> str:

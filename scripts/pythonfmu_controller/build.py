@@ -10,6 +10,7 @@ outputs whose initial is "calculated"; fmpy's validation checks it).
     /work/main/.venv/bin/python scripts/pythonfmu_controller/build.py [dest_dir]
 """
 
+import ast
 import subprocess
 import sys
 import xml.etree.ElementTree as ET
@@ -72,11 +73,22 @@ def build(dest: Path = ROOT / "fmu") -> Path:
     cmd = [str(pythonfmu), "build", "-f", str(SCRIPT), "-d", str(dest)]
     subprocess.run(cmd, check=True, cwd=HERE, capture_output=True, text=True)
     fmu = dest / "PyHandForceController.fmu"
-    sys.path.insert(0, str(HERE))
-    from hand_force_controller import PyHandForceController
-
-    patch_model_description(fmu, PyHandForceController.UNITS)
+    patch_model_description(fmu, units())
     return fmu
+
+
+def units() -> dict:
+    """PyHandForceController.UNITS, read from the source without importing
+    it: an imported `hand_force_controller` would sit in sys.modules and be
+    the module an in-process PythonFMU instance gets instead of the copy
+    packed in its resources/."""
+    tree = ast.parse(SCRIPT.read_text())
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Assign) and any(
+            isinstance(t, ast.Name) and t.id == "UNITS" for t in node.targets
+        ):
+            return ast.literal_eval(node.value)
+    raise RuntimeError(f"no UNITS in {SCRIPT}")
 
 
 if __name__ == "__main__":

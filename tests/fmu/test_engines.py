@@ -66,10 +66,7 @@ def tongue():
 def _build_pythonfmu_twin(tmp_path_factory):
     if importlib.util.find_spec("pythonfmu") is None:
         pytest.skip("pythonfmu is not installed: cannot build the PythonFMU controller")
-    sys.path.insert(0, str(ROOT / "scripts" / "pythonfmu_controller"))
-    from build import build
-
-    return build(tmp_path_factory.mktemp("pythonfmu"))
+    return build_ssp.build_pythonfmu_controller(tmp_path_factory.mktemp("pythonfmu"))
 
 
 @pytest.fixture(scope="module")
