@@ -374,13 +374,29 @@ def compare(a: dict, b: dict) -> tuple[float, float]:
     )
 
 
+def at_communication_points(result: dict, h: float, t_end: float) -> dict:
+    """The rows of `result` at t = h, 2h, ..., t_end (drops e.g. a t = 0
+    row; every such t must be present)."""
+    n = n_steps(h, t_end)
+    want = h * np.arange(1, n + 1)
+    t = np.asarray(result["time"], float)
+    idx = np.minimum(np.searchsorted(t, want - 1e-9 * max(1.0, t_end)), len(t) - 1)
+    if not np.allclose(t[idx], want, atol=1e-9):
+        raise ValueError(f"the result has not every communication point of h = {h} up to {t_end}")
+    return {k: np.asarray(v)[idx] for k, v in result.items()}
+
+
 def compare_with_gauss_seidel(
     result: dict, case: str, h: float, t_end: float, controller: Path | None = None
 ) -> tuple[float, float]:
-    """Compares a result (e.g. of scripts/couple.py, in this module's
-    format) with this module's fmpy Gauss-Seidel reference master of the
-    same case, h and t_end: (max |Δview|, max |Δforce|)."""
-    return compare(result, run_reference(case, h, t_end, "gauss-seidel", controller))
+    """Compares a result (e.g. of scripts/couple.py: a dict of arrays
+    "time", "blade_force" (the hand's output), "view" (the tongue's), with
+    or without a t = 0 row) with this module's fmpy Gauss-Seidel reference
+    master of the same case, h and t_end: (max |Δview|, max |Δforce|)."""
+    return compare(
+        at_communication_points(result, h, t_end),
+        run_reference(case, h, t_end, "gauss-seidel", controller),
+    )
 
 
 def run_engine(engine: str, case: str, h: float, t_end: float, controller=None) -> dict:
@@ -550,9 +566,19 @@ def main(argv=None):
                     help="also a figure per case (view and blade_force against time) in DIR")
     ap.add_argument("--compare-controllers", nargs=2, type=Path, metavar=("A", "B"),
                     help="only compare two controller FMUs open loop (max |dF|, |du|) for --h and stop")
+    ap.add_argument("--compare-csv", type=Path, default=None, metavar="CSV",
+                    help="only compare a CSV (columns time, blade_force, view; e.g. from scripts/couple.py) "
+                         "of the first --cases case with the fmpy Gauss-Seidel and Jacobi masters at --h, --t-end")
     ap.add_argument("--write-osp", action="store_true",
                     help="(re)write scripts/osp/<case>/OspSystemStructure.xml (Rust controller, step --h) and stop")
     a = ap.parse_args(argv)
+    if a.compare_csv:
+        r = at_communication_points(read_csv(a.compare_csv), a.h, a.t_end)
+        for scheme in SCHEMES:
+            dv, dF = compare(r, run_reference(a.cases[0], a.h, a.t_end, scheme, a.controller))
+            print(f"{a.compare_csv} vs fmpy {scheme} ({a.cases[0]}, h = {a.h:g}): "
+                  f"max |dview| = {dv:.3e} m, max |dF| = {dF:.3e} N")
+        return
     if a.compare_controllers:
         for hh in (a.h, a.h / 10):
             dF, du = compare_controllers(*a.compare_controllers, h=hh)
