@@ -40,19 +40,19 @@ TOL_VIEW = 1e-9  # m
 TOL_FORCE = 1e-6  # N
 
 CONTROLLER_INTERFACE = {
-    # name: (causality, type, start)
-    "view": ("input", "Real", None),
-    "blade_force": ("output", "Real", None),
-    "force_demand": ("output", "Real", None),
-    "view_error": ("output", "Real", None),
-    "at_force_limit": ("output", "Boolean", None),
-    "target_view": ("parameter", "Real", 0.016),
-    "proportional_gain": ("parameter", "Real", 500.0),
-    "integral_gain": ("parameter", "Real", 250.0),
-    "force_limit": ("parameter", "Real", 52.0),
-    "force_rate_limit": ("parameter", "Real", 10.0),
-    "neuromuscular_time_constant": ("parameter", "Real", 0.1),
-    "initial_force": ("parameter", "Real", 0.0),
+    # name: (causality, type, unit, start)
+    "view": ("input", "Real", "m", None),
+    "blade_force": ("output", "Real", "N", None),
+    "force_demand": ("output", "Real", "N", None),
+    "view_error": ("output", "Real", "m", None),
+    "at_force_limit": ("output", "Boolean", None, None),
+    "target_view": ("parameter", "Real", "m", 0.016),
+    "proportional_gain": ("parameter", "Real", "N/m", 500.0),
+    "integral_gain": ("parameter", "Real", "N/(m.s)", 250.0),
+    "force_limit": ("parameter", "Real", "N", 52.0),
+    "force_rate_limit": ("parameter", "Real", "N/s", 10.0),
+    "neuromuscular_time_constant": ("parameter", "Real", "s", 0.1),
+    "initial_force": ("parameter", "Real", "N", 0.0),
 }
 
 
@@ -105,6 +105,12 @@ def controller_vars(controller):
     return _md(controller)
 
 
+def test_pythonfmu_twin_interface(pythonfmu_twin):
+    """The PythonFMU twin has the same interface (it is only the default
+    controller while the Rust FMU is not built)."""
+    test_controller_interface(_md(pythonfmu_twin), pythonfmu_twin)
+
+
 def _start(v):
     if v.start is None:
         return None
@@ -113,12 +119,13 @@ def _start(v):
 
 def test_controller_interface(controller_vars, controller):
     """The controller FMU (Rust or PythonFMU) has the fixed interface: names,
-    causalities, types and start values."""
-    for name, (causality, typ, start) in CONTROLLER_INTERFACE.items():
+    causalities, types, units and start values."""
+    for name, (causality, typ, unit, start) in CONTROLLER_INTERFACE.items():
         assert name in controller_vars, f"{controller.name}: no variable {name}"
         v = controller_vars[name]
         assert v.causality == causality, name
         assert v.type == typ, name
+        assert v.unit == unit, name
         if start is not None:
             assert _start(v) == pytest.approx(start), name
 
