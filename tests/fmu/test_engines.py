@@ -365,8 +365,9 @@ def test_libcosim_sets_material(tongue, tongue_vars, controller, tmp_path):
     ref4 = ce.run_reference("easy", H, 2.0, "jacobi", controller, {"material": 4})
     dv, dF = ce.compare(r4, ref4)
     assert dv <= TOL_VIEW and dF <= TOL_FORCE, (dv, dF)
-    # material 4 is another tongue: the views differ by more than 0.1 mm.
-    assert np.max(np.abs(r4["view"] - r2["view"])) > 1e-4
+    # material 4 is another tongue: the views differ (measured 1.2e-4 m by
+    # 2 s, against 1e-12 for a run repeated).
+    assert np.max(np.abs(r4["view"] - r2["view"])) > 1e-5
 
 
 def test_committed_osp_structure_runs(tongue):
