@@ -47,13 +47,29 @@ NS = (
     'xmlns:osp="http://opensimulationplatform.com/SSP/OSPAnnotations"'
 )
 
-# The two cases: the tongue's parameters (name -> (SSP type, value)).
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from couple import CASES as THICKNESS, TONGUE_START  # noqa: E402  the one operating point
+
+
+def _ssp_type(value) -> str:
+    if isinstance(value, bool):
+        return "Boolean"
+    if isinstance(value, int):
+        return "Integer"
+    if isinstance(value, float):
+        return "Real"
+    return "String"
+
+
+# The two cases: the tongue's parameters (name -> (SSP type, value)): the
+# operating point of scripts/couple.py (its docstring gives the sources) with
+# the case's prosthesis_thickness.
 CASES = {
-    "easy": {"use_builtin_load_curve": ("Boolean", False), "prosthesis_thickness": ("Real", 0.0)},
-    "difficult": {
-        "use_builtin_load_curve": ("Boolean", False),
-        "prosthesis_thickness": ("Real", 0.015),
-    },
+    case: {
+        name: (_ssp_type(value), value)
+        for name, value in dict(TONGUE_START, prosthesis_thickness=thickness).items()
+    }
+    for case, thickness in THICKNESS.items()
 }
 
 # Connections (start element, start connector, end element, end connector).

@@ -268,9 +268,11 @@ def _check_jacobi(result, references):
     n = ce.n_steps(H, T_END)
     assert len(result["time"]) == n
     assert result["time"][-1] == pytest.approx(T_END)
-    # The hand pushes: the force rises, the view improves.
-    assert result["blade_force"][-1] > 30.0
-    assert result["view"][-1] > result["view"][0] + 0.005
+    # The hand pushes: the force rises (at most 10 N/s, the rate limit), the
+    # view improves (the operating point of scripts/couple.py: 29 N and
+    # -1.77 -> +0.6 cm at 5 s).
+    assert result["blade_force"][-1] > 20.0
+    assert result["view"][-1] > result["view"][0] + 0.01
     dv, dF = ce.compare(result, references["jacobi"])
     assert dv <= TOL_VIEW and dF <= TOL_FORCE, (dv, dF)
     # ... and it is not Gauss-Seidel: the difference to the Gauss-Seidel
