@@ -86,7 +86,9 @@ Examples
     python scripts/sweep.py --scheduler tcp://head:8786 --grid ... --out big.csv
 
 Exit codes: 0 the sweep ran (runs that failed are rows with an error; see
-the summary), 2 invalid arguments or spec, 1 other errors (e.g. no cluster).
+the summary), 2 invalid arguments or spec, 130 interrupted (Ctrl-C or
+SIGTERM; the finished rows are in the file, rerun to resume), 1 other errors
+(e.g. no scheduler at --scheduler).
 """
 
 from __future__ import annotations
@@ -746,6 +748,10 @@ def sweep(args):
     points, header, settings = build_spec(args, md)
 
     out = Path(args.out)
+    if not out.parent.is_dir():
+        raise SpecError(f"--out {out}: no directory {out.parent}")
+    if out.is_dir():
+        raise SpecError(f"--out {out}: is a directory")
     existing = read_existing(out, header, args.overwrite)
     keys = {k for k, _ in points}
     done = {}
