@@ -676,10 +676,8 @@ def rows_bytes(header, rows):
 def parse_args(argv):
     p = argparse.ArgumentParser(
         prog="sweep.py",
-        description="Distributed parameter sweeps of fmu/Laryngoscopy.fmu on Dask "
-        "(see the module docstring: python scripts/sweep.py --help).",
+        description=__doc__,
         formatter_class=argparse.RawDescriptionHelpFormatter,
-        epilog=__doc__.split("Examples\n--------\n", 1)[1],
     )
     p.add_argument("--fmu", default=str(DEFAULT_FMU), help="the FMU (default: %(default)s)")
     p.add_argument("--grid", action="append", default=[], metavar="NAME=V1,V2,...",
