@@ -9,8 +9,9 @@ CSV file, one row per run, written as the runs complete.
 The study
 ---------
 * ``--grid NAME=V1,V2,...`` (repeatable): full factorial over the listed
-  values of any FMU parameter. Enumerations take the item name or its value
-  (``material=linear,mooney_rivlin`` or ``material=1,2``), Booleans
+  values of any FMU parameter. Enumerations take the item name or its value;
+  Integers their value (the tongue's ``material`` is an Integer:
+  ``material=1,2`` for linear and Mooney-Rivlin, its description lists all four), Booleans
   ``true``/``false``/``1``/``0``.
 * ``--sample NAME=LO:HI`` or ``NAME=LO:HI:log`` (repeatable) with
   ``--samples N --seed S``: N points drawn uniformly (log-uniformly with
@@ -79,7 +80,7 @@ use ``--overwrite`` or a new file.
 
 Examples
 --------
-    python scripts/sweep.py --grid material=linear,mooney_rivlin \\
+    python scripts/sweep.py --grid material=1,2 \\
         --grid stiffness=1e5,5e5,1e6 --grid peak_force=20,35,52 --out grid.csv
     python scripts/sweep.py --sample stiffness=1e5:1e6:log \\
         --sample poisson_ratio=0.45:0.499 --samples 200 --seed 1 --out mc.csv

@@ -117,7 +117,7 @@ def test_matches_the_in_process_study_row_by_row(tmp_path):
 
 def test_resume_runs_only_the_missing_rows(tmp_path):
     out = tmp_path / "grid.csv"
-    spec = ["--grid", "material=linear,mooney_rivlin", "--grid", "peak_force=20,35",
+    spec = ["--grid", "material=1,2", "--grid", "peak_force=20,35",
             "--grid", "stiffness=3e5", "--workers", 2, "--out", out]
     r = sweep(*spec, "--limit", 2)
     assert r.returncode == 0, r.stderr
@@ -173,7 +173,8 @@ def test_a_failing_run_is_a_row_with_its_error(tmp_path):
         (["--grid", "stifness=1e5,2e5"], ["stifness", "unknown parameter"]),
         (["--grid", "stiffness=1e5,2e9"], ["stiffness", "2000000000.0", "[0, 1000000000]"]),
         (["--sample", "poisson_ratio=0.3:0.7", "--samples", "3"], ["poisson_ratio", "[-1, 0.5]"]),
-        (["--grid", "material=linear,rubber"], ["material", "rubber", "mooney_rivlin"]),
+        (["--grid", "material=1,5"], ["material", "5", "[1, 4]"]),
+        (["--grid", "material=mooney_rivlin"], ["material", "mooney_rivlin", "not an integer"]),
         (["--grid", "mesh_refinement=0,1"], ["mesh_refinement", "[1, 6]"]),
         (["--grid", "view=1"], ["view", "not a parameter"]),
         (["--grid", "peak_force=20", "--at", "11.5"], ["--at", "communication point"]),
@@ -198,7 +199,7 @@ def test_input_csv_drives_the_load(tmp_path):
     if not (inp.is_file() and ref.is_file()):
         pytest.skip("fmu/Laryngoscopy_in.csv or _ref.csv missing: scripts/build-fmu writes them")
     out = tmp_path / "input.csv"
-    r = sweep("--input-csv", inp, "--grid", "material=mooney_rivlin", "--outputs", "contact_force",
+    r = sweep("--input-csv", inp, "--grid", "material=2", "--outputs", "contact_force",
               "--workers", 1, "--out", out)
     assert r.returncode == 0, r.stderr
     (row,) = read_csv(out)
