@@ -18,8 +18,12 @@
 //!    ([`model::anatomy`]), the load curves ([`model::loading`]), the view of
 //!    the cords ([`model::view`]), the safe, pointer-free [`model::Model`] and
 //!    its Model Exchange form ([`model::exchange`]).
-//! 3. [`fmi2`] — the FMI 2.0 interface of the model: the C functions, the
-//!    state machine, the variable table and `modelDescription.xml`.
+//!    Beside it, [`controller`] — the anaesthetist's hand: a view-seeking PI
+//!    force controller with a rate-limited neuromuscular lag, a plain type
+//!    on nothing but [`error`] (no FMI, no finite elements).
+//! 3. [`fmi2`] — the FMI 2.0 interface of the model and of the controller
+//!    (two units of one shared object): the C functions, the state machine,
+//!    the variable tables and the `modelDescription.xml`s.
 //! 4. The `larynx` binary (`src/bin/larynx/`) — the command line, the
 //!    benchmarks, the study runner, the FMU packager and the figures. It is
 //!    not part of this library, so none of its code (clap, the benchmark
@@ -34,6 +38,7 @@
 // `!(x > 0.0)` is used on purpose: it is also true for NaN.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
+pub mod controller;
 pub mod engine;
 pub mod error;
 pub mod fmi2;
