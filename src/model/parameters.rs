@@ -337,23 +337,46 @@ impl Declaration {
         self
     }
 
-    /// The `min` of `modelDescription.xml`.
+    /// A Real setting that accepts every finite value (no bound declared
+    /// in `modelDescription.xml`).
+    pub const fn unbounded_real(
+        name: &'static str,
+        value_reference: u32,
+        unit: &'static str,
+        display_unit: Option<&'static str>,
+        start: f64,
+        description: &'static str,
+    ) -> Self {
+        Self::real(
+            name,
+            value_reference,
+            unit,
+            display_unit,
+            start,
+            (f64::NEG_INFINITY, f64::INFINITY),
+            (false, false),
+            description,
+        )
+    }
+
+    /// The `min` of `modelDescription.xml` (none for an infinite bound).
     pub const fn xml_min(&self) -> Option<Value> {
         match self.range {
-            Range::Real { min, .. } => Some(Value::Real(min)),
+            Range::Real { min, .. } if min.is_finite() => Some(Value::Real(min)),
+            Range::Real { .. } => None,
             Range::Integer { min, .. } => Some(Value::Integer(min)),
             Range::Any | Range::Enumeration { .. } => None,
         }
     }
 
-    /// The `max` of `modelDescription.xml`.
+    /// The `max` of `modelDescription.xml` (none for an infinite bound).
     pub const fn xml_max(&self) -> Option<Value> {
         match self.range {
             Range::Real {
                 max,
                 declare_max: true,
                 ..
-            } => Some(Value::Real(max)),
+            } if max.is_finite() => Some(Value::Real(max)),
             Range::Integer { max, .. } => Some(Value::Integer(max)),
             _ => None,
         }

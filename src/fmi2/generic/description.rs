@@ -21,6 +21,7 @@
 use crate::fmi2::generic::logging::LogCategory;
 use crate::fmi2::generic::BaseType;
 pub use crate::model::Value;
+use crate::model::{Declaration, Kind, OutputDeclaration};
 use quick_xml::events::{BytesDecl, Event};
 use quick_xml::Writer;
 use serde::Serialize;
@@ -55,6 +56,17 @@ impl VariableType {
             VariableType::Boolean => "Boolean",
             VariableType::String => "String",
             VariableType::Enumeration { .. } => "Enumeration",
+        }
+    }
+
+    /// The type element of a declared [`Kind`].
+    pub const fn of_kind(kind: Kind) -> VariableType {
+        match kind {
+            Kind::Real => VariableType::Real,
+            Kind::Integer => VariableType::Integer,
+            Kind::Boolean => VariableType::Boolean,
+            Kind::String => VariableType::String,
+            Kind::Enumeration(declared_type) => VariableType::Enumeration { declared_type },
         }
     }
 
@@ -266,6 +278,58 @@ impl Variable {
     /// The API family the variable is accessed through.
     pub const fn base_type(&self) -> BaseType {
         self.kind.base_type()
+    }
+
+    /// The row of a parameter's or an input's one declaration: its name,
+    /// value reference, type, unit, display unit, start, declared bounds
+    /// and description, with the given causality, variability and
+    /// `initial`.
+    pub const fn of_declaration(
+        d: &Declaration,
+        causality: Causality,
+        variability: Variability,
+        initial: Option<Initial>,
+    ) -> Variable {
+        Variable {
+            value_reference: d.value_reference,
+            name: d.name,
+            kind: VariableType::of_kind(d.kind),
+            causality,
+            variability,
+            initial,
+            start: Some(d.start),
+            unit: d.unit,
+            display_unit: d.display_unit,
+            min: d.xml_min(),
+            max: d.xml_max(),
+            nominal: None,
+            description: d.description,
+            derivative: None,
+        }
+    }
+
+    /// The row of an output's declaration: `initial="calculated"`, no
+    /// start; a Real is continuous, the others discrete.
+    pub const fn of_output(d: &OutputDeclaration) -> Variable {
+        Variable {
+            value_reference: d.value_reference,
+            name: d.name,
+            kind: VariableType::of_kind(d.kind),
+            causality: Causality::Output,
+            variability: match d.kind {
+                Kind::Real => Variability::Continuous,
+                _ => Variability::Discrete,
+            },
+            initial: Some(Initial::Calculated),
+            start: None,
+            unit: d.unit,
+            display_unit: d.display_unit,
+            min: d.min,
+            max: None,
+            nominal: None,
+            description: d.description,
+            derivative: None,
+        }
     }
 }
 
