@@ -1161,3 +1161,182 @@ fn outputs_are_listed_once() {
     }
     use laryngoscopy::model::Scalar;
 }
+
+// ---------------------------------------------------------------------------
+// (c) The second unit, HandForceController: its checked-in
+// modelDescription/HandForceController.xml (the same LARYNX_BLESS mechanism),
+// its GUID, its declarations and its ModelStructure.
+
+mod hand_force_controller {
+    use super::{parse, real_probe, scalar_variables, BLESS_HINT};
+    use laryngoscopy::fmi2::hand_force_controller::model_description::{
+        model_description_xml, DEFAULT_EXPERIMENT, GUID, GUID_INTERFACE_FINGERPRINT,
+        MODEL_IDENTIFIER,
+    };
+    use laryngoscopy::fmi2::hand_force_controller::variables::{
+        declarations, interface_fingerprint, ControllerSettings, VIEW,
+    };
+    use laryngoscopy::model::{Range, Scalar};
+    use std::path::PathBuf;
+
+    fn checked_in_path() -> PathBuf {
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("modelDescription/HandForceController.xml")
+    }
+
+    #[test]
+    fn checked_in_model_description_is_up_to_date() {
+        let xml = model_description_xml(GUID);
+        let path = checked_in_path();
+        if std::env::var_os("LARYNX_BLESS").is_some_and(|v| v != "0" && !v.is_empty()) {
+            std::fs::write(&path, &xml).unwrap();
+            eprintln!("wrote {}", path.display());
+            return;
+        }
+        let on_disk = std::fs::read_to_string(&path)
+            .unwrap_or_else(|e| panic!("cannot read {}: {e}; {BLESS_HINT}", path.display()));
+        assert!(
+            on_disk == xml,
+            "{} differs from the generated model description; {BLESS_HINT}",
+            path.display()
+        );
+    }
+
+    #[test]
+    fn guid_changes_with_the_variable_interface() {
+        assert_ne!(GUID, laryngoscopy::fmi2::model_description::GUID);
+        assert_eq!(
+            interface_fingerprint(),
+            GUID_INTERFACE_FINGERPRINT,
+            "the controller's variable interface changed: give \
+             fmi2::hand_force_controller::model_description::GUID a new random UUID, set \
+             GUID_INTERFACE_FINGERPRINT = {:#x}, and regenerate the XML",
+            interface_fingerprint()
+        );
+    }
+
+    #[test]
+    fn co_simulation_only_with_the_default_experiment() {
+        let root = parse(&model_description_xml(GUID));
+        assert_eq!(root.req("modelName"), MODEL_IDENTIFIER);
+        assert_eq!(root.req("guid"), GUID);
+        assert!(root.child("ModelExchange").is_none());
+        let cs = root.child("CoSimulation").expect("CoSimulation");
+        assert_eq!(cs.req("modelIdentifier"), "HandForceController");
+        assert_eq!(cs.req("canGetAndSetFMUstate"), "true");
+        assert_eq!(cs.req("canSerializeFMUstate"), "true");
+        assert_eq!(cs.req("canHandleVariableCommunicationStepSize"), "true");
+        let de = root.child("DefaultExperiment").unwrap();
+        assert_eq!(de.req("startTime"), "0");
+        assert_eq!(de.req("stopTime"), "20");
+        assert_eq!(de.req("stepSize"), "0.1");
+        assert_eq!(DEFAULT_EXPERIMENT.stop_time, 20.0);
+    }
+
+    #[test]
+    fn names_value_references_and_structure() {
+        let root = parse(&model_description_xml(GUID));
+        let svs = scalar_variables(&root);
+        let got: Vec<(&str, u32, &str, &str)> = svs
+            .iter()
+            .map(|s| (s.name, s.vr, s.causality, s.variability))
+            .collect();
+        assert_eq!(
+            got,
+            [
+                ("view", 1, "input", "continuous"),
+                ("blade_force", 100, "output", "continuous"),
+                ("force_demand", 101, "output", "continuous"),
+                ("view_error", 102, "output", "continuous"),
+                ("at_force_limit", 103, "output", "discrete"),
+                ("target_view", 200, "parameter", "tunable"),
+                ("proportional_gain", 201, "parameter", "tunable"),
+                ("integral_gain", 202, "parameter", "tunable"),
+                ("force_limit", 203, "parameter", "fixed"),
+                ("force_rate_limit", 204, "parameter", "fixed"),
+                ("neuromuscular_time_constant", 205, "parameter", "fixed"),
+                ("initial_force", 206, "parameter", "fixed"),
+            ]
+        );
+        assert_eq!(svs[4].ty.name, "Boolean");
+        assert_eq!(svs[0].ty.attr("displayUnit"), Some("cm"));
+        assert!(svs[0].ty.attr("min").is_none() && svs[0].ty.attr("max").is_none());
+        let ms = root.child("ModelStructure").unwrap();
+        let outputs: Vec<(&str, Option<&str>)> = ms
+            .child("Outputs")
+            .unwrap()
+            .children_named("Unknown")
+            .map(|u| (u.req("index"), u.attr("dependencies")))
+            .collect();
+        // blade_force is the lag's state: no direct feedthrough from view
+        assert_eq!(
+            outputs,
+            [
+                ("2", Some("")),
+                ("3", Some("1")),
+                ("4", Some("1")),
+                ("5", Some("1"))
+            ]
+        );
+        let initial: Vec<&str> = ms
+            .child("InitialUnknowns")
+            .unwrap()
+            .children_named("Unknown")
+            .map(|u| u.req("index"))
+            .collect();
+        assert_eq!(initial, ["2", "3", "4", "5"]);
+    }
+
+    /// Every declaration reaches the XML; its start is the struct's
+    /// default; the check accepts exactly the declared range (the bounds
+    /// included unless open) and refuses just outside, naming the variable.
+    #[test]
+    fn each_declaration_reaches_xml_default_and_validation() {
+        let root = parse(&model_description_xml(GUID));
+        let svs = scalar_variables(&root);
+        let defaults = ControllerSettings::default();
+        let mut seen = 0;
+        for d in declarations() {
+            seen += 1;
+            let sv = svs.iter().find(|s| s.name == d.name).unwrap();
+            assert_eq!(sv.vr, d.value_reference);
+            assert_eq!(sv.ty.attr("start"), Some(d.start.to_string().as_str()));
+            let opt = |v: Option<laryngoscopy::model::Value>| v.map(|x| x.to_string());
+            assert_eq!(sv.ty.attr("min").map(str::to_string), opt(d.xml_min()));
+            assert_eq!(sv.ty.attr("max").map(str::to_string), opt(d.xml_max()));
+            assert_eq!(sv.ty.attr("unit"), d.unit, "{}", d.name);
+            let start = Scalar::from(d.start);
+            if d.name != VIEW.name {
+                assert_eq!(defaults.get(d.name), Some(start.clone()), "{}", d.name);
+            }
+            d.check(&start).unwrap();
+            let Range::Real { min, max, open, .. } = d.range else {
+                panic!("{}: every variable is Real", d.name)
+            };
+            let mut probes: Vec<(f64, bool)> = vec![(f64::NAN, false), (f64::INFINITY, false)];
+            if min.is_finite() {
+                probes.extend(real_probe(min, max, open));
+                // inside the declared range: accepted
+                probes.push((0.5 * (min + max), true));
+            } else {
+                probes.extend([(-1e300, true), (1e300, true), (0.0, true)]);
+            }
+            for (x, ok) in probes {
+                let r = d.check(&Scalar::Real(x));
+                assert_eq!(r.is_ok(), ok, "{} = {x}", d.name);
+                if let Err(e) = r {
+                    assert!(e.to_string().contains(d.name), "{e}");
+                }
+                if d.name != VIEW.name {
+                    let mut s = defaults.clone();
+                    assert_eq!(
+                        s.set(d.name, &Scalar::Real(x)).is_ok(),
+                        ok,
+                        "{} = {x}",
+                        d.name
+                    );
+                }
+            }
+        }
+        assert_eq!(seen, 8, "the input and the seven parameters");
+    }
+}

@@ -3,8 +3,12 @@
 
 use crate::fmi2::generic::UnitType;
 
-/// Every unit of the shared object.
-pub const UNITS: &[UnitType] = &[crate::fmi2::laryngoscopy::UNIT];
+/// Every unit of the shared object: the tongue (`Laryngoscopy`) and the
+/// anaesthetist's hand (`HandForceController`).
+pub const UNITS: &[UnitType] = &[
+    crate::fmi2::laryngoscopy::UNIT,
+    crate::fmi2::hand_force_controller::UNIT,
+];
 
 /// The unit with `guid`.
 pub fn by_guid(guid: &str) -> Option<&'static UnitType> {
