@@ -2,7 +2,8 @@
 //! cdylib of this build) holds the library's layers only: no command line
 //! (clap), no benchmark harness, no figures (plotters), no packaging (zip,
 //! csv), no Python environments; and it stays no larger than it was before
-//! the tools moved out of the library (4,672,992 bytes, issue 9).
+//! the tools moved out of the library (4,672,992 bytes, issue 9) plus the
+//! budget of the second unit, the hand-force controller (48 KiB).
 //!
 //! Read with `nm --demangle` (binutils, which the Rust toolchain's linker
 //! needs anyway). The release profile keeps the symbol table (`strip =
@@ -13,6 +14,12 @@ use std::process::Command;
 
 /// Size of the cdylib before the restructuring, bytes.
 const SIZE_BEFORE_RESTRUCTURING: u64 = 4_672_992;
+
+/// What the second unit, `HandForceController` (`src/controller`,
+/// `src/fmi2/hand_force_controller`), may add, bytes: it added 41,648
+/// (4,660,624 → 4,702,272 bytes; its code, its serde and postcard
+/// instances, its variable table and their symbols), budgeted at 48 KiB.
+const HAND_FORCE_CONTROLLER_BUDGET: u64 = 48 * 1024;
 
 fn shared_object() -> PathBuf {
     let lib = PathBuf::from(env!("CARGO_BIN_EXE_larynx")).with_file_name("liblaryngoscopy.so");
@@ -84,8 +91,9 @@ fn the_fmu_library_holds_no_tool_code() {
 fn the_fmu_library_is_no_larger_than_before_the_tools_moved_out() {
     let size = std::fs::metadata(shared_object()).unwrap().len();
     eprintln!("liblaryngoscopy.so: {size} bytes");
+    let limit = SIZE_BEFORE_RESTRUCTURING + HAND_FORCE_CONTROLLER_BUDGET;
     assert!(
-        size <= SIZE_BEFORE_RESTRUCTURING,
-        "{size} bytes > {SIZE_BEFORE_RESTRUCTURING}"
+        size <= limit,
+        "{size} bytes > {limit} (the size before the restructuring plus the second unit's budget)"
     );
 }
