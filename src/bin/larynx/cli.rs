@@ -137,12 +137,35 @@ pub enum FiguresCommand {
     },
 }
 
+/// The unit `larynx package` writes (the same shared object serves both).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum FmuUnit {
+    /// The tongue: fmu/Laryngoscopy.fmu (Co-Simulation and Model Exchange).
+    Laryngoscopy,
+    /// The anaesthetist's hand: fmu/HandForceController.fmu (Co-Simulation).
+    HandForceController,
+}
+
+impl FmuUnit {
+    /// The archive written when `--out` is not given.
+    pub fn default_out(self) -> PathBuf {
+        PathBuf::from(match self {
+            FmuUnit::Laryngoscopy => "fmu/Laryngoscopy.fmu",
+            FmuUnit::HandForceController => "fmu/HandForceController.fmu",
+        })
+    }
+}
+
 /// Arguments of `larynx package`.
 #[derive(Debug, clap::Args)]
 pub struct PackageArgs {
-    /// The FMU to write.
-    #[arg(long, default_value = "fmu/Laryngoscopy.fmu")]
-    pub out: PathBuf,
+    /// The unit to package.
+    #[arg(long, value_enum, default_value_t = FmuUnit::Laryngoscopy)]
+    pub unit: FmuUnit,
+    /// The FMU to write (default: fmu/Laryngoscopy.fmu, or
+    /// fmu/HandForceController.fmu for --unit hand-force-controller).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
     /// The cdylib to package (default: liblaryngoscopy.so next to this
     /// executable, as `cargo build --release` leaves it in target/release).
     #[arg(long)]
@@ -642,8 +665,9 @@ pub fn run(cli: Cli) -> CliResult<()> {
         Command::Synth(a) => crate::discover::synth::run(&a),
         Command::Simulate(a) => simulate(&a),
         Command::Package(p) => {
-            crate::package::package(&p.out, p.library.as_deref())?;
-            println!("wrote {}", p.out.display());
+            let out = p.out.clone().unwrap_or_else(|| p.unit.default_out());
+            crate::package::package(p.unit, &out, p.library.as_deref())?;
+            println!("wrote {}", out.display());
             Ok(())
         }
         Command::Patient { name } => {
