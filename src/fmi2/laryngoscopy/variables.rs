@@ -66,7 +66,7 @@
 
 use super::settings::{FmuSettings, BLADE_FORCE};
 use crate::model::exchange::{state_count, COMPONENTS, COMPONENT_NAMES, STATE_NOMINAL};
-use crate::model::{Declaration, Kind, MaterialKind, ModelParameters, OutputDeclaration, Outputs};
+use crate::model::{Declaration, MaterialKind, ModelParameters, OutputDeclaration, Outputs};
 use std::fmt::Write as _;
 use std::sync::LazyLock;
 
@@ -279,16 +279,6 @@ pub const MATERIAL_ENUMERATION: EnumerationType = EnumerationType {
 /// The enumeration types of the unit.
 pub const TYPE_DEFINITIONS: &[EnumerationType] = &[MATERIAL_ENUMERATION];
 
-const fn variable_type(kind: Kind) -> VariableType {
-    match kind {
-        Kind::Real => VariableType::Real,
-        Kind::Integer => VariableType::Integer,
-        Kind::Boolean => VariableType::Boolean,
-        Kind::String => VariableType::String,
-        Kind::Enumeration(declared_type) => VariableType::Enumeration { declared_type },
-    }
-}
-
 /// The variable of a parameter's declaration (causality `parameter`,
 /// variability `fixed`, `initial="exact"`).
 const fn parameter(id: VariableId, d: Declaration) -> Variable {
@@ -320,22 +310,7 @@ const fn declared(
     Variable {
         id,
         member: 0,
-        row: description::Variable {
-            value_reference: d.value_reference,
-            name: d.name,
-            kind: variable_type(d.kind),
-            causality,
-            variability,
-            initial,
-            start: Some(d.start),
-            unit: d.unit,
-            display_unit: d.display_unit,
-            min: d.xml_min(),
-            max: d.xml_max(),
-            nominal: None,
-            description: d.description,
-            derivative: None,
-        },
+        row: description::Variable::of_declaration(&d, causality, variability, initial),
     }
 }
 
@@ -349,25 +324,7 @@ const fn output(id: VariableId, d: OutputDeclaration) -> Variable {
     Variable {
         id,
         member: 0,
-        row: description::Variable {
-            value_reference: d.value_reference,
-            name: d.name,
-            kind: variable_type(d.kind),
-            causality: Causality::Output,
-            variability: match d.kind {
-                Kind::Real => Variability::Continuous,
-                _ => Variability::Discrete,
-            },
-            initial: Some(Initial::Calculated),
-            start: None,
-            unit: d.unit,
-            display_unit: d.display_unit,
-            min: d.min,
-            max: None,
-            nominal: None,
-            description: d.description,
-            derivative: None,
-        },
+        row: description::Variable::of_output(&d),
     }
 }
 
