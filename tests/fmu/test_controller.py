@@ -115,8 +115,12 @@ def test_fmpy_validate():
 
 
 def test_archive_is_the_same_shared_object(unzipdir):
+    """Both archives of one `scripts/build-fmu` ship the same cdylib."""
+    import zipfile
+
     so = Path(unzipdir) / "binaries" / "linux64" / "HandForceController.so"
-    assert so.read_bytes() == (ROOT / "target" / "release" / "liblaryngoscopy.so").read_bytes()
+    with zipfile.ZipFile(TONGUE) as z:
+        assert so.read_bytes() == z.read("binaries/linux64/Laryngoscopy.so")
     assert (Path(unzipdir) / "documentation" / "index.html").is_file()
     html = (Path(unzipdir) / "documentation" / "index.html").read_text()
     for name in VR:
