@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="HandForceController" guid="{95a2baad-9724-4630-baf6-ef6994457a07}" description="The anaesthetist's hand during laryngoscopy: a PI controller on the view of the vocal cords (with anti-windup) whose demand drives the blade force through a rate-limited first-order neuromuscular lag; couple it with Laryngoscopy.fmu (view in, blade_force out)" version="0.1.0" license="MIT OR Apache-2.0" generationTool="laryngoscopy 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="HandForceController" guid="{998a465d-577a-4c26-aa09-3706cfddd99c}" description="The anaesthetist's hand during laryngoscopy: a PI controller on the view of the vocal cords (with anti-windup) whose demand drives the blade force through a rate-limited first-order neuromuscular lag; couple it with Laryngoscopy.fmu (view in, blade_force out)" version="0.1.0" license="MIT OR Apache-2.0" generationTool="laryngoscopy 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="HandForceController" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="N">
@@ -49,11 +49,11 @@
     <ScalarVariable name="target_view" valueReference="200" description="Target view of the vocal cords, m (start: 1.6 cm, the paper's easy view, Rodrigues et al.); tunable" causality="parameter" variability="tunable" initial="exact">
       <Real unit="m" displayUnit="cm" min="-0.05" max="0.05" start="0.016"/>
     </ScalarVariable>
-    <ScalarVariable name="proportional_gain" valueReference="201" description="Proportional gain Kp of the PI demand, N/m (start 500: chosen, 5 N per cm of missing view); tunable" causality="parameter" variability="tunable" initial="exact">
-      <Real unit="N/m" min="0" max="1000000" start="500"/>
+    <ScalarVariable name="proportional_gain" valueReference="201" description="Proportional gain Kp of the PI demand, N/m (start 800: loop gain 0.5 on the tongue's plant gain of 6.1e-4 m/N at the coupled operating point, 8 N per cm of missing view); tunable" causality="parameter" variability="tunable" initial="exact">
+      <Real unit="N/m" min="0" max="1000000" start="800"/>
     </ScalarVariable>
-    <ScalarVariable name="integral_gain" valueReference="202" description="Integral gain Ki of the PI demand, dI/dt = Ki * view_error, N/(m.s), with anti-windup by conditional integration (start 250: chosen, 2.5 N/s per cm of missing view); tunable" causality="parameter" variability="tunable" initial="exact">
-      <Real unit="N/(m.s)" min="0" max="1000000" start="250"/>
+    <ScalarVariable name="integral_gain" valueReference="202" description="Integral gain Ki of the PI demand, dI/dt = Ki * view_error, N/(m.s), with anti-windup by conditional integration (start 1200: a 2-s closed-loop integral time constant on the tongue's plant gain of 6.1e-4 m/N, 12 N/s per cm of missing view); tunable" causality="parameter" variability="tunable" initial="exact">
+      <Real unit="N/(m.s)" min="0" max="1000000" start="1200"/>
     </ScalarVariable>
     <ScalarVariable name="force_limit" valueReference="203" description="Largest hand force, N, &gt; 0 (start 52: the top of the paper's 20 to 52 N range, Rodrigues et al.)" causality="parameter" variability="fixed" initial="exact">
       <Real unit="N" min="0" max="1000" start="52"/>

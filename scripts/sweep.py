@@ -117,6 +117,11 @@ DEFAULT_OUTPUTS = ["view", "view_beyond_cords", "blade_angle", "blade_force"]
 PEAK_TIME = 11.0
 DURATION = 17.0
 TIME_TOL = 1e-9
+# The worker process's one FMU logger and the messages of each running task
+# (see simulate()).
+_PROCESS_LOGGER = None
+_LOG_SINKS = {}
+_LOG_KEYS = itertools.count(1)
 
 
 class SpecError(Exception):
@@ -228,16 +233,26 @@ def simulate(unzipdir, md, start_values, settings):
 
     variables = {v.name: v for v in md.modelVariables}
     messages = []
+    # fmpy's native log proxy keeps one process-wide pointer to the last
+    # Python logger registered (and fmpy's default callbacks use it too), so
+    # a per-task logger that is collected would leave a dangling pointer: one
+    # logger per process, never freed, dispatching by componentEnvironment.
+    global _PROCESS_LOGGER
+    if _PROCESS_LOGGER is None:
 
-    def log(env, instance, status, category, message):
-        if status >= 1:  # warning, discard, error, fatal: kept for the row
-            messages.append(message.decode(errors="replace"))
+        def log(env, instance, status, category, message):
+            sink = _LOG_SINKS.get(env)
+            if sink is not None and status >= 1:  # warning, discard, error, fatal: kept for the row
+                sink.append(message.decode(errors="replace"))
 
-    logger = fmi2CallbackLoggerTYPE(log)
+        _PROCESS_LOGGER = fmi2CallbackLoggerTYPE(log)
+    key = next(_LOG_KEYS)
+    _LOG_SINKS[key] = messages
     cb = fmi2CallbackFunctions()
-    cb.logger = logger
+    cb.logger = _PROCESS_LOGGER
     cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(lambda n, s: None)
     cb.freeMemory = fmi2CallbackFreeMemoryTYPE(lambda p: None)
+    cb.componentEnvironment = key
     addLoggerProxy(byref(cb))
 
     stop, h, at = settings["stop_time"], settings["step_size"], settings["at"]
@@ -283,7 +298,7 @@ def simulate(unzipdir, md, start_values, settings):
         if instantiated:
             fmu.freeInstance()
         fmu.freeLibrary()
-        del logger
+        _LOG_SINKS.pop(key, None)
     return out
 
 

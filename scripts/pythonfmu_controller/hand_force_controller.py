@@ -67,8 +67,8 @@ class PyHandForceController(Fmi2Slave):
         self.view = 0.0
         # Parameters (start values of the Rust FMU's interface).
         self.target_view = 0.016
-        self.proportional_gain = 500.0
-        self.integral_gain = 250.0
+        self.proportional_gain = 800.0
+        self.integral_gain = 1200.0
         self.force_limit = 52.0
         self.force_rate_limit = 10.0
         self.neuromuscular_time_constant = 0.1

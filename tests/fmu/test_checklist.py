@@ -355,6 +355,7 @@ def test_honest_flag_no_memory_management_functions(unzipdir, md):
     cb.logger = s._log
     cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE()  # NULL
     cb.freeMemory = fmi2CallbackFreeMemoryTYPE()  # NULL
+    cb.componentEnvironment = s.cb.componentEnvironment  # record into s.messages
     addLoggerProxy(byref(cb))
     s.cb = cb
     s.init()

@@ -37,6 +37,8 @@ VR = {
     "initial_force": 206,
 }
 REALS = [100, 101, 102]
+# The start values of the gains (fmu/README.md gives their design rule).
+KP, KI = 800.0, 1200.0
 
 
 @pytest.fixture(scope="session")
@@ -136,8 +138,8 @@ def test_simulate_alone_pure_proportional():
     )
     e = 0.016 + 0.01
     assert np.allclose(r["view_error"], e, rtol=0, atol=1e-15)
-    assert np.allclose(r["force_demand"], 500 * e, rtol=0, atol=1e-12)
-    assert np.allclose(r["blade_force"][1:], 500 * e, rtol=0, atol=1e-12)
+    assert np.allclose(r["force_demand"], KP * e, rtol=0, atol=1e-12)
+    assert np.allclose(r["blade_force"][1:], KP * e, rtol=0, atol=1e-12)
     assert r["time"][-1] == pytest.approx(20.0)
 
 
@@ -145,22 +147,22 @@ def test_simulate_alone_lag_and_rate_limit():
     """Ki = 0: the lag step response u (1 - exp(-t/tau)) with no rate limit
     reached, and a ramp at exactly force_rate_limit with tau = 0."""
     r = simulate_fmu(str(FMU), start_values={"view": 0.0, "integral_gain": 0.0, "force_rate_limit": 1e4})
-    u = 500 * 0.016
+    u = KP * 0.016
     assert np.allclose(r["blade_force"], u * (1 - np.exp(-r["time"] / 0.1)), rtol=0, atol=1e-9)
     r = simulate_fmu(str(FMU), start_values={"view": -0.05, "integral_gain": 0.0,
                                              "neuromuscular_time_constant": 0.0})
-    u = 500 * 0.066
+    u = min(KP * 0.066, 52.0)
     assert np.allclose(r["blade_force"], np.minimum(10.0 * r["time"], u), rtol=0, atol=1e-9)
 
 
 def test_simulate_alone_integral_saturates_and_flags_the_limit():
     """With the defaults and the view 2.6 cm short the demand reaches 52 N
-    (13 N + 6.5 N/s) and at_force_limit turns true; the force follows at
-    the rate limit."""
+    (Kp e = 20.8 N + Ki e = 31.2 N/s) and at_force_limit turns true; the
+    force follows at the rate limit."""
     r = simulate_fmu(str(FMU), start_values={"view": -0.01})
-    demand = np.minimum(13.0 + 250 * 0.026 * r["time"], 52.0)
+    demand = np.minimum(KP * 0.026 + KI * 0.026 * r["time"], 52.0)
     # the integrator lags the analytic ramp by at most one 1-ms substep
-    assert np.allclose(r["force_demand"], demand, rtol=0, atol=250 * 0.026 * 1e-3 + 1e-9)
+    assert np.allclose(r["force_demand"], demand, rtol=0, atol=KI * 0.026 * 1e-3 + 1e-9)
     assert r["blade_force"].max() <= 52.0
     assert r["blade_force"][-1] == pytest.approx(52.0, abs=1e-9)
     assert not r["at_force_limit"][0] and r["at_force_limit"][-1]

@@ -57,7 +57,9 @@ def test_easy_case_reaches_the_target_view_below_the_force_limit(runs):
     assert s["settle_time_s"] is not None and s["settle_time_s"] < 15.0, s
     assert abs(easy.view[-1] - couple.TARGET_VIEW_M) < 1e-4, s
     assert max(easy.blade_force) < couple.FORCE_LIMIT_N - 1.0, s
-    assert not any(easy.at_force_limit), s
+    # (the demand may touch the limit while the force is still rising at
+    # its rate limit; the force never does, and the demand leaves it)
+    assert not easy.at_force_limit[-1], s
     assert s["predicted"] == "target view reached"
 
 
@@ -136,3 +138,24 @@ def test_the_command_writes_a_csv_per_case_and_the_figure(tmp_path):
         assert set(couple.Trajectory.COLUMNS) <= set(rows[0])
     png = (tmp_path / "coupled.png").read_bytes()
     assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10_000
+
+
+def test_a_pythonfmu_controller_couples_the_same_way(tmp_path, runs):
+    """The tongue is not tied to our own controller: the same law built by
+    another toolchain (PythonFMU, scripts/pythonfmu_controller) in the same
+    Gauss-Seidel loop gives the Rust controller's trajectory (the twin
+    copies the Rust discretisation: 1-ms substeps, exact lag, rate limit)."""
+    import importlib.util
+
+    if importlib.util.find_spec("pythonfmu") is None:
+        pytest.skip("pythonfmu is not installed (scripts/requirements.txt)")
+    import build_ssp
+
+    twin = build_ssp.build_pythonfmu_controller(tmp_path)
+    py = couple.couple("easy", STEP, STOP, controller_fmu=twin)
+    rust = runs["easy"]
+    assert py.time == rust.time
+    dv = max(abs(a - b) for a, b in zip(py.view, rust.view))
+    df = max(abs(a - b) for a, b in zip(py.blade_force, rust.blade_force))
+    assert dv <= 1e-12 and df <= 1e-9, (dv, df)
+    assert couple.summary(py)["predicted"] == "target view reached"

@@ -30,11 +30,11 @@ use crate::fmi2::generic::logging::LOG_CATEGORIES;
 /// importer can see, then update [`GUID_INTERFACE_FINGERPRINT`] and
 /// regenerate `modelDescription/HandForceController.xml`
 /// (`LARYNX_BLESS=1 cargo test --test model_description`).
-pub const GUID: &str = "{95a2baad-9724-4630-baf6-ef6994457a07}";
+pub const GUID: &str = "{998a465d-577a-4c26-aa09-3706cfddd99c}";
 
 /// [`super::variables::interface_fingerprint`] of the table [`GUID`] was
 /// issued for.
-pub const GUID_INTERFACE_FINGERPRINT: u64 = 0xfab1_4ef1_8db9_61f0;
+pub const GUID_INTERFACE_FINGERPRINT: u64 = 0x9c01_6e59_af93_77c9;
 
 /// `modelName` and the `modelIdentifier` of `<CoSimulation>`: the archive's
 /// library is `binaries/linux64/HandForceController.so`.

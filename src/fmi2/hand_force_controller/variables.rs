@@ -29,10 +29,22 @@
 //!   human-operator models (McRuer and Jex 1967, "A review of
 //!   quasi-linear pilot models", IEEE Trans. Human Factors in Electronics
 //!   HFE-8: ≈ 0.1 s).
-//! * `proportional_gain` 500 N/m and `integral_gain` 250 N/(m·s): chosen,
-//!   not measured: 1 cm of missing view asks for 5 N at once and 2.5 N more
-//!   per second, so the paper's forces (tens of N for view changes of a few
-//!   cm) are reached in seconds, at the rate limit's pace.
+//! * `proportional_gain` 800 N/m and `integral_gain` 1200 N/(m·s): a design
+//!   rule on the tongue's measured plant gain, not a fit. At the coupled
+//!   operating point (scripts/couple.py: the calibrated patient,
+//!   Mooney-Rivlin at 4e6 dyn/cm², view near its 1.6 cm target) the view
+//!   grows by k = 6.1e-4 m per newton (`larynx simulate --case easy
+//!   --patient calibrated --stiffness 4e6 --stiffness-unit dyn-per-cm2
+//!   --peak-force 52 --dt 0.5`: 1.346 cm at 43.0 N, 1.643 cm at 47.9 N).
+//!   The rule: a proportional loop gain k·Kp = 0.5 (a shortfall asks at once
+//!   for half the force that would close it: no overshoot from P alone,
+//!   robust to a factor 2 in k), and a closed-loop integral time constant
+//!   (1 + k·Kp)/(k·Ki) = 2 s, so that the view settles well within the
+//!   paper's 11-s manoeuvre once the rate-limited force has risen. Kp =
+//!   0.5/k = 820 and Ki = 1.5/(2 s · k) = 1230, rounded down to 800 and
+//!   1200. (The first start values, 500 and 250, were chosen without the
+//!   plant: an integral time constant of 12 s, the easy view still 2 mm
+//!   short after 20 s.)
 //! * `initial_force` 0 N: the blade at rest on the tongue, as the paper's
 //!   load curve starts.
 //! * the input `view` 0 m: a start value only (the tongue unit's output
@@ -120,10 +132,11 @@ declare_settings! {
             201,
             "N/m",
             None,
-            500.0,
+            800.0,
             (0.0, 1.0e6),
             (false, false),
-            "Proportional gain Kp of the PI demand, N/m (start 500: chosen, 5 N per cm of missing \
+            "Proportional gain Kp of the PI demand, N/m (start 800: loop gain 0.5 on the tongue's \
+             plant gain of 6.1e-4 m/N at the coupled operating point, 8 N per cm of missing \
              view); tunable",
         ),
         /// Integral gain, N/(m·s).
@@ -132,12 +145,13 @@ declare_settings! {
             202,
             "N/(m.s)",
             None,
-            250.0,
+            1200.0,
             (0.0, 1.0e6),
             (false, false),
             "Integral gain Ki of the PI demand, dI/dt = Ki * view_error, N/(m.s), with \
-             anti-windup by conditional integration (start 250: chosen, 2.5 N/s per cm of \
-             missing view); tunable",
+             anti-windup by conditional integration (start 1200: a 2-s closed-loop integral \
+             time constant on the tongue's plant gain of 6.1e-4 m/N, 12 N/s per cm of missing \
+             view); tunable",
         ),
         /// Force limit, N.
         force_limit: f64 => FORCE_LIMIT = Declaration::real(
@@ -409,8 +423,8 @@ mod tests {
             ControllerSettings::default().parameters(),
             Parameters {
                 target_view: 0.016,
-                proportional_gain: 500.0,
-                integral_gain: 250.0,
+                proportional_gain: 800.0,
+                integral_gain: 1200.0,
                 force_limit: 52.0,
                 force_rate_limit: 10.0,
                 neuromuscular_time_constant: 0.1,
