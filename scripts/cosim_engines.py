@@ -464,7 +464,7 @@ def engines_vs_reference(cases, h, t_end, controller=None, out_dir=OUT_DIR, plot
             res[engine] = run_engine(engine, case, h, t_end, controller)
             dt = time.perf_counter() - t0
             path = write_csv(res[engine], Path(out_dir) / f"{engine}_{case}_h{h:g}.csv")
-            print(f"{engine:>12} {case:>9}: {dt:6.2f} s  -> {path.relative_to(ROOT)}")
+            print(f"{engine:>12} {case:>9}: {dt:6.2f} s  -> {path}")
         if plot_dir is not None:
             p = plot(res, Path(plot_dir) / f"cosim_engines_{case}_h{h:g}.png",
                      f"{case} case, h = {h:g} s (controller {Path(controller or default_controller()).stem})")
