@@ -192,6 +192,7 @@ pub extern "C" fn fmi2Instantiate(
             log: Logger::new(cname.clone(), logger, env, on),
             unit: (unit.instantiate)(interface, resources),
             strings: Vec::new(),
+            fmu_states: Vec::new(),
         });
         comp.log.log(
             fmi2OK,
@@ -507,7 +508,7 @@ pub extern "C" fn fmi2GetFMUstate(c: fmi2Component, FMUstate: *mut fmi2FMUstate)
         let s = comp.unit.get_state()?;
         // SAFETY: FMUstate is a valid pointer to an fmi2FMUstate, which is
         // NULL or a state made by this library (Box<UnitState>).
-        unsafe { store_state(FMUstate, s) };
+        unsafe { store_state(comp, FMUstate, s)? };
         comp.log.log(fmi2OK, CAT_EVENTS, "FMU state saved");
         Ok(fmi2OK)
     })
@@ -531,20 +532,34 @@ pub extern "C" fn fmi2SetFMUstate(c: fmi2Component, FMUstate: fmi2FMUstate) -> f
     })
 }
 
-/// `fmi2FreeFMUstate`.
+/// `fmi2FreeFMUstate`: frees a state of this instance and sets
+/// `*FMUstate` to NULL; a state that is not one of this instance's (of
+/// another instance, or already freed) is refused with fmi2Error rather
+/// than freed twice.
 #[no_mangle]
 pub extern "C" fn fmi2FreeFMUstate(c: fmi2Component, FMUstate: *mut fmi2FMUstate) -> fmi2Status {
-    call(c, "fmi2FreeFMUstate", ANY_BUT_FATAL, |_| {
+    call(c, "fmi2FreeFMUstate", ANY_BUT_FATAL, |comp| {
         if FMUstate.is_null() {
             return Ok(fmi2OK);
         }
-        // SAFETY: FMUstate points to NULL or to a Box<UnitState> made here,
-        // freed once and then set to NULL.
+        // SAFETY: FMUstate is a valid pointer to an fmi2FMUstate.
+        let p = unsafe { *FMUstate } as *mut UnitState;
+        if p.is_null() {
+            return Ok(fmi2OK);
+        }
+        let Some(k) = comp.fmu_states.iter().position(|&q| q == p) else {
+            return Err(Error::invalid(
+                "FMUstate",
+                format!("{p:p}"),
+                "a state made by fmi2GetFMUstate or fmi2DeSerializeFMUstate of this instance and not yet freed",
+            ));
+        };
+        comp.fmu_states.swap_remove(k);
+        // SAFETY: a live Box<UnitState> of this instance (listed in
+        // fmu_states, now removed), freed once; then *FMUstate is NULL.
         unsafe {
-            if !(*FMUstate).is_null() {
-                drop(Box::from_raw(*FMUstate as *mut UnitState));
-                *FMUstate = std::ptr::null_mut();
-            }
+            drop(Box::from_raw(p));
+            *FMUstate = std::ptr::null_mut();
         }
         Ok(fmi2OK)
     })
@@ -616,7 +631,7 @@ pub extern "C" fn fmi2DeSerializeFMUstate(
         let bytes = unsafe { slice(serializedState as *const u8, size, "serializedState")? };
         let s = comp.unit.deserialize_state(bytes)?;
         // SAFETY: FMUstate is a valid pointer to NULL or to a Box<UnitState>.
-        unsafe { store_state(FMUstate, s) };
+        unsafe { store_state(comp, FMUstate, s)? };
         Ok(fmi2OK)
     })
 }
@@ -984,20 +999,37 @@ pub extern "C" fn fmi2GetNominalsOfContinuousStates(
 
 pub use super::exports::EXPORTED;
 
-/// Stores a unit's state at `*p`: a new box if `*p` is NULL, else in place.
+/// Stores a unit's state at `*p`: a new box (listed in the instance's
+/// `fmu_states`) if `*p` is NULL, else in place if `*p` is a live state of
+/// this instance (fmi2Error otherwise).
 ///
 /// # Safety
 /// `p` is a valid pointer to NULL or to a live `Box<UnitState>` of this
 /// library.
-unsafe fn store_state(p: *mut fmi2FMUstate, s: UnitState) {
+unsafe fn store_state(
+    comp: &mut Component,
+    p: *mut fmi2FMUstate,
+    s: UnitState,
+) -> crate::Result<()> {
     // SAFETY: by the caller's contract.
     unsafe {
         if (*p).is_null() {
-            *p = Box::into_raw(Box::new(s)) as fmi2FMUstate;
+            let q = Box::into_raw(Box::new(s));
+            comp.fmu_states.push(q);
+            *p = q as fmi2FMUstate;
         } else {
-            *(*p as *mut UnitState) = s;
+            let q = *p as *mut UnitState;
+            if !comp.fmu_states.contains(&q) {
+                return Err(Error::invalid(
+                    "FMUstate",
+                    format!("{q:p}"),
+                    "NULL or a state of this instance not yet freed",
+                ));
+            }
+            *q = s;
         }
     }
+    Ok(())
 }
 
 #[cfg(test)]
@@ -1014,6 +1046,7 @@ mod tests {
             log: Logger::new(c"unit".to_owned(), None, std::ptr::null_mut(), false),
             unit: (crate::fmi2::laryngoscopy::UNIT.instantiate)(Interface::CoSimulation, None),
             strings: Vec::new(),
+            fmu_states: Vec::new(),
         })) as fmi2Component
     }
 
@@ -1068,6 +1101,50 @@ mod tests {
             "{messages:?}"
         );
         fmi2FreeInstance(c);
+    }
+
+    /// Regression (issue 13, valgrind on tests/c_master): fmi2FreeInstance
+    /// leaked the FMU states that the master had not freed with
+    /// fmi2FreeFMUstate (1.4 MB definitely lost per state of the default
+    /// mesh); FMI 2.0 (2.1.6) has fmi2FreeInstance free all that the
+    /// instance allocated. The states are listed in the component and freed
+    /// with it; fmi2FreeFMUstate of a state that is not the instance's (of
+    /// another instance, or freed) is refused, not freed twice.
+    #[test]
+    fn fmu_states_left_by_the_master_are_freed_with_the_instance() {
+        use std::sync::atomic::{AtomicUsize, Ordering};
+        use std::sync::Arc;
+        struct Counted(Arc<AtomicUsize>);
+        impl Drop for Counted {
+            fn drop(&mut self) {
+                self.0.fetch_add(1, Ordering::SeqCst);
+            }
+        }
+        let dropped = Arc::new(AtomicUsize::new(0));
+        let (c, other) = (component(), component());
+        // SAFETY: live components of `component()`.
+        let comp = unsafe { &mut *(c as *mut Component) };
+        let mut states = [std::ptr::null_mut(); 3];
+        for s in &mut states {
+            let st: UnitState = Box::new(Counted(dropped.clone()));
+            // SAFETY: `s` points to NULL.
+            unsafe { store_state(comp, s, st) }.unwrap();
+        }
+        assert_eq!(comp.fmu_states.len(), 3);
+        // a state of `c` is not freed by another instance
+        let mut foreign = states[0];
+        assert_eq!(fmi2FreeFMUstate(other, &mut foreign), fmi2Error);
+        assert_eq!(dropped.load(Ordering::SeqCst), 0);
+        assert!(!foreign.is_null());
+        // freed once by its instance, then NULL (freeing NULL is a no-op)
+        assert_eq!(fmi2FreeFMUstate(c, &mut states[1]), fmi2OK);
+        assert!(states[1].is_null());
+        assert_eq!(fmi2FreeFMUstate(c, &mut states[1]), fmi2OK);
+        assert_eq!(dropped.load(Ordering::SeqCst), 1);
+        // the two left are freed with the instance
+        fmi2FreeInstance(c);
+        assert_eq!(dropped.load(Ordering::SeqCst), 3);
+        fmi2FreeInstance(other);
     }
 
     /// After fmi2Error only the getters, fmi2Reset and fmi2FreeInstance are

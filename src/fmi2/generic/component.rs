@@ -7,7 +7,7 @@
 use super::logging::{Logger, CAT_ERROR, CAT_WARNING};
 use super::mask::ANY_BUT_FATAL;
 use super::types::*;
-use super::unit::Unit;
+use super::unit::{Unit, UnitState};
 use super::{Interface, State};
 use crate::error::Error;
 use std::ffi::{CStr, CString};
@@ -27,6 +27,22 @@ pub struct Component {
     pub unit: Box<dyn Unit>,
     /// Strings returned by `fmi2GetString` (valid until the next call).
     pub strings: Vec<CString>,
+    /// The FMU states made by `fmi2GetFMUstate` and
+    /// `fmi2DeSerializeFMUstate` of this instance and not yet freed by
+    /// `fmi2FreeFMUstate` (`Box::into_raw` of a `Box<UnitState>`): the
+    /// ones the master leaves are freed with the instance, as FMI 2.0
+    /// (2.1.6, fmi2FreeInstance) asks.
+    pub fmu_states: Vec<*mut UnitState>,
+}
+
+impl Drop for Component {
+    fn drop(&mut self) {
+        for p in self.fmu_states.drain(..) {
+            // SAFETY: each pointer is a live Box<UnitState> of this
+            // instance, listed once and removed when freed.
+            drop(unsafe { Box::from_raw(p) });
+        }
+    }
 }
 
 /// The fmi2Status of a library error in `function`: invalid values and
