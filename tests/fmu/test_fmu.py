@@ -11,7 +11,6 @@ import ctypes
 import shutil
 import subprocess
 import sys
-import threading
 from ctypes import byref, c_double, c_int, c_size_t, c_uint, c_void_p
 from pathlib import Path
 
@@ -534,24 +533,8 @@ def test_zero_load_first_seconds_equals_the_library(tmp_path):
     np.testing.assert_allclose(r["blade_angle"], lib["blade_angle_rad"][k], rtol=1e-8, atol=1e-12)
 
 
-def test_eight_threads_give_the_same_results(unzipdir, md):
-    def one(name, out):
-        s = Slave(unzipdir, md, name)
-        s.init()
-        out[name] = run_curve(s, 0, 17, curve_35)
-        s.free()
-
-    serial = {}
-    one("serial", serial)
-    results = {}
-    threads = [threading.Thread(target=one, args=(f"t{k}", results)) for k in range(8)]
-    for t in threads:
-        t.start()
-    for t in threads:
-        t.join()
-    assert len(results) == 8
-    for k, v in results.items():
-        assert v == serial["serial"], k
+# Threads: tests/fmu/test_threads.py (16 threads, both units; it replaces the
+# eight-thread test that was here, whose run is its job 0).
 
 
 def test_linearised_haptic_steps_stay_close_to_full_solves(unzipdir, md):
