@@ -49,9 +49,11 @@ ensure_apt() {
 # * binutils: `nm -D` and `readelf -S` in tests/fmu/test_fmu.py and
 #   tests/fmu/test_checklist.py;
 # * libtbb12: the runtime of the `ecospy` wheel (Ecos, the SSP engine of
-#   scripts/cosim_engines.py and tests/fmu/test_engines.py).
+#   scripts/cosim_engines.py and tests/fmu/test_engines.py);
+# * valgrind: the memory check of the C master, `scripts/valgrind --quick`
+#   (HARDENING.md).
 ensure_build_deps() {
-    ensure_apt libclang-dev libc6-dev gcc binutils libtbb12
+    ensure_apt libclang-dev libc6-dev gcc binutils libtbb12 valgrind
 }
 
 # Python venv in .venv with the packages of scripts/requirements.txt.

@@ -220,6 +220,10 @@ mod tests {
             }
         }
         assert_eq!(refused, 8 * b.len());
+        eprintln!(
+            "{refused} single-bit flips of a {}-byte blob: all refused",
+            b.len()
+        );
         // and the intact blob still opens
         assert_eq!(
             open::<(f64, Vec<f64>, u32)>("{8c4e810f-3df3-4a00-8276-176fa3c9f000}", 3, &b).unwrap(),
