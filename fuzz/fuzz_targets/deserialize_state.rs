@@ -43,7 +43,15 @@ impl Live {
         let rec = Box::<Recorder>::default();
         let cb = callbacks(&rec);
         let g = CString::new(guid).unwrap();
-        let c = fmi2Instantiate(c"deser".as_ptr(), fmi2CoSimulation, g.as_ptr(), std::ptr::null(), &*cb, 0, 0);
+        let c = fmi2Instantiate(
+            c"deser".as_ptr(),
+            fmi2CoSimulation,
+            g.as_ptr(),
+            std::ptr::null(),
+            &*cb,
+            0,
+            0,
+        );
         assert!(!c.is_null());
         assert_eq!(fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0), fmi2OK);
         assert_eq!(fmi2EnterInitializationMode(c), fmi2OK);
@@ -54,16 +62,29 @@ impl Live {
         let mut n = 0;
         assert_eq!(fmi2SerializedFMUstateSize(c, st, &mut n), fmi2OK);
         let mut blob = vec![0u8; n];
-        assert_eq!(fmi2SerializeFMUstate(c, st, blob.as_mut_ptr() as *mut fmi2Byte, n), fmi2OK);
+        assert_eq!(
+            fmi2SerializeFMUstate(c, st, blob.as_mut_ptr() as *mut fmi2Byte, n),
+            fmi2OK
+        );
         assert_eq!(fmi2FreeFMUstate(c, &mut st), fmi2OK);
-        Live { c, rec, _cb: cb, blob }
+        Live {
+            c,
+            rec,
+            _cb: cb,
+            blob,
+        }
     }
 
     /// Deserialises `bytes`; the state (if any) is handed to `then`, then freed.
     fn deserialize(&self, bytes: &[u8], then: impl FnOnce(&Live, fmi2FMUstate)) -> fmi2Status {
         let mut st: fmi2FMUstate = std::ptr::null_mut();
         let before = self.rec.count();
-        let s = fmi2DeSerializeFMUstate(self.c, bytes.as_ptr() as *const fmi2Byte, bytes.len(), &mut st);
+        let s = fmi2DeSerializeFMUstate(
+            self.c,
+            bytes.as_ptr() as *const fmi2Byte,
+            bytes.len(),
+            &mut st,
+        );
         check(&self.rec, before, s, "fmi2DeSerializeFMUstate");
         assert!(s == fmi2OK || s == fmi2Error, "status {s}");
         if s == fmi2OK {
@@ -89,21 +110,30 @@ fn crc32(bytes: &[u8]) -> u32 {
     for &x in bytes {
         c ^= x as u32;
         for _ in 0..8 {
-            c = if c & 1 != 0 { (c >> 1) ^ 0xEDB8_8320 } else { c >> 1 };
+            c = if c & 1 != 0 {
+                (c >> 1) ^ 0xEDB8_8320
+            } else {
+                c >> 1
+            };
         }
     }
     !c
 }
 
 fuzz_target!(|data: &[u8]| {
-    let Some((&mode, rest)) = data.split_first() else { return };
+    let Some((&mode, rest)) = data.split_first() else {
+        return;
+    };
     LIVE.with(|live| {
         if let Some(dir) = std::env::var_os("FUZZ_WRITE_SEEDS") {
             static ONCE: std::sync::Once = std::sync::Once::new();
             ONCE.call_once(|| {
                 let dir = std::path::PathBuf::from(dir);
                 std::fs::create_dir_all(&dir).expect("the seed folder");
-                for (k, file) in [(0u8, "tongue_after_one_step"), (1, "controller_after_one_step")] {
+                for (k, file) in [
+                    (0u8, "tongue_after_one_step"),
+                    (1, "controller_after_one_step"),
+                ] {
                     let mut seed = vec![k];
                     seed.extend_from_slice(&live[k as usize].blob);
                     std::fs::write(dir.join(file), seed).expect("a seed file");
@@ -134,7 +164,11 @@ fuzz_target!(|data: &[u8]| {
                 let changed = blob != l.blob;
                 let s = l.deserialize(&blob, |_, _| {});
                 if changed && flips_only {
-                    let bits: u32 = blob.iter().zip(&l.blob).map(|(a, b)| (a ^ b).count_ones()).sum();
+                    let bits: u32 = blob
+                        .iter()
+                        .zip(&l.blob)
+                        .map(|(a, b)| (a ^ b).count_ones())
+                        .sum();
                     // CRC-32 detects every error of up to 3 flipped bits.
                     if bits <= 3 {
                         assert_eq!(s, fmi2Error, "{bits} flipped bits accepted");
@@ -168,7 +202,11 @@ fuzz_target!(|data: &[u8]| {
             r.get()
         });
         if mode % 2 == 1 || n % 64 == 1 {
-            assert_eq!(l.deserialize(&l.blob, |_, _| {}), fmi2OK, "the intact blob was refused");
+            assert_eq!(
+                l.deserialize(&l.blob, |_, _| {}),
+                fmi2OK,
+                "the intact blob was refused"
+            );
         }
     });
 });

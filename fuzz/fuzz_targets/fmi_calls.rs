@@ -57,6 +57,48 @@ static UNITS: LazyLock<[UnitInfo; 2]> = LazyLock::new(|| {
 
 const MAX_STEPS: usize = 3;
 
+/// With FUZZ_STATS set, how many inputs reached what (printed after each
+/// input; replay a corpus with `-runs=0` to measure its shares).
+mod stats {
+    use std::sync::atomic::{AtomicUsize, Ordering::Relaxed};
+    pub static INPUTS: AtomicUsize = AtomicUsize::new(0);
+    pub static STEP_OK: AtomicUsize = AtomicUsize::new(0);
+    pub static GET_STATE_OK: AtomicUsize = AtomicUsize::new(0);
+    pub static SET_STATE_OK: AtomicUsize = AtomicUsize::new(0);
+    pub static SERIALIZE_OK: AtomicUsize = AtomicUsize::new(0);
+    pub static DESERIALIZE_OK: AtomicUsize = AtomicUsize::new(0);
+    pub static ERROR_LOGGED: AtomicUsize = AtomicUsize::new(0);
+    thread_local!(pub static SEEN: std::cell::Cell<u8> = const { std::cell::Cell::new(0) });
+    pub fn mark(bit: u8) {
+        SEEN.with(|s| s.set(s.get() | bit));
+    }
+    pub fn end() {
+        let seen = SEEN.with(|s| s.replace(0));
+        if std::env::var_os("FUZZ_STATS").is_none() {
+            return;
+        }
+        let all = [
+            &STEP_OK,
+            &GET_STATE_OK,
+            &SET_STATE_OK,
+            &SERIALIZE_OK,
+            &DESERIALIZE_OK,
+            &ERROR_LOGGED,
+        ];
+        for (k, c) in all.iter().enumerate() {
+            if seen & (1 << k) != 0 {
+                c.fetch_add(1, Relaxed);
+            }
+        }
+        let n = INPUTS.fetch_add(1, Relaxed) + 1;
+        eprintln!(
+            "fmi_calls stats: inputs {n}, doStep OK {}, getFMUstate OK {}, setFMUstate OK {}, serialize OK {}, deserialize OK {}, an error or discard (logged) {}",
+            STEP_OK.load(Relaxed), GET_STATE_OK.load(Relaxed), SET_STATE_OK.load(Relaxed),
+            SERIALIZE_OK.load(Relaxed), DESERIALIZE_OK.load(Relaxed), ERROR_LOGGED.load(Relaxed)
+        );
+    }
+}
+
 /// A Real for variable `v`: mostly in its declared range.
 fn real(b: &mut Bytes, v: Option<&Variable>) -> f64 {
     let (min, max, start) = match v {
@@ -84,7 +126,16 @@ fn real(b: &mut Bytes, v: Option<&Variable>) -> f64 {
         226..=231 => f64::NAN,
         232..=235 => f64::INFINITY,
         236..=239 => f64::NEG_INFINITY,
-        240..=243 => [1e300, -1e300, 1e-300, 0.0, -0.0, f64::MIN_POSITIVE, 1e4, 1e6][b.below(8)],
+        240..=243 => [
+            1e300,
+            -1e300,
+            1e-300,
+            0.0,
+            -0.0,
+            f64::MIN_POSITIVE,
+            1e4,
+            1e6,
+        ][b.below(8)],
         _ => f64::from_bits(b.u64()),
     }
 }
@@ -107,7 +158,9 @@ fn as_i32(v: Value) -> Option<i32> {
 /// An Integer for `v`: mostly in range; `mesh_refinement` stays 1 inside
 /// its range (a refined mesh makes an execution hundreds of times slower).
 fn integer(b: &mut Bytes, v: Option<&Variable>) -> i32 {
-    let (min, max) = v.map_or((None, None), |v| (v.min.and_then(as_i32), v.max.and_then(as_i32)));
+    let (min, max) = v.map_or((None, None), |v| {
+        (v.min.and_then(as_i32), v.max.and_then(as_i32))
+    });
     let coarse = v.is_some_and(|v| v.name == "mesh_refinement");
     match b.u8() {
         0..=179 => {
@@ -141,7 +194,11 @@ fn string_value(b: &mut Bytes) -> CString {
 
 /// A value reference: mostly one of the unit's variables, of the wanted
 /// type where there is one; sometimes any variable, sometimes unknown.
-fn pick_vr<'u>(b: &mut Bytes, unit: &'u UnitInfo, want: Option<BaseKind>) -> (u32, Option<&'u Variable>) {
+fn pick_vr<'u>(
+    b: &mut Bytes,
+    unit: &'u UnitInfo,
+    want: Option<BaseKind>,
+) -> (u32, Option<&'u Variable>) {
     let vars = &unit.variables;
     match b.u8() {
         0..=199 => {
@@ -149,7 +206,11 @@ fn pick_vr<'u>(b: &mut Bytes, unit: &'u UnitInfo, want: Option<BaseKind>) -> (u3
                 .iter()
                 .filter(|v| want.is_none_or(|w| w.matches(&v.kind)))
                 .collect();
-            let pool: Vec<&Variable> = if typed.is_empty() { vars.iter().collect() } else { typed };
+            let pool: Vec<&Variable> = if typed.is_empty() {
+                vars.iter().collect()
+            } else {
+                typed
+            };
             let v = pool[b.below(pool.len())];
             (v.value_reference, Some(v))
         }
@@ -199,6 +260,17 @@ impl Instance {
         let before = self.rec.count();
         let s = f(self.c);
         check(&self.rec, before, s, what);
+        let ok = s == fmi2OK || s == fmi2Warning;
+        let bit = match what {
+            "fmi2DoStep" if ok => 1,
+            "fmi2GetFMUstate" if ok => 2,
+            "fmi2SetFMUstate" if ok => 4,
+            "fmi2SerializeFMUstate" if ok => 8,
+            "fmi2DeSerializeFMUstate" if ok => 16,
+            _ if s >= fmi2Discard => 32,
+            _ => 0,
+        };
+        stats::mark(bit);
         s
     }
 
@@ -220,7 +292,10 @@ fn instantiate(b: &mut Bytes) -> Option<Instance> {
     let (guid, unit): (Option<CString>, Option<&'static UnitInfo>) = match b.u8() % 16 {
         0..=8 => (Some(CString::new(units[0].guid).unwrap()), Some(&units[0])),
         9..=13 => (Some(CString::new(units[1].guid).unwrap()), Some(&units[1])),
-        14 => (Some(CString::new("{00000000-0000-0000-0000-000000000000}").unwrap()), None),
+        14 => (
+            Some(CString::new("{00000000-0000-0000-0000-000000000000}").unwrap()),
+            None,
+        ),
         _ => (None, None),
     };
     let kind = match b.u8() {
@@ -244,7 +319,15 @@ fn instantiate(b: &mut Bytes) -> Option<Instance> {
     let cb = callbacks(&rec);
     let ptr = |s: &Option<CString>| s.as_ref().map_or(std::ptr::null(), |s| s.as_ptr());
     let before = rec.count();
-    let c = fmi2Instantiate(ptr(&name), kind, ptr(&guid), ptr(&resource), &*cb, fmi2False, logging);
+    let c = fmi2Instantiate(
+        ptr(&name),
+        kind,
+        ptr(&guid),
+        ptr(&resource),
+        &*cb,
+        fmi2False,
+        logging,
+    );
     if c.is_null() {
         assert!(
             rec.count() > before,
@@ -277,7 +360,9 @@ fn setup(inst: &mut Instance, b: &mut Bytes) {
         200..=229 => (fmi2False, 0.0),
         _ => (fmi2True, real(b, None)),
     };
-    let s = inst.run("fmi2SetupExperiment", |c| fmi2SetupExperiment(c, tol_def, tol, start, stop_def, stop));
+    let s = inst.run("fmi2SetupExperiment", |c| {
+        fmi2SetupExperiment(c, tol_def, tol, start, stop_def, stop)
+    });
     if s == fmi2OK {
         inst.time = start;
     }
@@ -310,7 +395,11 @@ fn crc32(bytes: &[u8]) -> u32 {
     for &x in bytes {
         c ^= x as u32;
         for _ in 0..8 {
-            c = if c & 1 != 0 { (c >> 1) ^ 0xEDB8_8320 } else { c >> 1 };
+            c = if c & 1 != 0 {
+                (c >> 1) ^ 0xEDB8_8320
+            } else {
+                c >> 1
+            };
         }
     }
     !c
@@ -321,10 +410,14 @@ fn op(inst: &mut Instance, b: &mut Bytes, steps: &mut usize) {
     match b.u8() % 24 {
         0 => setup(inst, b),
         1 => {
-            inst.run("fmi2EnterInitializationMode", |c| fmi2EnterInitializationMode(c));
+            inst.run("fmi2EnterInitializationMode", |c| {
+                fmi2EnterInitializationMode(c)
+            });
         }
         2 => {
-            inst.run("fmi2ExitInitializationMode", |c| fmi2ExitInitializationMode(c));
+            inst.run("fmi2ExitInitializationMode", |c| {
+                fmi2ExitInitializationMode(c)
+            });
         }
         3 | 4 => {
             let n = [1, 1, 1, 2, 3, 0][b.below(6)];
@@ -335,7 +428,9 @@ fn op(inst: &mut Instance, b: &mut Bytes, steps: &mut usize) {
                 vrs.push(vr);
                 vals.push(real(b, v));
             }
-            inst.run("fmi2SetReal", |c| fmi2SetReal(c, vrs.as_ptr(), n, vals.as_ptr()));
+            inst.run("fmi2SetReal", |c| {
+                fmi2SetReal(c, vrs.as_ptr(), n, vals.as_ptr())
+            });
         }
         5 => {
             let n = [1, 1, 2, 0][b.below(4)];
@@ -346,7 +441,9 @@ fn op(inst: &mut Instance, b: &mut Bytes, steps: &mut usize) {
                 vrs.push(vr);
                 vals.push(integer(b, v));
             }
-            inst.run("fmi2SetInteger", |c| fmi2SetInteger(c, vrs.as_ptr(), n, vals.as_ptr()));
+            inst.run("fmi2SetInteger", |c| {
+                fmi2SetInteger(c, vrs.as_ptr(), n, vals.as_ptr())
+            });
         }
         6 => {
             let n = [1, 1, 2, 0][b.below(4)];
@@ -356,7 +453,9 @@ fn op(inst: &mut Instance, b: &mut Bytes, steps: &mut usize) {
                 vrs.push(pick_vr(b, unit, Some(BaseKind::Boolean)).0);
                 vals.push(boolean(b));
             }
-            inst.run("fmi2SetBoolean", |c| fmi2SetBoolean(c, vrs.as_ptr(), n, vals.as_ptr()));
+            inst.run("fmi2SetBoolean", |c| {
+                fmi2SetBoolean(c, vrs.as_ptr(), n, vals.as_ptr())
+            });
         }
         7 => {
             let (vr, _) = pick_vr(b, unit, Some(BaseKind::String));
@@ -372,19 +471,27 @@ fn op(inst: &mut Instance, b: &mut Bytes, steps: &mut usize) {
             match b.u8() % 4 {
                 0 => {
                     let mut out = vec![0.0; n];
-                    inst.run("fmi2GetReal", |c| fmi2GetReal(c, vrs.as_ptr(), n, out.as_mut_ptr()));
+                    inst.run("fmi2GetReal", |c| {
+                        fmi2GetReal(c, vrs.as_ptr(), n, out.as_mut_ptr())
+                    });
                 }
                 1 => {
                     let mut out = vec![0; n];
-                    inst.run("fmi2GetInteger", |c| fmi2GetInteger(c, vrs.as_ptr(), n, out.as_mut_ptr()));
+                    inst.run("fmi2GetInteger", |c| {
+                        fmi2GetInteger(c, vrs.as_ptr(), n, out.as_mut_ptr())
+                    });
                 }
                 2 => {
                     let mut out = vec![0; n];
-                    inst.run("fmi2GetBoolean", |c| fmi2GetBoolean(c, vrs.as_ptr(), n, out.as_mut_ptr()));
+                    inst.run("fmi2GetBoolean", |c| {
+                        fmi2GetBoolean(c, vrs.as_ptr(), n, out.as_mut_ptr())
+                    });
                 }
                 _ => {
                     let mut out: Vec<*const c_char> = vec![std::ptr::null(); n];
-                    inst.run("fmi2GetString", |c| fmi2GetString(c, vrs.as_ptr(), n, out.as_mut_ptr()));
+                    inst.run("fmi2GetString", |c| {
+                        fmi2GetString(c, vrs.as_ptr(), n, out.as_mut_ptr())
+                    });
                 }
             }
         }
@@ -394,7 +501,11 @@ fn op(inst: &mut Instance, b: &mut Bytes, steps: &mut usize) {
             }
             *steps += 1;
             let h = step_size(b, unit);
-            let t = if b.chance(230) { inst.time } else { real(b, None) };
+            let t = if b.chance(230) {
+                inst.time
+            } else {
+                real(b, None)
+            };
             let s = inst.run("fmi2DoStep", |c| fmi2DoStep(c, t, h, fmi2True));
             if s == fmi2OK || s == fmi2Warning {
                 inst.time = t + h;
@@ -420,10 +531,16 @@ fn op(inst: &mut Instance, b: &mut Bytes, steps: &mut usize) {
         16 => {
             let st = inst.states[b.below(2)];
             let mut size = 0usize;
-            let s = inst.run("fmi2SerializedFMUstateSize", |c| fmi2SerializedFMUstateSize(c, st, &mut size));
+            let s = inst.run("fmi2SerializedFMUstateSize", |c| {
+                fmi2SerializedFMUstateSize(c, st, &mut size)
+            });
             if s == fmi2OK {
                 let short = b.chance(16);
-                let n = if short { size.saturating_sub(1 + b.below(8)) } else { size };
+                let n = if short {
+                    size.saturating_sub(1 + b.below(8))
+                } else {
+                    size
+                };
                 let mut blob = vec![0u8; n];
                 let s = inst.run("fmi2SerializeFMUstate", |c| {
                     fmi2SerializeFMUstate(c, st, blob.as_mut_ptr() as *mut fmi2Byte, n)
@@ -477,31 +594,56 @@ fn op(inst: &mut Instance, b: &mut Bytes, steps: &mut usize) {
         }
         20 => {
             let on = boolean(b);
-            let names = [c"logAll".as_ptr(), c"logStatusError".as_ptr(), c"logEvents".as_ptr(), c"noSuchCategory".as_ptr()];
+            let names = [
+                c"logAll".as_ptr(),
+                c"logStatusError".as_ptr(),
+                c"logEvents".as_ptr(),
+                c"noSuchCategory".as_ptr(),
+            ];
             let n = b.below(3);
             let cats: Vec<fmi2String> = (0..n).map(|_| names[b.below(4)]).collect();
-            inst.run("fmi2SetDebugLogging", |c| fmi2SetDebugLogging(c, on, n, cats.as_ptr()));
+            inst.run("fmi2SetDebugLogging", |c| {
+                fmi2SetDebugLogging(c, on, n, cats.as_ptr())
+            });
         }
         21 => {
             // NULL pointers where the API lets the FMU check them.
             match b.u8() % 8 {
-                0 => inst.run("fmi2GetReal(NULL)", |c| fmi2GetReal(c, std::ptr::null(), 1, std::ptr::null_mut())),
-                1 => inst.run("fmi2SetReal(NULL)", |c| fmi2SetReal(c, std::ptr::null(), 2, std::ptr::null())),
-                2 => inst.run("fmi2SetReal(n=0)", |c| fmi2SetReal(c, std::ptr::null(), 0, std::ptr::null())),
-                3 => inst.run("fmi2GetFMUstate(NULL)", |c| fmi2GetFMUstate(c, std::ptr::null_mut())),
-                4 => inst.run("fmi2SetFMUstate(NULL)", |c| fmi2SetFMUstate(c, std::ptr::null_mut())),
+                0 => inst.run("fmi2GetReal(NULL)", |c| {
+                    fmi2GetReal(c, std::ptr::null(), 1, std::ptr::null_mut())
+                }),
+                1 => inst.run("fmi2SetReal(NULL)", |c| {
+                    fmi2SetReal(c, std::ptr::null(), 2, std::ptr::null())
+                }),
+                2 => inst.run("fmi2SetReal(n=0)", |c| {
+                    fmi2SetReal(c, std::ptr::null(), 0, std::ptr::null())
+                }),
+                3 => inst.run("fmi2GetFMUstate(NULL)", |c| {
+                    fmi2GetFMUstate(c, std::ptr::null_mut())
+                }),
+                4 => inst.run("fmi2SetFMUstate(NULL)", |c| {
+                    fmi2SetFMUstate(c, std::ptr::null_mut())
+                }),
                 5 => inst.run("fmi2SerializedFMUstateSize(NULL)", |c| {
                     fmi2SerializedFMUstateSize(c, std::ptr::null_mut(), std::ptr::null_mut())
                 }),
                 6 => inst.run("fmi2DeSerializeFMUstate(NULL)", |c| {
                     fmi2DeSerializeFMUstate(c, std::ptr::null(), 4, std::ptr::null_mut())
                 }),
-                _ => inst.run("fmi2GetString(NULL)", |c| fmi2GetString(c, std::ptr::null(), 3, std::ptr::null_mut())),
+                _ => inst.run("fmi2GetString(NULL)", |c| {
+                    fmi2GetString(c, std::ptr::null(), 3, std::ptr::null_mut())
+                }),
             };
         }
         22 => {
             // Status inquiries and the unsupported Co-Simulation calls.
-            let kind = [fmi2DoStepStatus, 1, fmi2LastSuccessfulTime, fmi2Terminated, b.u8() as i32][b.below(5)];
+            let kind = [
+                fmi2DoStepStatus,
+                1,
+                fmi2LastSuccessfulTime,
+                fmi2Terminated,
+                b.u8() as i32,
+            ][b.below(5)];
             match b.u8() % 6 {
                 0 => {
                     let mut v = 0;
@@ -513,16 +655,22 @@ fn op(inst: &mut Instance, b: &mut Bytes, steps: &mut usize) {
                 }
                 2 => {
                     let mut v = 0;
-                    inst.run("fmi2GetIntegerStatus", |c| fmi2GetIntegerStatus(c, kind, &mut v))
+                    inst.run("fmi2GetIntegerStatus", |c| {
+                        fmi2GetIntegerStatus(c, kind, &mut v)
+                    })
                 }
                 3 => {
                     let mut v = 0;
-                    inst.run("fmi2GetBooleanStatus", |c| fmi2GetBooleanStatus(c, kind, &mut v))
+                    inst.run("fmi2GetBooleanStatus", |c| {
+                        fmi2GetBooleanStatus(c, kind, &mut v)
+                    })
                 }
                 4 => inst.run("fmi2CancelStep", |c| fmi2CancelStep(c)),
                 _ => {
                     let mut v: fmi2String = std::ptr::null();
-                    inst.run("fmi2GetStringStatus", |c| fmi2GetStringStatus(c, kind, &mut v))
+                    inst.run("fmi2GetStringStatus", |c| {
+                        fmi2GetStringStatus(c, kind, &mut v)
+                    })
                 }
             };
         }
@@ -533,17 +681,31 @@ fn op(inst: &mut Instance, b: &mut Bytes, steps: &mut usize) {
             let mut x = vec![0.0; n];
             match b.u8() % 6 {
                 0 => inst.run("fmi2SetTime", |c| fmi2SetTime(c, real(b, None))),
-                1 => inst.run("fmi2GetContinuousStates", |c| fmi2GetContinuousStates(c, x.as_mut_ptr(), n)),
-                2 => inst.run("fmi2GetDerivatives", |c| fmi2GetDerivatives(c, x.as_mut_ptr(), n)),
+                1 => inst.run("fmi2GetContinuousStates", |c| {
+                    fmi2GetContinuousStates(c, x.as_mut_ptr(), n)
+                }),
+                2 => inst.run("fmi2GetDerivatives", |c| {
+                    fmi2GetDerivatives(c, x.as_mut_ptr(), n)
+                }),
                 3 => inst.run("fmi2EnterEventMode", |c| fmi2EnterEventMode(c)),
-                4 => inst.run("fmi2EnterContinuousTimeMode", |c| fmi2EnterContinuousTimeMode(c)),
+                4 => inst.run("fmi2EnterContinuousTimeMode", |c| {
+                    fmi2EnterContinuousTimeMode(c)
+                }),
                 _ => {
                     let (u, _) = pick_vr(b, unit, Some(BaseKind::Real));
                     let (k, _) = pick_vr(b, unit, Some(BaseKind::Real));
                     let seed = [1.0];
                     let mut out = [0.0];
                     inst.run("fmi2GetDirectionalDerivative", |c| {
-                        fmi2GetDirectionalDerivative(c, &u, 1, &k, 1, seed.as_ptr(), out.as_mut_ptr())
+                        fmi2GetDirectionalDerivative(
+                            c,
+                            &u,
+                            1,
+                            &k,
+                            1,
+                            seed.as_ptr(),
+                            out.as_mut_ptr(),
+                        )
                     })
                 }
             };
@@ -562,18 +724,24 @@ fuzz_target!(|data: &[u8]| {
     let mut instances = 0;
     while !b.done() && instances < 2 {
         instances += 1;
-        let Some(mut inst) = instantiate(&mut b) else { continue };
+        let Some(mut inst) = instantiate(&mut b) else {
+            continue;
+        };
         // The usual start, so most inputs get to step mode.
         if b.chance(200) {
             setup(&mut inst, &mut b);
-            inst.run("fmi2EnterInitializationMode", |c| fmi2EnterInitializationMode(c));
+            inst.run("fmi2EnterInitializationMode", |c| {
+                fmi2EnterInitializationMode(c)
+            });
             if b.chance(64) {
                 // A parameter or two set in initialisation mode.
                 for _ in 0..b.below(3) {
                     op(&mut inst, &mut b, &mut steps);
                 }
             }
-            inst.run("fmi2ExitInitializationMode", |c| fmi2ExitInitializationMode(c));
+            inst.run("fmi2ExitInitializationMode", |c| {
+                fmi2ExitInitializationMode(c)
+            });
         }
         for _ in 0..40 {
             if b.done() {
@@ -586,4 +754,5 @@ fuzz_target!(|data: &[u8]| {
         }
         inst.free();
     }
+    stats::end();
 });

@@ -11,7 +11,9 @@ use laryngoscopy::model::{Model, ModelParameters};
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {
-    let Ok(text) = std::str::from_utf8(data) else { return };
+    let Ok(text) = std::str::from_utf8(data) else {
+        return;
+    };
     match Patient::from_json(text) {
         Ok(p) => {
             // Valid again after a round trip through JSON.

@@ -35,7 +35,11 @@ use std::sync::LazyLock;
 static DIR: LazyLock<PathBuf> = LazyLock::new(|| {
     // In memory where there is a tmpfs (two small files written per input).
     let base = std::path::Path::new("/dev/shm");
-    let base = if base.is_dir() { base.to_path_buf() } else { std::env::temp_dir() };
+    let base = if base.is_dir() {
+        base.to_path_buf()
+    } else {
+        std::env::temp_dir()
+    };
     let d = base.join(format!("laryngoscopy-fuzz-trial-{}", std::process::id()));
     std::fs::create_dir_all(&d).expect("a temporary folder");
     d

@@ -51,7 +51,9 @@ pub unsafe extern "C" fn recording_logger(
         );
         fmt.to_string_lossy().into_owned()
     };
-    let cat = unsafe { CStr::from_ptr(category) }.to_string_lossy().into_owned();
+    let cat = unsafe { CStr::from_ptr(category) }
+        .to_string_lossy()
+        .into_owned();
     rec.messages.borrow_mut().push((status, cat, text));
 }
 
