@@ -55,10 +55,10 @@
     <ScalarVariable name="integral_gain" valueReference="202" description="Integral gain Ki of the PI demand, dI/dt = Ki * view_error, N/(m.s), with anti-windup by conditional integration (start 1200: a 2-s closed-loop integral time constant on the tongue's plant gain of 6.1e-4 m/N, 12 N/s per cm of missing view); tunable" causality="parameter" variability="tunable" initial="exact">
       <Real unit="N/(m.s)" min="0" max="1000000" start="1200"/>
     </ScalarVariable>
-    <ScalarVariable name="force_limit" valueReference="203" description="Largest hand force, N, &gt; 0 (start 52: the top of the paper's 20 to 52 N range, Rodrigues et al.)" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="force_limit" valueReference="203" description="Largest hand force, N, in [0, 1000] (0: the hand does not push) (start 52: the top of the paper's 20 to 52 N range, Rodrigues et al.)" causality="parameter" variability="fixed" initial="exact">
       <Real unit="N" min="0" max="1000" start="52"/>
     </ScalarVariable>
-    <ScalarVariable name="force_rate_limit" valueReference="204" description="Largest rate of change of the hand force, |dF/dt|, N/s, &gt; 0 (start 10: about the paper's load curve, which rises to ~50 N within ~5 to 11 s, Rodrigues et al. Fig. 7)" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="force_rate_limit" valueReference="204" description="Largest rate of change of the hand force, |dF/dt|, N/s, in [0, 1e4] (0: the force stays at initial_force) (start 10: about the paper's load curve, which rises to ~50 N within ~5 to 11 s, Rodrigues et al. Fig. 7)" causality="parameter" variability="fixed" initial="exact">
       <Real unit="N/s" min="0" max="10000" start="10"/>
     </ScalarVariable>
     <ScalarVariable name="neuromuscular_time_constant" valueReference="205" description="Time constant tau of the neuromuscular lag tau dF/dt = u - F, s (start 0.1: the neuromuscular lag of human-operator models, McRuer and Jex 1967); 0: the force follows the demand at the rate limit" causality="parameter" variability="fixed" initial="exact">

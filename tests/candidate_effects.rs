@@ -102,13 +102,21 @@ fn relaxation_strength_is_refused_with_material_3_and_out_of_range() {
         Err(e) => panic!("unexpected error {e}"),
         Ok(_) => panic!("material 3 accepted relaxation_strength = 0.3"),
     }
+    // g1 = 1 (the isochoric stress relaxes fully, as material 3 with
+    // g_inf = 0) is accepted; just above it is refused
+    let mut full = ModelParameters::default();
+    assert!(full.set("relaxation_strength", &Scalar::Real(1.0)).unwrap());
+    full.validate().unwrap();
     let mut p = ModelParameters::default();
     let e = p
-        .set("relaxation_strength", &Scalar::Real(1.0))
+        .set(
+            "relaxation_strength",
+            &Scalar::Real(f64::from_bits(1.0f64.to_bits() + 1)),
+        )
         .unwrap_err()
         .to_string();
     assert!(
-        e.contains("relaxation_strength") && e.contains("[0, 1)"),
+        e.contains("relaxation_strength") && e.contains("[0, 1]"),
         "{e}"
     );
     for (name, bad, range) in [

@@ -79,8 +79,8 @@ pub struct Parameters {
 }
 
 impl Parameters {
-    /// Checks the domain of the law: every value finite, Kp, Ki, τ ≥ 0,
-    /// F_max, R > 0 and 0 ≤ F₀ ≤ F_max; the error names the field.
+    /// Checks the domain of the law: every value finite, Kp, Ki, τ, F_max,
+    /// R ≥ 0 and 0 ≤ F₀ ≤ F_max; the error names the field.
     pub fn validate(&self) -> Result<()> {
         let finite = |name: &str, x: f64| {
             if x.is_finite() {
@@ -101,8 +101,8 @@ impl Parameters {
         finite("target_view", self.target_view)?;
         at_least("proportional_gain", self.proportional_gain, false)?;
         at_least("integral_gain", self.integral_gain, false)?;
-        at_least("force_limit", self.force_limit, true)?;
-        at_least("force_rate_limit", self.force_rate_limit, true)?;
+        at_least("force_limit", self.force_limit, false)?;
+        at_least("force_rate_limit", self.force_rate_limit, false)?;
         at_least(
             "neuromuscular_time_constant",
             self.neuromuscular_time_constant,

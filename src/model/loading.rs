@@ -140,10 +140,10 @@ pub fn paper_shape_rate(t: f64) -> f64 {
 /// at most max|f″| h²/8 = 0.017 h² × peak (h the sample spacing, s), 1.7e-4 ×
 /// peak at 10 samples per second.
 ///
-/// Errors: `peak_force` not finite and > 0; `samples_per_second` not in
+/// Errors: `peak_force` not finite and ≥ 0 (0: no load); `samples_per_second` not in
 /// [1, 1000].
 pub fn paper_curve(peak_force: f64, samples_per_second: usize) -> Result<Curve> {
-    check_range("peak_force", peak_force, 0.0, f64::INFINITY, (true, false))?;
+    check_range("peak_force", peak_force, 0.0, f64::INFINITY, (false, false))?;
     if !(1..=1000).contains(&samples_per_second) {
         return Err(Error::invalid(
             "samples_per_second",

@@ -611,11 +611,13 @@ declare_settings! {
             "Pa",
             Some("dyn/cm2"),
             3.0e5,
-            (0.0, 1.0e9),
-            (true, false),
-            "Small-strain Young's modulus of the tongue, Pa, > 0 (the paper's stiffness: 0 to \
-             14e6 dyn/cm2 = 1.4e6 Pa; Fig. 19: 3e6 dyn/cm2 = 3e5 Pa); the instantaneous modulus \
-             of the viscoelastic model",
+            (100.0, 1.0e9),
+            (false, false),
+            "Small-strain Young's modulus of the tongue, Pa, in [100, 1e9] (the paper's \
+             stiffness: 0 to 14e6 dyn/cm2 = 1.4e6 Pa; Fig. 19: 3e6 dyn/cm2 = 3e5 Pa; 0 is no \
+             tongue, so the smallest accepted value is 100 Pa, ten times softer than the softest \
+             tongue tissue measured, about 1 kPa); the instantaneous modulus of the \
+             viscoelastic model",
         ),
         /// Poisson's ratio: 0.49 (paper §3).
         poisson_ratio: f64 => POISSON_RATIO = Declaration::real(
@@ -624,9 +626,12 @@ declare_settings! {
             "1",
             None,
             0.49,
-            (-1.0, 0.5),
-            (true, true),
-            "Poisson's ratio of the tongue, in (-1, 0.5) (paper: 0.49)",
+            (0.0, 0.4999),
+            (false, false),
+            "Poisson's ratio of the tongue, in [0, 0.4999] (paper: 0.49). 0.5, incompressible, \
+             is excluded: the volumetric penalty's bulk modulus E / (3 (1 - 2 nu)) is infinite \
+             there; 0.4999 (bulk modulus 1667 E) is the most nearly incompressible value \
+             accepted. Negative values (auxetic materials, not soft tissue) are not accepted",
         ),
         /// C01/C10 of the Mooney-Rivlin model: 0.1 (the paper names no value;
         /// fits of vulcanised rubber, the paper's surrogate for the tongue,
@@ -648,9 +653,12 @@ declare_settings! {
             "s",
             None,
             11.0,
-            (0.0, 1.0e6),
-            (true, false),
-            "Relaxation time of the viscoelastic model, s, > 0 (paper: 1, 11 or 111 s; material 3)",
+            (1.0e-3, 1.0e6),
+            (false, false),
+            "Relaxation time of the viscoelastic model, s, in [1e-3, 1e6] (paper: 1, 11 or 111 s; \
+             material 3, or relaxation_strength > 0); 0 is excluded (the relaxation factor \
+             exp(-dt/tau) is 0/0 in a zero-time step), 1 ms, well below any communication step, \
+             is the smallest accepted value",
         ),
         /// Long-term ratio g∞ of the relaxation function g∞ + (1 − g∞) e^{−t/τ}:
         /// 0.7. The paper's "decay factor of 70% of the peak value" is
@@ -730,9 +738,10 @@ declare_settings! {
             "m/s",
             None,
             1.0e-4,
-            (0.0, 1.0),
-            (true, false),
-            "Regularisation velocity eps_v of the blade friction law, m/s, in (0, 1] (start \
+            (1.0e-9, 1.0),
+            (false, false),
+            "Regularisation velocity eps_v of the blade friction law, m/s, in [1e-9, 1] (0, the \
+             non-smooth Coulomb law, is excluded: its tangent is singular at zero slip) (start \
              1e-4): the tangential force is mu f_n v_t / sqrt(|v_t|^2 + eps_v^2), so slips \
              slower than eps_v stick elastically (Oden and Martins 1985 regularisation); no \
              effect when blade_friction_coefficient = 0",
@@ -780,8 +789,8 @@ declare_settings! {
             None,
             0.0,
             (0.0, 1.0),
-            (false, true),
-            "Weight g1 in [0, 1) of one Prony term of time relaxation_time added to the elastic \
+            (false, false),
+            "Weight g1 in [0, 1] of one Prony term of time relaxation_time added to the elastic \
              materials 1, 2 and 4 (long-term ratio 1 - g1; Simo's quasi-linear \
              viscoelasticity on the isochoric stress, as material 3; stiffness stays the \
              instantaneous modulus); 0 (the start value): no relaxation. Material 3 has its \

@@ -161,8 +161,8 @@ declare_settings! {
             None,
             52.0,
             (0.0, 1000.0),
-            (true, false),
-            "Largest hand force, N, > 0 (start 52: the top of the paper's 20 to 52 N range, \
+            (false, false),
+            "Largest hand force, N, in [0, 1000] (0: the hand does not push) (start 52: the top of the paper's 20 to 52 N range, \
              Rodrigues et al.)",
         ),
         /// Rate limit of the force, N/s.
@@ -173,8 +173,9 @@ declare_settings! {
             None,
             10.0,
             (0.0, 1.0e4),
-            (true, false),
-            "Largest rate of change of the hand force, |dF/dt|, N/s, > 0 (start 10: about the \
+            (false, false),
+            "Largest rate of change of the hand force, |dF/dt|, N/s, in [0, 1e4] (0: the force \
+             stays at initial_force) (start 10: about the \
              paper's load curve, which rises to ~50 N within ~5 to 11 s, Rodrigues et al. \
              Fig. 7)",
         ),
