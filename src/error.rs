@@ -114,6 +114,13 @@ pub enum Divergence {
     /// The residual grew beyond 1e8 times its first value.
     #[error("residual diverged")]
     ResidualDiverged,
+    /// The Newton-iteration budget of the step
+    /// (`SolverSettings::max_step_iterations`) was spent.
+    #[error("iteration budget of {budget} Newton iterations exhausted (max_step_iterations)")]
+    IterationBudget {
+        /// The budget.
+        budget: usize,
+    },
 }
 
 /// Result alias of the library.

@@ -604,7 +604,7 @@ fn variables_are_legal() {
             "view_limited_by_wall"
         ]
     );
-    assert_eq!(of("parameter").len(), 21);
+    assert_eq!(of("parameter").len(), 22);
     for v in svs.iter().filter(|v| v.causality == "parameter") {
         assert_eq!(v.variability, "fixed", "{}", v.name);
     }
@@ -951,6 +951,23 @@ fn each_declaration_reaches_xml_default_and_validation() {
     let mut seen = 0;
     for d in declarations() {
         seen += 1;
+        // honest ranges: FMI bounds are inclusive, so every bound checked
+        // is closed and every finite bound is declared in the XML
+        if let Range::Real {
+            min,
+            max,
+            open,
+            declare_max,
+        } = d.range
+        {
+            assert_eq!(open, (false, false), "{}: an open bound", d.name);
+            assert!(
+                declare_max || !max.is_finite(),
+                "{}: max {max} checked but not declared",
+                d.name
+            );
+            assert!(min <= max, "{}", d.name);
+        }
         // the XML: name, value reference, start, min, max, unit,
         // display unit and description are the row's
         let sv = svs
@@ -1063,7 +1080,7 @@ fn each_declaration_reaches_xml_default_and_validation() {
         seen,
         1 + ModelParameters::DECLARATIONS.len() + FmuSettings::DECLARATIONS.len()
     );
-    assert_eq!(seen, 22, "the input and the 21 parameters");
+    assert_eq!(seen, 23, "the input and the 22 parameters");
     let _: &Declaration = &ModelParameters::STIFFNESS;
 }
 
@@ -1293,6 +1310,8 @@ mod hand_force_controller {
             let Range::Real { min, max, open, .. } = d.range else {
                 panic!("{}: every variable is Real", d.name)
             };
+            // honest ranges: closed bounds only (FMI bounds are inclusive)
+            assert_eq!(open, (false, false), "{}: an open bound", d.name);
             let mut probes: Vec<(f64, bool)> = vec![(f64::NAN, false), (f64::INFINITY, false)];
             if min.is_finite() {
                 probes.extend(real_probe(min, max, open));

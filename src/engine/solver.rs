@@ -103,6 +103,14 @@ pub struct SolverSettings {
     /// element ranges, summed in a fixed order, so results are reproducible
     /// for a given count (not bit-identical across counts).
     pub threads: usize,
+    /// Work budget of one [`Solver::advance`]: the most Newton iterations it
+    /// may spend, counted over every increment it tries (converged, failed
+    /// and cut, and the full-Newton retry of a quasi-Newton failure).
+    /// When the budget is spent the call stops at once, cutting no further,
+    /// with [`Error::NoConvergence`] of reason
+    /// [`Divergence::IterationBudget`] (the converged state untouched).
+    /// Default `usize::MAX`: no budget (the cutting limits alone).
+    pub max_step_iterations: usize,
 }
 
 impl Default for SolverSettings {
@@ -121,6 +129,7 @@ impl Default for SolverSettings {
             reform_ratio: 0.5,
             reuse_across_increments: true,
             threads: 1,
+            max_step_iterations: usize::MAX,
         }
     }
 }
@@ -308,6 +317,9 @@ pub struct Solver {
     /// Within one [`Solver::advance`]: a quasi-Newton increment failed, so
     /// the rest of the call uses full Newton.
     newton_fallback: bool,
+    /// `stats.iterations` at the start of the current [`Solver::advance`]
+    /// (None outside it): the base of its iteration budget.
+    budget_start: Option<usize>,
 }
 
 impl std::fmt::Debug for Solver {
@@ -372,6 +384,7 @@ impl Solver {
             checkpoint: None,
             backup: None,
             newton_fallback: false,
+            budget_start: None,
             scales: ConvergenceScales::default(),
             problem,
         })
@@ -710,6 +723,13 @@ impl Solver {
             if k == s.max_iterations {
                 break;
             }
+            if let Some(start) = self.budget_start {
+                if self.stats.iterations - start >= s.max_step_iterations {
+                    return Err(fail(Divergence::IterationBudget {
+                        budget: s.max_step_iterations,
+                    }));
+                }
+            }
             self.stats.iterations += 1;
             // Direction: Newton with a fresh tangent, or BFGS on the kept
             // factorisation; a stale direction that is not one of descent
@@ -832,7 +852,9 @@ impl Solver {
     /// converges.
     pub fn advance(&mut self, t_target: f64) -> Result<StepReport> {
         self.newton_fallback = false;
+        self.budget_start = Some(self.stats.iterations);
         let r = self.advance_inner(t_target);
+        self.budget_start = None;
         self.newton_fallback = false;
         r
     }
@@ -869,6 +891,18 @@ impl Solver {
                     if full == 0.0 {
                         break;
                     }
+                }
+                Err(Error::NoConvergence {
+                    time,
+                    reason: reason @ Divergence::IterationBudget { .. },
+                    ..
+                }) => {
+                    // the work budget is spent: no further cut or retry
+                    return Err(Error::NoConvergence {
+                        time,
+                        cuts: report.cuts,
+                        reason,
+                    });
                 }
                 Err(_) if self.settings.max_updates > 0 && !self.newton_fallback => {
                     self.newton_fallback = true;

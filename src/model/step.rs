@@ -6,7 +6,7 @@ use super::*;
 use crate::engine::problem::Curve;
 use crate::engine::rigid::RigidBody;
 use crate::engine::solver::SolverSettings;
-use crate::error::{check_range, Error, Result};
+use crate::error::{check_range, Divergence, Error, Result};
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
@@ -57,7 +57,7 @@ impl Model {
             l.max_force_change_n,
             0.0,
             1e4,
-            (true, true),
+            (false, false),
         )?;
         self.linearised = l;
         if l.max_steps == 0 {
@@ -233,13 +233,18 @@ impl Model {
                 s.set_convergence_scales(self.state.scales);
                 s.rollback()?;
                 return Err(match e {
-                    Error::NoConvergence { time, .. } if past_cords => Error::Collapse {
-                        time,
-                        force_n: f0
-                            + (force_end - f0) * ((time - t0) / (t_end - t0)).clamp(0.0, 1.0),
-                        last_time: t0,
-                        view_cm: self.outputs.view_m * 100.0,
-                    },
+                    // a spent work budget says nothing about a collapse
+                    Error::NoConvergence { time, reason, .. }
+                        if past_cords && !matches!(reason, Divergence::IterationBudget { .. }) =>
+                    {
+                        Error::Collapse {
+                            time,
+                            force_n: f0
+                                + (force_end - f0) * ((time - t0) / (t_end - t0)).clamp(0.0, 1.0),
+                            last_time: t0,
+                            view_cm: self.outputs.view_m * 100.0,
+                        }
+                    }
                     e => e,
                 });
             }

@@ -213,6 +213,7 @@ impl Instance {
             model.me_check_friction()?;
         }
         model.solver.settings.max_cuts = self.settings.max_increment_halvings;
+        model.solver.settings.max_step_iterations = self.settings.max_step_iterations;
         if self.interface == Interface::CoSimulation {
             model.set_linearised_stepping(crate::model::LinearisedStepping {
                 max_steps: self.settings.linearised_steps,

@@ -5,6 +5,17 @@
 
 use crate::model::{declare_settings, Declaration, Value};
 
+/// The start value of `max_step_iterations`: the Newton-iteration budget of
+/// one fmi2DoStep. The converged 1-s steps of the pinned reference runs
+/// take at most 16 iterations (their `newton_iterations`); a step where
+/// the blade meets the incisor (near 150 N) spends 25 on a quasi-Newton
+/// increment that fails and then more on its full-Newton retry, over 30
+/// even in 5-N steps (30 refused it; tests/failure_time.rs), so 60 leaves
+/// that retry room while a step that cannot converge stops after 60
+/// iterations, about 0.02 to 0.06 s each on the default mesh
+/// (docs/failure_time.md).
+pub const STEP_ITERATION_BUDGET: usize = 60;
+
 /// The input `blade_force`.
 pub const BLADE_FORCE: Declaration = Declaration::real(
     "blade_force",
@@ -43,11 +54,11 @@ declare_settings! {
             None,
             35.0,
             (0.0, 1.0e4),
-            (true, false),
-            "Peak of the built-in load curve, N, > 0 (paper, Fig. 19: 35 N, the start value: the \
-             easy case; its range: 20 to 52 N); used only when use_builtin_load_curve is true",
-        )
-        .undeclared_max(),
+            (false, false),
+            "Peak of the built-in load curve, N, in [0, 1e4] (paper, Fig. 19: 35 N, the start \
+             value: the easy case; its range: 20 to 52 N; 0: no load; 1e4 N, the largest \
+             blade_force accepted); used only when use_builtin_load_curve is true",
+        ),
         /// Patient file (empty: the embedded default subject).
         patient_file: String => PATIENT_FILE = Declaration::any(
             "patient_file",
@@ -71,6 +82,24 @@ declare_settings! {
              the last communication point's state kept, so that the master can retry with \
              smaller steps. 0: every step in one increment",
         ),
+        /// Work budget of one fmi2DoStep in Newton iterations
+        /// ([`crate::engine::solver::SolverSettings::max_step_iterations`]).
+        max_step_iterations: usize => MAX_STEP_ITERATIONS = Declaration::integer(
+            "max_step_iterations",
+            214,
+            STEP_ITERATION_BUDGET as i32,
+            (1, 1_000_000),
+            "Co-Simulation: work budget of one fmi2DoStep, in Newton iterations, counted over \
+             every load increment the step tries (converged, diverged and cut). When it is \
+             spent the step stops cutting and returns fmi2Discard with the last communication \
+             point's state kept and the reason logged, so that a step that cannot converge \
+             returns within a bounded time (about 0.02 to 0.06 s per iteration on the default \
+             mesh, in proportion to the number of elements on refined ones). Start 60: the \
+             converged steps of the reference runs take at most 16, a step where the blade \
+             meets the incisor a failed quasi-Newton increment (25) and its full-Newton retry; \
+             a Newton iteration count does not grow with mesh_refinement, so the budget is \
+             absolute, not scaled",
+        ),
         /// Haptic-rate stepping: at most this many linearised steps.
         linearised_steps: usize => LINEARISED_STEPS = Declaration::integer(
             "linearised_steps",
@@ -93,9 +122,10 @@ declare_settings! {
             None,
             0.5,
             (0.0, 1.0e4),
-            (true, true),
+            (false, false),
             "Haptic-rate stepping: the largest |F - F_r| a linearised step may take (see \
-             linearised_steps), N",
+             linearised_steps), N, in [0, 1e4] (0: only a step at the force F_r itself is \
+             linearised; 1e4, the whole blade_force range: every step up to linearised_steps)",
         ),
     }
 }

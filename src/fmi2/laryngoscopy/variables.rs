@@ -136,6 +136,8 @@ pub enum VariableId {
     LinearisedSteps = FmuSettings::LINEARISED_STEPS.value_reference,
     /// Parameter `linearised_force_window`, N.
     LinearisedForceWindow = FmuSettings::LINEARISED_FORCE_WINDOW.value_reference,
+    /// Parameter `max_step_iterations` (the work budget of a step).
+    MaxStepIterations = FmuSettings::MAX_STEP_ITERATIONS.value_reference,
     /// Parameter `modulus_basis` (1 instantaneous, 2 long-term).
     ModulusBasis = ModelParameters::MODULUS_BASIS.value_reference,
     /// Parameter `yeoh_c20`, Pa.
@@ -380,6 +382,10 @@ pub const SCALAR_VARIABLES: &[Variable] = &[
     parameter(
         VariableId::LinearisedForceWindow,
         FmuSettings::LINEARISED_FORCE_WINDOW,
+    ),
+    parameter(
+        VariableId::MaxStepIterations,
+        FmuSettings::MAX_STEP_ITERATIONS,
     ),
     parameter(VariableId::ModulusBasis, ModelParameters::MODULUS_BASIS),
     parameter(VariableId::YeohC20, ModelParameters::YEOH_C20),
