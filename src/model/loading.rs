@@ -381,7 +381,9 @@ mod tests {
 
     #[test]
     fn paper_curve_rejects_bad_arguments() {
-        assert_eq!(field_of(paper_curve(0.0, 10).unwrap_err()), "peak_force");
+        assert_eq!(field_of(paper_curve(-1.0, 10).unwrap_err()), "peak_force");
+        // a zero peak is no load
+        assert_eq!(paper_curve(0.0, 10).unwrap().eval(PEAK_TIME), 0.0);
         assert_eq!(
             field_of(paper_curve(f64::NAN, 10).unwrap_err()),
             "peak_force"

@@ -837,7 +837,7 @@ mod tests {
     fn candidate_effect_parameters_reach_the_model() {
         let values = [
             (VariableId::YeohC20, 221, 486.0, -1.0),
-            (VariableId::RelaxationStrength, 222, 0.3, 1.0),
+            (VariableId::RelaxationStrength, 222, 0.3, 1.5),
             (VariableId::IncisorOffset, 223, 0.002, 0.05),
             (VariableId::AddedLigamentStiffness, 224, 1e3, -1.0),
         ];
