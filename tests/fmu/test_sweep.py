@@ -172,7 +172,7 @@ def test_a_failing_run_is_a_row_with_its_error(tmp_path):
     [
         (["--grid", "stifness=1e5,2e5"], ["stifness", "unknown parameter"]),
         (["--grid", "stiffness=1e5,2e9"], ["stiffness", "2000000000.0", "[100, 1000000000]"]),
-        (["--sample", "poisson_ratio=0.3:0.7", "--samples", "3"], ["poisson_ratio", "[-1, 0.5]"]),
+        (["--sample", "poisson_ratio=0.3:0.7", "--samples", "3"], ["poisson_ratio", "[0, 0.4999]"]),
         (["--grid", "material=1,5"], ["material", "5", "[1, 4]"]),
         (["--grid", "material=mooney_rivlin"], ["material", "mooney_rivlin", "not an integer"]),
         (["--grid", "mesh_refinement=0,1"], ["mesh_refinement", "[1, 6]"]),
