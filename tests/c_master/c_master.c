@@ -20,8 +20,16 @@
 
 #include "fmi2Functions.h"
 
-#define LARYNGOSCOPY_GUID "{a5f3485f-ef10-485a-9569-88b3c87b0cd7}"
-#define CONTROLLER_GUID "{998a465d-577a-4c26-aa09-3706cfddd99c}"
+/* The GUIDs of the two archives' modelDescription.xml, given at compile
+ * time (-DLARYNGOSCOPY_GUID='"{...}"' -DCONTROLLER_GUID='"{...}"'; the
+ * test and scripts/valgrind read them from the FMUs), so that a change of
+ * the variable interface needs no edit here. */
+#ifndef LARYNGOSCOPY_GUID
+#error "compile with -DLARYNGOSCOPY_GUID='\"{...}\"' (the GUID of fmu/Laryngoscopy.fmu)"
+#endif
+#ifndef CONTROLLER_GUID
+#error "compile with -DCONTROLLER_GUID='\"{...}\"' (the GUID of fmu/HandForceController.fmu)"
+#endif
 
 typedef struct {
     void *handle;

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import fmpy
 import pytest
-from fmpy import extract
+from fmpy import extract, read_model_description
 
 ROOT = Path(__file__).resolve().parents[2]
 HEADERS = Path(os.path.dirname(fmpy.__file__)) / "c-code"
@@ -22,8 +22,13 @@ HEADERS = Path(os.path.dirname(fmpy.__file__)) / "c-code"
 def test_the_c_master_runs_both_units_without_failures(tmp_path):
     assert (HEADERS / "fmi2Functions.h").is_file(), HEADERS
     exe = tmp_path / "c_master"
+    guids = [
+        f'-D{macro}="{read_model_description(str(ROOT / "fmu" / fmu)).guid}"'
+        for macro, fmu in (("LARYNGOSCOPY_GUID", "Laryngoscopy.fmu"),
+                           ("CONTROLLER_GUID", "HandForceController.fmu"))
+    ]
     subprocess.run(
-        ["gcc", "-O1", "-g", "-Wall", "-Wextra", "-Werror", "-std=c99", "-D_GNU_SOURCE",
+        ["gcc", "-O1", "-g", "-Wall", "-Wextra", "-Werror", "-std=c99", "-D_GNU_SOURCE", *guids,
          f"-I{HEADERS}", "-o", str(exe), str(ROOT / "tests" / "c_master" / "c_master.c"), "-ldl"],
         check=True,
     )
