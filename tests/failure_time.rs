@@ -63,7 +63,12 @@ fn fails_within_the_budget(mut m: Model, force_end: f64, what: &str) {
         }
     };
     println!("{what}: accepted h = {h}");
-    assert!(o.converged && o.view_m != before.view_m, "{what}: {o:?}");
+    // the blade moved (the view may sit at its anterior-wall bound, 2.8 cm,
+    // before and after: past the cords at 200 N)
+    assert!(
+        o.converged && o.blade_angle_rad != before.blade_angle_rad,
+        "{what}: {o:?}"
+    );
 }
 
 /// 200 N -> 10 kN in one step.
