@@ -31,6 +31,27 @@ pub enum BaseType {
     String,
 }
 
+/// The error of a value reference that names no variable of type `base`:
+/// `other` is the name and type of the unit's variable of another type with
+/// that value reference, if there is one. Every unit's lookup by value
+/// reference reports through this.
+pub fn unknown_value_reference(base: BaseType, vr: u32, other: Option<(&str, BaseType)>) -> Error {
+    match other {
+        Some((name, other_base)) => Error::invalid(
+            "value reference",
+            vr,
+            format!(
+                "a {base:?} variable (value reference {vr} is `{name}`, of type {other_base:?})"
+            ),
+        ),
+        None => Error::invalid(
+            "value reference",
+            vr,
+            format!("a value reference of the model (no {base:?} variable has it)"),
+        ),
+    }
+}
+
 /// An FMU state of some unit, behind `fmi2FMUstate` (each unit downcasts
 /// its own type).
 pub type UnitState = Box<dyn Any + Send>;

@@ -54,22 +54,12 @@ impl Default for Instance {
 /// naming the value reference.
 pub fn variable(base: BaseType, vr: u32) -> Result<&'static Variable> {
     by_value_reference(base, vr).ok_or_else(|| {
-        match VARIABLES.iter().find(|v| v.value_reference == vr) {
-            Some(v) => Error::invalid(
-                "value reference",
-                vr,
-                format!(
-                    "a {base:?} variable (value reference {vr} is `{}`, of type {:?})",
-                    v.name,
-                    v.base_type()
-                ),
-            ),
-            None => Error::invalid(
-                "value reference",
-                vr,
-                format!("a value reference of the model (no {base:?} variable has it)"),
-            ),
-        }
+        let other = VARIABLES.iter().find(|v| v.value_reference == vr);
+        crate::fmi2::generic::unit::unknown_value_reference(
+            base,
+            vr,
+            other.map(|v| (v.name, v.base_type())),
+        )
     })
 }
 

@@ -109,22 +109,11 @@ pub const IGNORED_INPUT_WARNING: &str = "the input blade_force is set but ignore
 pub fn variable(base: BaseType, vr: u32) -> Result<&'static Variable> {
     by_value_reference(base, vr).ok_or_else(|| {
         let other = VARIABLES.iter().find(|v| v.value_reference() == vr);
-        match other {
-            Some(v) => Error::invalid(
-                "value reference",
-                vr,
-                format!(
-                    "a {base:?} variable (value reference {vr} is `{}`, of type {:?})",
-                    v.name,
-                    v.base_type()
-                ),
-            ),
-            None => Error::invalid(
-                "value reference",
-                vr,
-                format!("a value reference of the model (no {base:?} variable has it)"),
-            ),
-        }
+        crate::fmi2::generic::unit::unknown_value_reference(
+            base,
+            vr,
+            other.map(|v| (v.name, v.base_type())),
+        )
     })
 }
 
