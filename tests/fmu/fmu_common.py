@@ -16,9 +16,10 @@ instances without a recorder are printed, as fmpy's default logger does.
 """
 
 import itertools
-from ctypes import byref
+from ctypes import POINTER, byref, c_double, c_int, c_size_t, c_uint, c_void_p
 
 from fmpy.fmi2 import (
+    FMU2Slave,
     fmi2CallbackAllocateMemoryTYPE,
     fmi2CallbackFreeMemoryTYPE,
     fmi2CallbackFunctions,
@@ -58,3 +59,84 @@ def recording_callbacks(messages):
     cb.componentEnvironment = key
     addLoggerProxy(byref(cb))
     return cb, LOGGER
+
+
+class RecordingSlave:
+    """An fmpy FMU2Slave whose logger records (status, category, message)
+    into `self.messages`, with raw ctypes calls that return the fmi2Status
+    instead of raising (fmpy's wrappers raise on anything but fmi2OK, and
+    the tests of errors need the status itself). The tests of each unit
+    subclass it with their own initialisation and output sets."""
+
+    def __init__(self, unzipdir, guid, model_identifier, name="inst"):
+        self.unzipdir = unzipdir
+        self.messages = []
+        self.cb, self._log = recording_callbacks(self.messages)
+        self.fmu = FMU2Slave(
+            guid=guid,
+            unzipDirectory=unzipdir,
+            modelIdentifier=model_identifier,
+            instanceName=name,
+        )
+        self.dll = self.fmu.dll
+        self.c = None
+
+    def instantiate(self, logging_on=False):
+        self.fmu.instantiate(callbacks=self.cb, loggingOn=logging_on)
+        self.c = self.fmu.component
+
+    def raw(self, name, argtypes, *args, restype=c_int):
+        """The exported C function `name` called with `args`; its status."""
+        f = getattr(self.dll, name)
+        f.argtypes = argtypes
+        f.restype = restype
+        return f(*args)
+
+    def simple(self, name):
+        """A call whose only argument is the component."""
+        return self.raw(name, [c_void_p], self.c)
+
+    def do_step(self, t, h):
+        return self.raw("fmi2DoStep", [c_void_p, c_double, c_double, c_int], self.c, t, h, 1)
+
+    def set_real(self, vr, value):
+        return self.raw(
+            "fmi2SetReal",
+            [c_void_p, POINTER(c_uint), c_size_t, POINTER(c_double)],
+            self.c,
+            (c_uint * 1)(vr),
+            1,
+            (c_double * 1)(value),
+        )
+
+    def set_integer(self, vr, value):
+        return self.raw(
+            "fmi2SetInteger",
+            [c_void_p, POINTER(c_uint), c_size_t, POINTER(c_int)],
+            self.c,
+            (c_uint * 1)(vr),
+            1,
+            (c_int * 1)(value),
+        )
+
+    def get_real(self, vr):
+        """(status, value) of one Real."""
+        out = (c_double * 1)()
+        st = self.raw(
+            "fmi2GetReal", [c_void_p, POINTER(c_uint), c_size_t, POINTER(c_double)], self.c, (c_uint * 1)(vr), 1, out
+        )
+        return st, out[0]
+
+    def exit_init_status(self):
+        return self.simple("fmi2ExitInitializationMode")
+
+    def at_status(self, status):
+        """The messages logged with exactly this status."""
+        return [m for s, _, m in self.messages if s == status]
+
+    def errors(self):
+        """The messages logged as fmi2Error or worse."""
+        return [m for s, _, m in self.messages if s >= 3]
+
+    def free(self):
+        self.fmu.freeInstance()

@@ -22,14 +22,12 @@ import numpy as np
 import pytest
 from fmpy import extract, read_model_description, simulate_fmu
 from fmpy.fmi2 import (
-    FMU2Slave,
     fmi2CallbackFunctions,
-    fmi2CallbackLoggerTYPE,
     fmi2CallbackAllocateMemoryTYPE,
     fmi2CallbackFreeMemoryTYPE,
 )
 from fmpy.logging import addLoggerProxy
-from fmu_common import recording_callbacks
+from fmu_common import RecordingSlave
 
 ROOT = Path(__file__).resolve().parents[2]
 FMU = ROOT / "fmu" / "Laryngoscopy.fmu"
@@ -77,28 +75,13 @@ def real_outputs(md):
     return [v.valueReference for v in md.modelVariables if v.causality == "output" and v.type == "Real"]
 
 
-class Slave:
-    """An FMU2Slave whose logger records (status, category, message); raw
-    ctypes calls return the status instead of raising."""
+class Slave(RecordingSlave):
+    """A Laryngoscopy instance whose logger records (status, category,
+    message); raw ctypes calls return the status instead of raising."""
 
     def __init__(self, unzipdir, md, name="inst"):
+        super().__init__(unzipdir, md.guid, md.coSimulation.modelIdentifier, name)
         self.md = md
-        self.unzipdir = unzipdir
-        self.messages = []
-
-        self.cb, self._log = recording_callbacks(self.messages)
-        self.fmu = FMU2Slave(
-            guid=md.guid,
-            unzipDirectory=unzipdir,
-            modelIdentifier=md.coSimulation.modelIdentifier,
-            instanceName=name,
-        )
-        self.dll = self.fmu.dll
-        self.c = None
-
-    def instantiate(self, logging_on=False):
-        self.fmu.instantiate(callbacks=self.cb, loggingOn=logging_on)
-        self.c = self.fmu.component
 
     def init(self, reals=None, booleans=None, strings=None, stop_time=None, logging_on=False):
         """Instantiate and initialise, driven by the input blade_force
@@ -117,36 +100,6 @@ class Slave:
         for k, v in (strings or {}).items():
             self.fmu.setString([k], [v])
         self.fmu.exitInitializationMode()
-
-    def raw(self, name, argtypes, *args, restype=c_int):
-        f = getattr(self.dll, name)
-        f.argtypes = argtypes
-        f.restype = restype
-        return f(*args)
-
-    def do_step(self, t, h):
-        return self.raw("fmi2DoStep", [c_void_p, c_double, c_double, c_int], self.c, t, h, 1)
-
-    def set_real(self, ref, value):
-        return self.raw(
-            "fmi2SetReal",
-            [c_void_p, POINTER(c_uint), c_size_t, POINTER(c_double)],
-            self.c,
-            (c_uint * 1)(ref),
-            1,
-            (c_double * 1)(value),
-        )
-
-    def get_real(self, ref):
-        out = (c_double * 1)()
-        st = self.raw(
-            "fmi2GetReal", [c_void_p, POINTER(c_uint), c_size_t, POINTER(c_double)], self.c, (c_uint * 1)(ref), 1, out
-        )
-        return st, out[0]
-
-    def simple(self, name):
-        """A call whose only argument is the component."""
-        return self.raw(name, [c_void_p], self.c)
 
     def errors(self):
         return [m for s, _, m in self.messages if s >= ERROR]

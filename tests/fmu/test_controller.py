@@ -7,7 +7,7 @@ integration), tau dF/dt = u - F with |dF/dt| <= force_rate_limit."""
 
 import ctypes
 import math
-from ctypes import byref, c_double, c_int, c_size_t, c_uint, c_void_p
+from ctypes import byref, c_size_t, c_void_p
 from pathlib import Path
 
 import numpy as np
@@ -15,7 +15,7 @@ import pytest
 from fmpy import extract, read_model_description, simulate_fmu
 from fmpy.fmi2 import FMU2Slave
 from fmpy.validation import validate_fmu
-from fmu_common import recording_callbacks
+from fmu_common import RecordingSlave
 
 ROOT = Path(__file__).resolve().parents[2]
 FMU = ROOT / "fmu" / "HandForceController.fmu"
@@ -52,23 +52,11 @@ def md(unzipdir):
     return read_model_description(unzipdir)
 
 
-class Slave:
-    """An FMU2Slave of the controller archive whose logger records."""
+class Slave(RecordingSlave):
+    """A controller instance whose logger records."""
 
     def __init__(self, unzipdir, guid, name="hand"):
-        self.messages = []
-        self.cb, self._log = recording_callbacks(self.messages)
-        self.fmu = FMU2Slave(
-            guid=guid,
-            unzipDirectory=unzipdir,
-            modelIdentifier="HandForceController",
-            instanceName=name,
-        )
-        self.dll = self.fmu.dll
-
-    def instantiate(self):
-        self.fmu.instantiate(callbacks=self.cb, loggingOn=False)
-        self.c = self.fmu.component
+        super().__init__(unzipdir, guid, "HandForceController", name)
 
     def init(self, **reals):
         self.instantiate()
@@ -78,29 +66,8 @@ class Slave:
             self.fmu.setReal([VR[k]], [v])
         self.fmu.exitInitializationMode()
 
-    def do_step(self, t, h):
-        f = self.dll.fmi2DoStep
-        f.argtypes = [c_void_p, c_double, c_double, c_int]
-        return f(self.c, t, h, 1)
-
-    def set_real(self, vr, value):
-        f = self.dll.fmi2SetReal
-        f.argtypes = [c_void_p, ctypes.POINTER(c_uint), c_size_t, ctypes.POINTER(c_double)]
-        return f(self.c, (c_uint * 1)(vr), 1, (c_double * 1)(value))
-
-    def exit_init_status(self):
-        f = self.dll.fmi2ExitInitializationMode
-        f.argtypes = [c_void_p]
-        return f(self.c)
-
     def outputs(self):
         return self.fmu.getReal(REALS) + [self.fmu.getBoolean([VR["at_force_limit"]])[0]]
-
-    def errors(self):
-        return [m for s, _, m in self.messages if s >= ERROR]
-
-    def free(self):
-        self.fmu.freeInstance()
 
 
 def run(s, t0, n, h, view):

@@ -11,21 +11,13 @@ import ctypes
 import shutil
 import subprocess
 import sys
-from ctypes import byref, c_double, c_int, c_size_t, c_uint, c_void_p
+from ctypes import byref, c_size_t, c_uint, c_void_p
 from pathlib import Path
 
 import numpy as np
 import pytest
 from fmpy import extract, read_model_description, simulate_fmu
-from fmpy.fmi2 import (
-    FMU2Slave,
-    fmi2CallbackFunctions,
-    fmi2CallbackLoggerTYPE,
-    fmi2CallbackAllocateMemoryTYPE,
-    fmi2CallbackFreeMemoryTYPE,
-)
-from fmpy.logging import addLoggerProxy
-from fmu_common import recording_callbacks
+from fmu_common import RecordingSlave
 
 ROOT = Path(__file__).resolve().parents[2]
 FMU = ROOT / "fmu" / "Laryngoscopy.fmu"
@@ -75,24 +67,11 @@ def input_signal():
     return np.genfromtxt(ROOT / "fmu" / "Laryngoscopy_in.csv", delimiter=",", names=True)
 
 
-class Slave:
-    """An FMU2Slave with a logger that records the formatted messages."""
+class Slave(RecordingSlave):
+    """A Laryngoscopy instance whose logger records the formatted messages."""
 
     def __init__(self, unzipdir, md, name="inst", guid=None):
-        self.messages = []
-
-        self.cb, self._log = recording_callbacks(self.messages)
-        self.fmu = FMU2Slave(
-            guid=guid or md.guid,
-            unzipDirectory=unzipdir,
-            modelIdentifier=md.coSimulation.modelIdentifier,
-            instanceName=name,
-        )
-        self.dll = self.fmu.dll
-
-    def instantiate(self):
-        self.fmu.instantiate(callbacks=self.cb, loggingOn=False)
-        self.c = self.fmu.component
+        super().__init__(unzipdir, guid or md.guid, md.coSimulation.modelIdentifier, name)
 
     def init(self, builtin=False, **reals):
         """Instantiate and initialise; driven by the input blade_force
@@ -109,31 +88,8 @@ class Slave:
             self.fmu.setReal([VR[k]], [v])
         self.fmu.exitInitializationMode()
 
-    # raw calls that return the status instead of raising
-    def do_step(self, t, h):
-        f = self.dll.fmi2DoStep
-        f.argtypes = [c_void_p, c_double, c_double, c_int]
-        return f(self.c, t, h, 1)
-
-    def set_real(self, vr, value):
-        f = self.dll.fmi2SetReal
-        f.argtypes = [c_void_p, ctypes.POINTER(c_uint), c_size_t, ctypes.POINTER(c_double)]
-        return f(self.c, (c_uint * 1)(vr), 1, (c_double * 1)(value))
-
-    def get_real_status(self, vr):
-        f = self.dll.fmi2GetReal
-        f.argtypes = [c_void_p, ctypes.POINTER(c_uint), c_size_t, ctypes.POINTER(c_double)]
-        out = (c_double * 1)()
-        return f(self.c, (c_uint * 1)(vr), 1, out)
-
     def outputs(self):
         return self.fmu.getReal(REAL_OUTPUTS) + self.fmu.getInteger([107])
-
-    def errors(self):
-        return [m for s, _, m in self.messages if s >= ERROR]
-
-    def free(self):
-        self.fmu.freeInstance()
 
 
 def run_curve(s, t0, t1, curve):
@@ -413,7 +369,7 @@ def test_bad_values_are_errors_naming_the_variable(unzipdir, md, name, value, wh
 def test_unknown_value_reference_is_an_error(unzipdir, md):
     s = Slave(unzipdir, md)
     s.init()
-    assert s.get_real_status(9999) == ERROR
+    assert s.get_real(9999)[0] == ERROR
     assert any("9999" in m for m in s.errors()), s.messages
     s.free()
 

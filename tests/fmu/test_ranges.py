@@ -9,16 +9,13 @@ max + 1 of an Integer, are refused with fmi2Error naming the variable.
 Booleans and Strings have no range. Build the FMUs first:
 `bash scripts/build-fmu`."""
 
-import ctypes
 import math
-from ctypes import c_double, c_int, c_size_t, c_uint, c_void_p
 from pathlib import Path
 
 import pytest
 from fmpy import extract, read_model_description
-from fmpy.fmi2 import FMU2Slave
 
-from fmu_common import recording_callbacks
+from fmu_common import RecordingSlave
 
 ROOT = Path(__file__).resolve().parents[2]
 FMUS = {
@@ -84,22 +81,15 @@ def cast(v, x):
     return float(x) if v.type == "Real" else int(x)
 
 
-class Instance:
+class Instance(RecordingSlave):
+    """An instance of `unit` in initialisation mode."""
+
     def __init__(self, unit):
         self.unit = unit
         d, md = unit_md(unit)
         self.md = md
-        self.messages = []
-        self.cb, self._log = recording_callbacks(self.messages)
-        self.fmu = FMU2Slave(
-            guid=md.guid,
-            unzipDirectory=d,
-            modelIdentifier=md.coSimulation.modelIdentifier,
-            instanceName=f"ranges-{unit}",
-        )
-        self.dll = self.fmu.dll
-        self.fmu.instantiate(callbacks=self.cb, loggingOn=False)
-        self.c = self.fmu.component
+        super().__init__(d, md.guid, md.coSimulation.modelIdentifier, f"ranges-{unit}")
+        self.instantiate()
         self.fmu.setupExperiment(startTime=0.0)
         self.fmu.enterInitializationMode()
 
@@ -107,30 +97,12 @@ class Instance:
         return next(v for v in self.md.modelVariables if v.name == name)
 
     def set(self, v, x):
-        vr = (c_uint * 1)(v.valueReference)
         if v.type == "Real":
-            f = self.dll.fmi2SetReal
-            f.argtypes = [c_void_p, ctypes.POINTER(c_uint), c_size_t, ctypes.POINTER(c_double)]
-            return f(self.c, vr, 1, (c_double * 1)(x))
-        f = self.dll.fmi2SetInteger
-        f.argtypes = [c_void_p, ctypes.POINTER(c_uint), c_size_t, ctypes.POINTER(c_int)]
-        return f(self.c, vr, 1, (c_int * 1)(x))
+            return self.set_real(v.valueReference, x)
+        return self.set_integer(v.valueReference, x)
 
     def exit_init(self):
-        f = self.dll.fmi2ExitInitializationMode
-        f.argtypes = [c_void_p]
-        return f(self.c)
-
-    def do_step(self, t, h):
-        f = self.dll.fmi2DoStep
-        f.argtypes = [c_void_p, c_double, c_double, c_int]
-        return f(self.c, t, h, 1)
-
-    def at_status(self, status):
-        return [m for s, _, m in self.messages if s == status]
-
-    def free(self):
-        self.fmu.freeInstance()
+        return self.exit_init_status()
 
 
 def bound(v, which):
