@@ -22,6 +22,9 @@ pub struct Frame {
     pub displacements: Vec<[f64; 3]>,
     /// Largest Gauss-point von Mises stress of each element, Pa.
     pub element_von_mises: Vec<f64>,
+    /// Largest principal value of each element's mean Cauchy stress, Pa
+    /// ([`element_max_principal_stresses`]; > 0: tension).
+    pub element_max_principal_pa: Vec<f64>,
     /// Volume ratio θ = v/V of each element.
     pub element_volume_ratio: Vec<f64>,
     /// Blade surface (tongue side) as a grid of points, `blade_rows` × 2.
@@ -102,11 +105,27 @@ impl Model {
             })
             .collect();
         let (vm, vr) = self.element_fields();
-        // blade surface grid: BLADE_SHELLS + 1 rows of two points (y = ±w/2)
+        let blade_points = self.blade_surface(self.blade_angle())?;
+        let lateral = self.lateral_document(title)?;
+        Ok(Frame {
+            outputs: self.outputs,
+            positions,
+            displacements,
+            element_von_mises: vm,
+            element_max_principal_pa: self.element_max_principal_stress(),
+            element_volume_ratio: vr,
+            blade_points,
+            lateral,
+        })
+    }
+
+    /// The blade's tongue-side surface at blade angle `theta` (rad) as a
+    /// grid of [`BLADE_SHELLS`] + 1 rows of two points (y = ∓w/2), row 0 at
+    /// the arc's `start_deg`, m.
+    fn blade_surface(&self, theta: f64) -> Result<Vec<[f64; 3]>> {
         let bl = &self.patient.blade;
-        let theta = self.blade_angle();
         let body = RigidBody::new("blade", p3(bl.pivot_m), vec![Vector3::y()])?;
-        let mut blade_points = vec![];
+        let mut blade_points = Vec::with_capacity(2 * (BLADE_SHELLS + 1));
         for k in 0..=BLADE_SHELLS {
             let deg = bl.start_deg + (bl.end_deg - bl.start_deg) * k as f64 / BLADE_SHELLS as f64;
             let p = self.patient.arc_point(deg, bl.radius_m);
@@ -115,15 +134,55 @@ impl Model {
                 blade_points.push([x.x, x.y, x.z]);
             }
         }
-        let lateral = self.lateral_document(title)?;
-        Ok(Frame {
+        Ok(blade_points)
+    }
+
+    /// Per element: the largest principal value σ₁ of the element's mean
+    /// Cauchy stress, Pa ([`element_max_principal_stresses`] of the current,
+    /// converged state). Positive σ₁ is tension: the quantity the paper's
+    /// Figs. 19–21 shade ("lighter regions correspond to areas of high
+    /// tensile stresses").
+    pub fn element_max_principal_stress(&self) -> Vec<f64> {
+        element_max_principal_stresses(&self.solver)
+    }
+
+    /// Everything the three-dimensional deformation snapshots (the paper's
+    /// Figs. 19–21) need of the current state: the reference and current
+    /// tongue mesh, σ₁ per element, the blade's surface now and at t = 0,
+    /// its axis, the incisor point and the cords.
+    pub fn deformation_snapshot(&self) -> Result<DeformationSnapshot> {
+        let s = &self.solver;
+        let mesh = &s.problem.mesh;
+        let to3 = |p: Point| [p.x, p.y, p.z];
+        let bl = &self.patient.blade;
+        let theta = self.blade_angle();
+        let body = RigidBody::new("blade", p3(bl.pivot_m), vec![Vector3::y()])?;
+        let axis_point = |deg: f64| {
+            let p = self.patient.arc_point(deg, bl.radius_m);
+            to3(body.point(&[theta], &p3(p)).x)
+        };
+        let (start, end) = (axis_point(bl.start_deg), axis_point(bl.end_deg));
+        let d2 = |p: [f64; 3]| (p[0] - self.incisor[0]).powi(2) + (p[2] - self.incisor[1]).powi(2);
+        let blade_axis_m = if d2(start) <= d2(end) {
+            [start, end]
+        } else {
+            [end, start]
+        };
+        let c = self.cords();
+        let ant = c.posterior + c.direction * c.length;
+        Ok(DeformationSnapshot {
             outputs: self.outputs,
-            positions,
-            displacements,
-            element_von_mises: vm,
-            element_volume_ratio: vr,
-            blade_points,
-            lateral,
+            reference_nodes: mesh.nodes.iter().map(|p| to3(*p)).collect(),
+            positions: (0..mesh.n_nodes())
+                .map(|i| to3(mesh.nodes[i] + s.displacement(i)))
+                .collect(),
+            elements: mesh.elements.clone(),
+            element_max_principal_pa: self.element_max_principal_stress(),
+            blade_initial: self.blade_surface(0.0)?,
+            blade: self.blade_surface(theta)?,
+            blade_axis_m,
+            incisor_m: [self.incisor[0], 0.0, self.incisor[1]],
+            cords_m: [[c.posterior.x, 0.0, c.posterior.y], [ant.x, 0.0, ant.y]],
         })
     }
 
@@ -199,6 +258,81 @@ impl Model {
     }
 }
 
+/// One state of the model for the three-dimensional deformation snapshots
+/// (the paper's Figs. 19–21, drawn by `larynx figures snapshots`). SI units;
+/// coordinates (x, y, z): x from the incisors towards the larynx, y lateral
+/// (the tongue is symmetric about y = 0), z in the mid-sagittal plane (the
+/// tongue lies at z > 0, its dorsum faces the airway).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DeformationSnapshot {
+    /// The outputs of the state (time, force, view, blade angle, …).
+    pub outputs: Outputs,
+    /// Reference (undeformed) node positions of the tongue, m.
+    pub reference_nodes: Vec<[f64; 3]>,
+    /// Current node positions of the tongue, m.
+    pub positions: Vec<[f64; 3]>,
+    /// Hexahedral connectivity (VTK_HEXAHEDRON order).
+    pub elements: Vec<[usize; 8]>,
+    /// σ₁ of each element's mean Cauchy stress, Pa
+    /// ([`element_max_principal_stresses`]).
+    pub element_max_principal_pa: Vec<f64>,
+    /// The blade's tongue-side surface at t = 0: [`BLADE_SHELLS`] + 1 rows
+    /// of two points (y = ∓w/2), m.
+    pub blade_initial: Vec<[f64; 3]>,
+    /// The same surface now, m.
+    pub blade: Vec<[f64; 3]>,
+    /// The blade's axis now: the middle of its proximal end (the one nearer
+    /// the incisors), then the middle of its tip, m.
+    pub blade_axis_m: [[f64; 3]; 2],
+    /// The upper-incisor point in use (with the prosthesis), m.
+    pub incisor_m: [f64; 3],
+    /// The cords' posterior and anterior ends, m.
+    pub cords_m: [[f64; 3]; 2],
+}
+
+/// σ₁ per element of a solved problem, Pa: the largest eigenvalue of the
+/// element's mean Cauchy stress over its current volume,
+///
+/// σ̄ₑ = (Σ_g J_g w_g σ_g) / (Σ_g J_g w_g),  σ₁ = λ_max(σ̄ₑ),
+///
+/// with σ_g and J_g the Cauchy stress and volume ratio at Gauss point g
+/// (`gauss_point_cauchy` of the converged state with its own history,
+/// Δt = 0) and w_g the reference weight (`ElementGeometry::dv`), so
+/// σ̄ₑ = (1/vₑ)∫σ dv. The mean, not the largest Gauss-point value, is what a
+/// flat-shaded element shows; for a homogeneous state the two coincide.
+/// σ₁ > 0 is tension (the paper's figures shade high tensile stress
+/// lighter); von Mises, the other measure in the VTU files, has no sign.
+pub fn element_max_principal_stresses(solver: &Solver) -> Vec<f64> {
+    let mesh = &solver.problem.mesh;
+    (0..mesh.n_elements())
+        .map(|e| {
+            let mat = &*solver.problem.materials[solver.problem.element_material[e]];
+            let ue = mesh.elements[e].map(|n| {
+                let d = solver.displacement(n);
+                [d.x, d.y, d.z]
+            });
+            let geom = solver.element_geometry(e);
+            let gp = gauss_point_cauchy(
+                geom,
+                &ue,
+                mat,
+                solver.problem.formulation,
+                TimeStep { dt: 0.0 },
+                solver.element_history(e),
+            );
+            let (mut v, mut sv) = (0.0, nalgebra::Matrix3::zeros());
+            for ((j, sigma), dv) in gp.iter().zip(geom.dv.iter()) {
+                v += j * dv;
+                sv += sigma * (j * dv);
+            }
+            let mean = sv / v;
+            // symmetric: real eigenvalues
+            let sym = 0.5 * (mean + mean.transpose());
+            sym.symmetric_eigenvalues().max()
+        })
+        .collect()
+}
+
 /// Writes a frame's tongue and blade as VTU files `tongue_NNNN.vtu`,
 /// `blade_NNNN.vtu` in `dir`; returns their paths. The tongue's file carries
 /// the frame's [`Outputs`] as VTK field data ([`Outputs::values`]: one-tuple
@@ -234,6 +368,7 @@ pub fn write_frame_vtu(
         &[DataArray::vector("displacement_m", &f.displacements)],
         &[
             DataArray::scalar("von_mises_pa", f.element_von_mises.clone()),
+            DataArray::scalar("max_principal_pa", f.element_max_principal_pa.clone()),
             DataArray::scalar("volume_ratio", f.element_volume_ratio.clone()),
         ],
         &fields,

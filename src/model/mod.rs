@@ -60,7 +60,10 @@ pub mod exchange;
 pub mod loading;
 pub mod view;
 
-pub use frame::{larynx_shells, write_frame_vtu, Frame, BLADE_SHELLS};
+pub use frame::{
+    element_max_principal_stresses, larynx_shells, write_frame_vtu, DeformationSnapshot, Frame,
+    BLADE_SHELLS,
+};
 pub use outputs::{Combine, OutputColumn, OutputDeclaration, Outputs};
 pub(crate) use parameters::declare_settings;
 pub use parameters::{

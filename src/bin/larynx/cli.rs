@@ -135,6 +135,14 @@ pub enum FiguresCommand {
         /// The folder of the block's CSVs.
         dir: PathBuf,
     },
+    /// Deformation snapshots in the style of the paper's Figs. 19-21: one
+    /// run (default: the Fig. 19 point, Mooney-Rivlin, 35 N, 3e6 dyn/cm²,
+    /// easy case) drawn at 2, 7 and 11 s in three views (lateral, down the
+    /// throat, in line with the blade), the tongue's faces shaded by the
+    /// elements' largest principal Cauchy stress in dyn/cm²; writes
+    /// snapshot_lateral.png, snapshot_throat.png and snapshot_inline.png
+    /// into --out and prints the states.
+    Snapshots(crate::reproduce::snapshots::SnapshotArgs),
 }
 
 /// The unit `larynx package` writes (the same shared object serves both).
@@ -722,6 +730,9 @@ pub fn run(cli: Cli) -> CliResult<()> {
             let png = crate::figures::lateral_cli(&args)?;
             println!("figure: {}", png.display());
             Ok(())
+        }
+        Command::Figures(FiguresCommand::Snapshots(a)) => {
+            crate::reproduce::snapshots::snapshots_command(&a)
         }
         Command::Figures(FiguresCommand::Block { dir }) => {
             crate::figures::block_cli(&dir)?; // prints the displacements and the figure's path

@@ -7,7 +7,10 @@
 //! * [`views_png`]: the view of the cords against time and against force of
 //!   several `larynx simulate` runs (formerly `scripts/plot_views.py`);
 //! * [`block_png`]: the tongue-block benchmark curves (formerly
-//!   `scripts/plot_block.py`).
+//!   `scripts/plot_block.py`);
+//! * [`snapshot_pngs`]: the three-dimensional deformation snapshots of the
+//!   paper's Figs. 19–21 (lateral, down the throat, in line), shaded by the
+//!   elements' largest principal stress (`larynx figures snapshots`).
 //!
 //! [`lateral_cli`], [`views_cli`] and [`block_cli`] take the same arguments
 //! as the Python scripts' command lines did (and print what they printed).
@@ -30,6 +33,7 @@ mod curves;
 pub mod discover;
 mod lateral;
 mod reproduce;
+mod snapshots;
 #[cfg(test)]
 mod tests;
 
@@ -43,6 +47,7 @@ pub use curves::{
 #[cfg_attr(not(test), allow(unused_imports))]
 pub use lateral::{lateral_cli, lateral_panels_png, lateral_png, lateral_sequence_png};
 pub use reproduce::reproduce_figures;
+pub use snapshots::snapshot_pngs;
 
 /// What went wrong while reading the data of a figure or drawing it.
 #[derive(Debug, thiserror::Error)]

@@ -8,7 +8,10 @@
 //! * [`analysis`] — the ranges and the findings with their criteria (pure
 //!   functions, unit-tested on synthetic tables);
 //! * [`report`] — REPRODUCTION.md;
-//! * the figures — `crate::figures::reproduce`.
+//! * [`snapshots`] — the deformation snapshots of Figs. 19–21 (the Fig. 19
+//!   point run again for the study's patient, drawn at 2, 7 and 11 s);
+//! * the figures — `crate::figures::reproduce` and
+//!   `crate::figures::snapshots`.
 //!
 //! Everything is written into a staging folder inside `--out` and moved
 //! into place at the end; invalid arguments are refused before anything is
@@ -18,6 +21,7 @@ pub mod analysis;
 pub mod grid;
 pub mod report;
 pub mod runner;
+pub mod snapshots;
 
 use crate::error::{io_err, CliResult};
 use crate::ranges::{int, real, End::Closed, End::Open};
@@ -151,6 +155,14 @@ pub fn design(a: &ReproduceArgs) -> laryngoscopy::error::Result<Design> {
 /// `larynx reproduce`.
 pub fn reproduce(a: &ReproduceArgs) -> CliResult<()> {
     let out = &a.out;
+    let patient = match &a.patient {
+        Some(p) => laryngoscopy::model::anatomy::Patient::from_file_or_builtin(p)?,
+        None => laryngoscopy::model::anatomy::Patient::default(),
+    };
+    let patient_label = a
+        .patient
+        .as_ref()
+        .map_or_else(|| "default".to_string(), |p| p.display().to_string());
     let (design, outcome) = if let Some(csv) = &a.from_csv {
         let records = read_records(csv)?;
         if out.exists() && !out.is_dir() {
@@ -169,10 +181,6 @@ pub fn reproduce(a: &ReproduceArgs) -> CliResult<()> {
         (d, o)
     } else {
         let design = design(a)?;
-        let patient = match &a.patient {
-            Some(p) => laryngoscopy::model::anatomy::Patient::from_file_or_builtin(p)?,
-            None => laryngoscopy::model::anatomy::Patient::default(),
-        };
         let base = laryngoscopy::model::ModelParameters::default();
         let threads = a
             .threads
@@ -217,7 +225,17 @@ pub fn reproduce(a: &ReproduceArgs) -> CliResult<()> {
         let csv = crate::cli::csv_bytes(outcome.records.iter())?;
         let p = stage.join("runs.csv");
         std::fs::write(&p, csv).map_err(io_err(&p))?;
-        let figs = crate::figures::reproduce_figures(&table, &stage.join("figures"))?;
+        let mut figs = crate::figures::reproduce_figures(&table, &stage.join("figures"))?;
+        // Figs. 19–21: the Fig. 19 point run again for the study's patient
+        // (not from a CSV, which holds no patient and no states)
+        if a.from_csv.is_none() {
+            let run = snapshots::SnapshotRun::fig19();
+            match snapshots::write_snapshots(&run, &patient, &patient_label, &stage.join("figures"))
+            {
+                Ok(f) => figs.extend(f),
+                Err(e) => eprintln!("larynx reproduce: no deformation snapshots: {e}"),
+            }
+        }
         let names: Vec<String> = figs.iter().map(|f| format!("figures/{f}")).collect();
         let md = report::markdown(&design, &table, &outcome, &names, &command);
         let p = stage.join("REPRODUCTION.md");
@@ -333,6 +351,15 @@ mod tests {
             .map(|e| e.unwrap().path())
             .collect();
         assert!(figs.len() >= 5, "{figs:?}");
+        // the deformation snapshots of Figs. 19-21, listed in the report
+        for f in [
+            "snapshot_lateral.png",
+            "snapshot_throat.png",
+            "snapshot_inline.png",
+        ] {
+            assert!(figs.iter().any(|p| p.ends_with(f)), "{f} in {figs:?}");
+            assert!(md.contains(&format!("figures/{f}")), "{f} in the report");
+        }
         for f in &figs {
             assert_eq!(f.extension().and_then(|e| e.to_str()), Some("png"));
             let img = image::open(f).unwrap();
