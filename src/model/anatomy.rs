@@ -122,8 +122,31 @@ pub struct Tongue {
     /// N/m (divided by r² at refinement r, as the nodal area is); used when
     /// `attachment_transition_m` > 0. Large against the tissue's nodal
     /// stiffness (E h ≈ 3e5 Pa × 7.5 mm ≈ 2e3 N/m), so that attached nodes
-    /// are nearly fixed.
+    /// are nearly fixed. Ignored when
+    /// [`Tongue::attachment_traction_n_per_m3`] is given.
     pub attachment_stiffness_n_per_m: f64,
+    /// The elastic attachment as a traction per unit area instead of a
+    /// stiffness per node, N/m³ (an elastic foundation, t = −k_a w(x) u):
+    /// the spring of node i has the consistent (row-summed) stiffness
+    ///
+    /// K_i = k_a ∫_Γ N_i(x) w(x) dA,
+    ///
+    /// Γ the front and lateral faces, N_i the node's bilinear shape function
+    /// on each face quad, w the smoothstep weight of
+    /// [`Tongue::attachment_transition_m`] (a step at the region's boundary
+    /// when it is 0). Since Σ_i N_i = 1 the total, k_a ∫_Γ w dA, is the same
+    /// at every refinement, and an edge or corner node gets only its share
+    /// of the area (the per-node law [`Tongue::attachment_stiffness_n_per_m`]
+    /// / r² gives every node of a face the same stiffness, so it overweights
+    /// the face's edges by 2× and corners by 4×, most at refinement 1, where
+    /// the attachment regions are a few nodes at the faces' corners; and it
+    /// makes a partly weighted node of a 1-cm element as stiff as a fully
+    /// weighted node of the finer mesh). Missing in a patient file (the
+    /// default and `plausible-v1`, whose runs are pinned): the per-node law.
+    /// 1e9 N/m³ ≈ 1e5 N/m per 1 cm² of refinement-1 node area: a layer of
+    /// tissue of thickness E/k_a ≈ 0.3 mm at 3e5 Pa.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub attachment_traction_n_per_m3: Option<f64>,
 }
 
 /// The Macintosh-type blade: a rigid circular arc concentric with the dorsum.
@@ -191,8 +214,17 @@ pub struct Ligament {
 pub struct Mandible {
     /// Clearance between the lowest point of the tongue base and the plane, m.
     pub clearance_m: f64,
-    /// Penalty stiffness per node, N/m.
+    /// Penalty stiffness per node, N/m (the same at every refinement, so
+    /// the floor's total stiffness grows as r²; ignored when
+    /// [`Mandible::penalty_n_per_m3`] is given).
     pub penalty_n_per_m: f64,
+    /// The floor's penalty per unit area instead, N/m³: node i of the base
+    /// gets k_a ∫_base N_i dA (its tributary area), so that the floor's
+    /// total stiffness, k_a × the base area, is independent of the mesh.
+    /// Missing in a patient file: the per-node law. 2e9 N/m³ ≈ 2e5 N/m per
+    /// 1 cm² of refinement-1 node area.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub penalty_n_per_m3: Option<f64>,
 }
 
 /// Names of the built-in patients ([`Patient::builtin`]).
@@ -284,6 +316,7 @@ impl Patient {
                 lateral_attachment_from_z_m: 0.034,
                 attachment_transition_m: 0.0,
                 attachment_stiffness_n_per_m: 1.0e5,
+                attachment_traction_n_per_m3: None,
             },
             blade: Blade {
                 radius_m: 0.0645,
@@ -307,6 +340,7 @@ impl Patient {
             mandible: Mandible {
                 clearance_m: 0.015,
                 penalty_n_per_m: 2.0e5,
+                penalty_n_per_m3: None,
             },
         }
     }
@@ -461,6 +495,9 @@ impl Patient {
             1e9,
             (true, false),
         )?;
+        if let Some(k) = t.attachment_traction_n_per_m3 {
+            positive("tongue.attachment_traction_n_per_m3", k, 1e14)?;
+        }
         let b = &self.blade;
         positive("blade.radius_m", b.radius_m, 1.0)?;
         if b.radius_m < t.dorsum_radius_m {
@@ -564,6 +601,9 @@ impl Patient {
             self.mandible.penalty_n_per_m,
             1e12,
         )?;
+        if let Some(k) = self.mandible.penalty_n_per_m3 {
+            positive("mandible.penalty_n_per_m3", k, 1e16)?;
+        }
         // the incisor must lie outside the blade (on its sight side)
         let c = t.dorsum_centre_m;
         let r_i = dist(self.incisor_point_m, c);

@@ -4,7 +4,7 @@
 use super::*;
 use crate::engine::contact::{ArcContact, FrictionalArcContact, PlaneContact, Side};
 use crate::engine::element::Formulation;
-use crate::engine::mesh::{Point, StructuredBlock};
+use crate::engine::mesh::{Mesh, Point, StructuredBlock};
 use crate::engine::problem::{Anchor, BodyForce, Curve, Dirichlet, Problem, Spring, SpringKind};
 use crate::engine::rigid::RigidBody;
 use crate::engine::solver::{Solver, SolverSettings};
@@ -29,27 +29,7 @@ impl Model {
         let n = t.elements.map(|c| c * r);
         let grid = Grid { n };
         let (phi0, phi1) = (t.dorsum_start_deg, patient.dorsum_end_deg());
-        let pt = patient.clone();
-        let width = t.width_m;
-        let mesh = StructuredBlock::mapped(n, move |p| {
-            let phi = phi0 + (phi1 - phi0) * p.x;
-            let d = pt.arc_point(phi, pt.tongue.dorsum_radius_m);
-            let (ba, bp) = (pt.tongue.base_anterior_m, pt.tongue.base_posterior_m);
-            let b = [ba[0] + (bp[0] - ba[0]) * p.x, ba[1] + (bp[1] - ba[1]) * p.x];
-            Point::new(
-                d[0] + (b[0] - d[0]) * p.z,
-                (p.y - 0.5) * width,
-                d[1] + (b[1] - d[1]) * p.z,
-            )
-        })
-        .build()
-        .map_err(|e| {
-            Error::invalid(
-                "tongue geometry",
-                e,
-                "a tongue block with positive Jacobians",
-            )
-        })?;
+        let mesh = tongue_mesh(&patient, r)?;
         let material = params.material()?;
         let mut problem = Problem::new(mesh, material);
         problem.formulation = Formulation::MeanDilatation;
@@ -57,99 +37,16 @@ impl Model {
         let eps = 1e-9;
         // Tongue-mandible attachment: the genioglossus region of the front
         // face and the lateral regions, in the patient frame's coordinates.
-        let mut fixed = vec![];
-        let mut held = vec![];
-        {
-            let ramp = |into: f64| -> f64 {
-                // weight of a node `into` metres inside a region boundary
-                if t.attachment_transition_m == 0.0 {
-                    if into >= -eps {
-                        1.0
-                    } else {
-                        0.0
-                    }
-                } else {
-                    smoothstep(into / t.attachment_transition_m + 0.5)
-                }
-            };
-            // An elastic region's weight at a node is the mean of the ramp
-            // over the node's tributary interval along the face (half-way
-            // to its neighbours), so that the attached stiffness is the
-            // ramp's integral at any mesh spacing (sampling the ramp at the
-            // nodes makes it depend on where the rows fall).
-            let hard = t.attachment_transition_m == 0.0;
-            let nodes = &problem.mesh.nodes;
-            let mean = |f: &dyn Fn(f64) -> f64, c: f64, lo: f64, hi: f64| -> f64 {
-                if hard || hi <= lo {
-                    return f(c);
-                }
-                const SAMPLES: usize = 32;
-                (0..SAMPLES)
-                    .map(|q| f(lo + (hi - lo) * (q as f64 + 0.5) / SAMPLES as f64))
-                    .sum::<f64>()
-                    / SAMPLES as f64
-            };
-            // tributary interval of coordinate `c` of node (i, j, k) along
-            // the grid direction `dir` (0: i, 2: k)
-            let interval = |i: usize, j: usize, k: usize, dir: usize, c: fn(&Point) -> f64| {
-                let at = |a: usize, b: usize| c(&nodes[grid.id(a, j, b)]);
-                let (me, prev, next) = if dir == 0 {
-                    (
-                        at(i, k),
-                        (i > 0).then(|| at(i - 1, k)),
-                        (i < n[0]).then(|| at(i + 1, k)),
-                    )
-                } else {
-                    (
-                        at(i, k),
-                        (k > 0).then(|| at(i, k - 1)),
-                        (k < n[2]).then(|| at(i, k + 1)),
-                    )
-                };
-                let a = prev.map_or(me, |p| 0.5 * (p + me));
-                let b = next.map_or(me, |q| 0.5 * (q + me));
-                (me, a.min(b), a.max(b))
-            };
-            let mut weight = vec![0.0f64; nodes.len()];
-            for k in 0..=n[2] {
-                for j in 0..=n[1] {
-                    let id = grid.id(0, j, k);
-                    let (z, lo, hi) = interval(0, j, k, 2, |p| p.z);
-                    let w = mean(&|z| ramp(z - t.genioglossus_from_z_m), z, lo, hi);
-                    weight[id] = weight[id].max(w);
-                }
-                for i in 0..=n[0] {
-                    for j in [0, n[1]] {
-                        let id = grid.id(i, j, k);
-                        let (x, xlo, xhi) = interval(i, j, k, 0, |p| p.x);
-                        let (z, zlo, zhi) = interval(i, j, k, 2, |p| p.z);
-                        let w = mean(&|x| ramp(t.lateral_attachment_to_x_m - x), x, xlo, xhi)
-                            * mean(&|z| ramp(z - t.lateral_attachment_from_z_m), z, zlo, zhi);
-                        weight[id] = weight[id].max(w);
-                    }
-                }
-            }
-            for (id, &w) in weight.iter().enumerate() {
-                if w <= 0.0 {
-                    continue;
-                }
-                if t.attachment_transition_m == 0.0 {
-                    fixed.push(id);
-                } else {
-                    held.push((id, w));
-                }
-            }
-        }
+        let (fixed, held) = attachment(&patient, &problem.mesh.nodes, r);
         if !fixed.is_empty() {
             problem.dirichlet.push(Dirichlet::fixed(&fixed, &[0, 1, 2]));
         }
-        let k_node = t.attachment_stiffness_n_per_m / (r * r) as f64;
-        for &(id, w) in &held {
+        for &(id, k) in &held {
             let x = problem.mesh.nodes[id];
             problem.add(Spring {
                 a: Anchor::Ground(x),
                 b: Anchor::Node(id),
-                stiffness: k_node * w,
+                stiffness: k,
                 kind: SpringKind::Linear,
             });
         }
@@ -175,21 +72,18 @@ impl Model {
             }
         }
         // Mandible floor below the base.
-        let base: Vec<usize> = (0..=n[0])
-            .flat_map(|i| (0..=n[1]).map(move |j| (i, j)))
-            .map(|(i, j)| grid.id(i, j, n[2]))
-            .collect();
+        let base = floor_penalties(&patient, &problem.mesh.nodes, r);
         let z_floor = base
             .iter()
-            .map(|&b| problem.mesh.nodes[b].z)
+            .map(|&(b, _)| problem.mesh.nodes[b].z)
             .fold(f64::MIN, f64::max)
             + patient.mandible.clearance_m;
-        for &b in &base {
+        for &(b, penalty) in &base {
             problem.add(PlaneContact {
                 node: b,
                 point: Point::new(0.0, 0.0, z_floor),
                 normal: -Vector3::z(),
-                penalty: patient.mandible.penalty_n_per_m,
+                penalty,
             });
         }
         // The blade.
@@ -399,4 +293,268 @@ impl Model {
             });
         }
     }
+}
+
+/// The tongue block at mesh refinement `r`: `tongue.elements` × r bricks,
+/// mapped from the unit cube onto the dorsum arc (p.z = 0), the straight
+/// base (p.z = 1) and the width (y).
+fn tongue_mesh(patient: &Patient, r: usize) -> Result<Mesh> {
+    let t = &patient.tongue;
+    let n = t.elements.map(|c| c * r);
+    let (phi0, phi1) = (t.dorsum_start_deg, patient.dorsum_end_deg());
+    let pt = patient.clone();
+    let width = t.width_m;
+    StructuredBlock::mapped(n, move |p| {
+        let phi = phi0 + (phi1 - phi0) * p.x;
+        let d = pt.arc_point(phi, pt.tongue.dorsum_radius_m);
+        let (ba, bp) = (pt.tongue.base_anterior_m, pt.tongue.base_posterior_m);
+        let b = [ba[0] + (bp[0] - ba[0]) * p.x, ba[1] + (bp[1] - ba[1]) * p.x];
+        Point::new(
+            d[0] + (b[0] - d[0]) * p.z,
+            (p.y - 0.5) * width,
+            d[1] + (b[1] - d[1]) * p.z,
+        )
+    })
+    .build()
+    .map_err(|e| {
+        Error::invalid(
+            "tongue geometry",
+            e,
+            "a tongue block with positive Jacobians",
+        )
+    })
+}
+
+/// One bilinear face quad of the tongue block, corners `ids` in cyclic
+/// order (ξ, η) = (0, 0), (1, 0), (1, 1), (0, 1): adds to `out[id]` the
+/// consistent nodal integral k ∫_quad N_id(x) w(x) dA, by the midpoint rule
+/// on S × S sub-squares (S = 16), with x(ξ, η) = Σ N_a x_a and
+/// dA = |∂x/∂ξ × ∂x/∂η| dξ dη. Σ_a N_a = 1, so the sum over the corners is
+/// k ∫_quad w dA.
+fn integrate_face_quad(
+    nodes: &[Point],
+    ids: [usize; 4],
+    k: f64,
+    w: &dyn Fn(&Point) -> f64,
+    out: &mut [f64],
+) {
+    const S: usize = 16;
+    let x = ids.map(|id| nodes[id]);
+    for a in 0..S {
+        let xi = (a as f64 + 0.5) / S as f64;
+        for b in 0..S {
+            let eta = (b as f64 + 0.5) / S as f64;
+            let shape = [
+                (1.0 - xi) * (1.0 - eta),
+                xi * (1.0 - eta),
+                xi * eta,
+                (1.0 - xi) * eta,
+            ];
+            let p: Point = (0..4).fold(Point::zeros(), |acc, c| acc + x[c] * shape[c]);
+            let wp = w(&p);
+            if wp == 0.0 {
+                continue;
+            }
+            let d_xi = (x[1] - x[0]) * (1.0 - eta) + (x[2] - x[3]) * eta;
+            let d_eta = (x[3] - x[0]) * (1.0 - xi) + (x[2] - x[1]) * xi;
+            let da = d_xi.cross(&d_eta).norm() / (S * S) as f64;
+            for c in 0..4 {
+                out[ids[c]] += k * wp * shape[c] * da;
+            }
+        }
+    }
+}
+
+impl Patient {
+    /// The elastic tongue-mandible attachment at mesh refinement `r`: the
+    /// (node, stiffness N/m) of every spring that holds a node of the front
+    /// or lateral faces to its reference position. Empty when the
+    /// attachment is fixed (`attachment_transition_m` = 0 without
+    /// `attachment_traction_n_per_m3`: Dirichlet nodes). Per area
+    /// ([`crate::model::anatomy::Tongue::attachment_traction_n_per_m3`]):
+    /// K_i = k_a ∫_Γ N_i w dA; per node: K_i = k/r² × the mean of w over
+    /// the node's tributary intervals.
+    pub fn attachment_springs(&self, r: usize) -> Result<Vec<(usize, f64)>> {
+        self.validate()?;
+        let mesh = tongue_mesh(self, r)?;
+        Ok(attachment(self, &mesh.nodes, r).1)
+    }
+
+    /// The mandible floor's penalty of each base node at mesh refinement
+    /// `r`, N/m: `mandible.penalty_n_per_m` at every node, or
+    /// k_a ∫_base N_i dA with `mandible.penalty_n_per_m3` = k_a.
+    pub fn floor_penalties(&self, r: usize) -> Result<Vec<(usize, f64)>> {
+        self.validate()?;
+        let mesh = tongue_mesh(self, r)?;
+        Ok(floor_penalties(self, &mesh.nodes, r))
+    }
+}
+
+/// The base nodes (k = n_z) and their floor penalties, N/m.
+fn floor_penalties(patient: &Patient, nodes: &[Point], r: usize) -> Vec<(usize, f64)> {
+    let n = patient.tongue.elements.map(|c| c * r);
+    let grid = &Grid { n };
+    let base = (0..=n[0]).flat_map(|i| (0..=n[1]).map(move |j| grid.id(i, j, n[2])));
+    match patient.mandible.penalty_n_per_m3 {
+        None => base
+            .map(|b| (b, patient.mandible.penalty_n_per_m))
+            .collect(),
+        Some(ka) => {
+            let mut k = vec![0.0; nodes.len()];
+            for i in 0..n[0] {
+                for j in 0..n[1] {
+                    let ids = [
+                        grid.id(i, j, n[2]),
+                        grid.id(i + 1, j, n[2]),
+                        grid.id(i + 1, j + 1, n[2]),
+                        grid.id(i, j + 1, n[2]),
+                    ];
+                    integrate_face_quad(nodes, ids, ka, &|_| 1.0, &mut k);
+                }
+            }
+            base.map(|b| (b, k[b])).collect()
+        }
+    }
+}
+
+/// The tongue-mandible attachment: the Dirichlet (fixed) nodes and the
+/// elastic springs (node, stiffness N/m), see [`Patient::attachment_springs`].
+fn attachment(patient: &Patient, nodes: &[Point], r: usize) -> (Vec<usize>, Vec<(usize, f64)>) {
+    let t = &patient.tongue;
+    let n = t.elements.map(|c| c * r);
+    let grid = Grid { n };
+    let eps = 1e-9;
+    let mut fixed = vec![];
+    let mut held = vec![];
+    if let Some(ka) = t.attachment_traction_n_per_m3 {
+        // w: the smoothstep across the transition, or a step at the
+        // boundary when the transition is 0
+        let ramp = |into: f64| -> f64 {
+            if t.attachment_transition_m == 0.0 {
+                if into >= 0.0 {
+                    1.0
+                } else {
+                    0.0
+                }
+            } else {
+                smoothstep(into / t.attachment_transition_m + 0.5)
+            }
+        };
+        let front = |p: &Point| ramp(p.z - t.genioglossus_from_z_m);
+        let lateral = |p: &Point| {
+            ramp(t.lateral_attachment_to_x_m - p.x) * ramp(p.z - t.lateral_attachment_from_z_m)
+        };
+        let mut k = vec![0.0; nodes.len()];
+        for a in 0..n[1] {
+            for c in 0..n[2] {
+                let ids = [
+                    grid.id(0, a, c),
+                    grid.id(0, a + 1, c),
+                    grid.id(0, a + 1, c + 1),
+                    grid.id(0, a, c + 1),
+                ];
+                integrate_face_quad(nodes, ids, ka, &front, &mut k);
+            }
+        }
+        for j in [0, n[1]] {
+            for a in 0..n[0] {
+                for c in 0..n[2] {
+                    let ids = [
+                        grid.id(a, j, c),
+                        grid.id(a + 1, j, c),
+                        grid.id(a + 1, j, c + 1),
+                        grid.id(a, j, c + 1),
+                    ];
+                    integrate_face_quad(nodes, ids, ka, &lateral, &mut k);
+                }
+            }
+        }
+        held = k
+            .iter()
+            .enumerate()
+            .filter(|(_, &k)| k > 0.0)
+            .map(|(id, &k)| (id, k))
+            .collect();
+        return (fixed, held);
+    }
+    let k_node = t.attachment_stiffness_n_per_m / (r * r) as f64;
+    let ramp = |into: f64| -> f64 {
+        // weight of a node `into` metres inside a region boundary
+        if t.attachment_transition_m == 0.0 {
+            if into >= -eps {
+                1.0
+            } else {
+                0.0
+            }
+        } else {
+            smoothstep(into / t.attachment_transition_m + 0.5)
+        }
+    };
+    // An elastic region's weight at a node is the mean of the ramp
+    // over the node's tributary interval along the face (half-way
+    // to its neighbours), so that the attached stiffness is the
+    // ramp's integral at any mesh spacing (sampling the ramp at the
+    // nodes makes it depend on where the rows fall).
+    let hard = t.attachment_transition_m == 0.0;
+    let mean = |f: &dyn Fn(f64) -> f64, c: f64, lo: f64, hi: f64| -> f64 {
+        if hard || hi <= lo {
+            return f(c);
+        }
+        const SAMPLES: usize = 32;
+        (0..SAMPLES)
+            .map(|q| f(lo + (hi - lo) * (q as f64 + 0.5) / SAMPLES as f64))
+            .sum::<f64>()
+            / SAMPLES as f64
+    };
+    // tributary interval of coordinate `c` of node (i, j, k) along
+    // the grid direction `dir` (0: i, 2: k)
+    let interval = |i: usize, j: usize, k: usize, dir: usize, c: fn(&Point) -> f64| {
+        let at = |a: usize, b: usize| c(&nodes[grid.id(a, j, b)]);
+        let (me, prev, next) = if dir == 0 {
+            (
+                at(i, k),
+                (i > 0).then(|| at(i - 1, k)),
+                (i < n[0]).then(|| at(i + 1, k)),
+            )
+        } else {
+            (
+                at(i, k),
+                (k > 0).then(|| at(i, k - 1)),
+                (k < n[2]).then(|| at(i, k + 1)),
+            )
+        };
+        let a = prev.map_or(me, |p| 0.5 * (p + me));
+        let b = next.map_or(me, |q| 0.5 * (q + me));
+        (me, a.min(b), a.max(b))
+    };
+    let mut weight = vec![0.0f64; nodes.len()];
+    for k in 0..=n[2] {
+        for j in 0..=n[1] {
+            let id = grid.id(0, j, k);
+            let (z, lo, hi) = interval(0, j, k, 2, |p| p.z);
+            let w = mean(&|z| ramp(z - t.genioglossus_from_z_m), z, lo, hi);
+            weight[id] = weight[id].max(w);
+        }
+        for i in 0..=n[0] {
+            for j in [0, n[1]] {
+                let id = grid.id(i, j, k);
+                let (x, xlo, xhi) = interval(i, j, k, 0, |p| p.x);
+                let (z, zlo, zhi) = interval(i, j, k, 2, |p| p.z);
+                let w = mean(&|x| ramp(t.lateral_attachment_to_x_m - x), x, xlo, xhi)
+                    * mean(&|z| ramp(z - t.lateral_attachment_from_z_m), z, zlo, zhi);
+                weight[id] = weight[id].max(w);
+            }
+        }
+    }
+    for (id, &w) in weight.iter().enumerate() {
+        if w <= 0.0 {
+            continue;
+        }
+        if t.attachment_transition_m == 0.0 {
+            fixed.push(id);
+        } else {
+            held.push((id, k_node * w));
+        }
+    }
+    (fixed, held)
 }
