@@ -232,6 +232,45 @@ fn view_change_from_refinement_two_to_three() {
     assert!((v[1] - v[0]).abs() < 5e-4, "views {v:?}");
 }
 
+/// The Fig. 19 view (Mooney-Rivlin, 3e5 Pa, 35 N) of a built-in patient at
+/// 11 s at refinement `r`, in 1-s steps of the paper's curve.
+fn patient_view_at_peak(name: &str, r: usize) -> f64 {
+    let c = paper_curve(35.0, 20).unwrap();
+    let p = ModelParameters {
+        mesh_refinement: r,
+        ..ModelParameters::default()
+    };
+    let mut m = Model::new(Patient::builtin(name).unwrap(), p).unwrap();
+    for k in 1..=11 {
+        let t = k as f64;
+        m.step(t, c.eval(t)).unwrap();
+    }
+    m.outputs().view_m
+}
+
+/// The calibrated patient is mesh-converged from refinement 2 on: its Fig.
+/// 19 view changes by less than 0.1 cm from refinement 2 (2240 bricks) to 3
+/// (7560), measured 1.981 → 2.018 cm. It is not converged at refinement 1
+/// (1.487 cm, the paper's 280 bricks, at which it was fitted): its lateral
+/// attachment regions (x ≤ 1.3 cm, z ≥ 4.1 cm) are one to two 1-cm
+/// elements, and moving their edge by half an element moves the
+/// refinement-1 view by 0.5 cm (docs/calibration/mesh-convergence.md), so
+/// refinement 1 → 2 is not asserted here.
+#[test]
+#[ignore = "long: refinement 3 (7560 bricks), minutes; cargo test --release --test model_behaviour -- --ignored"]
+fn calibrated_view_converges_from_refinement_two_to_three() {
+    let v: Vec<f64> = [2, 3]
+        .iter()
+        .map(|&r| patient_view_at_peak("calibrated", r))
+        .collect();
+    eprintln!(
+        "calibrated, view at 11 s: refinement 2: {:.4} cm, 3: {:.4} cm",
+        v[0] * 100.0,
+        v[1] * 100.0
+    );
+    assert!((v[1] - v[0]).abs() < 1e-3, "views {v:?} m");
+}
+
 /// A failing step leaves the model as it was: bad forces are rejected and
 /// time and outputs do not change.
 #[test]
