@@ -236,8 +236,11 @@ const CALIBRATED_JSON: &str = include_str!("patients/calibrated.json");
 impl Default for Patient {
     /// The embedded default: [`Patient::plausible_v1`] with the blade
     /// contact faded over the 2.5 mm edge band. The calibrated patient
-    /// ([`Patient::calibrated`]) is not the default yet: its view moves by
-    /// 0.2 cm from refinement 1 to 2 (issue 10's notes).
+    /// ([`Patient::calibrated`]) is not the default yet: its Fig. 19 view
+    /// moves by 0.49 cm from refinement 1 to 2 (1.487 → 1.981 cm; 2.018 cm
+    /// at refinement 3), the discretisation error of its small lateral
+    /// attachment regions at the 280 bricks it was fitted on
+    /// (docs/calibration/mesh-convergence.md).
     fn default() -> Self {
         let mut p = Self::plausible_v1();
         p.name = "paper subject (Rodrigues, Gillies & Charters), plausible geometry, faded contact edges".into();

@@ -32,6 +32,13 @@
 //!   data's tolerance (all three views within 0.2 cm) is an equally good fit.
 //!   Their spread is reported, and the predictions of other runs (the
 //!   difficult case, linear) across that set.
+//!
+//! # Which mesh
+//! Fit with `--refine 2` or finer. The fits put the lateral attachment in a
+//! corner of each lateral face one or two elements large at refinement 1
+//! (the paper's 280 bricks), where the view is not converged: the
+//! refinement-1 fit of `calibrated.json` gives 1.487 cm at refinement 1,
+//! 1.981 at 2 and 2.018 at 3 (docs/calibration/mesh-convergence.md).
 
 use crate::error::CliResult;
 use laryngoscopy::error::{Error, Result};
