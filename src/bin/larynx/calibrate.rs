@@ -104,6 +104,7 @@ pub struct Field {
     /// Why these bounds and prior.
     pub why: &'static str,
     set: fn(&mut Patient, f64),
+    get: fn(&Patient) -> f64,
 }
 
 /// The fitted fields.
@@ -116,6 +117,7 @@ pub const FIELDS: [Field; 5] = [
               mandible: the lower 1 to 6 cm of the 6-cm front face (z from 0.6 to 6.6 cm); \
               prior: the lower ~45 %",
         set: |p, v| p.tongue.genioglossus_from_z_m = v,
+        get: |p| p.tongue.genioglossus_from_z_m,
     },
     Field {
         name: "tongue.lateral_attachment_to_x_m",
@@ -125,6 +127,7 @@ pub const FIELDS: [Field; 5] = [
               allow a region near the front, at most the old 4 cm; prior: none (-1 cm \
               = no lateral attachment) to 2.5 cm",
         set: |p, v| p.tongue.lateral_attachment_to_x_m = v,
+        get: |p| p.tongue.lateral_attachment_to_x_m,
     },
     Field {
         name: "tongue.lateral_attachment_from_z_m",
@@ -133,6 +136,7 @@ pub const FIELDS: [Field; 5] = [
         why: "only the lower (inferior) part of the sides, the floor of the mouth \
               (mylohyoid, hyoglossus): from 3.4 cm to the base at 6.6 cm",
         set: |p, v| p.tongue.lateral_attachment_from_z_m = v,
+        get: |p| p.tongue.lateral_attachment_from_z_m,
     },
     Field {
         name: "ligament.stiffness_n_per_m",
@@ -141,6 +145,7 @@ pub const FIELDS: [Field; 5] = [
         why: "the paper gives no value; 0 to 1000 N/m per side, small against the \
               tongue (E h ~ 3e3 N/m)",
         set: |p, v| p.ligament.stiffness_n_per_m = v,
+        get: |p| p.ligament.stiffness_n_per_m,
     },
     Field {
         name: "mandible.clearance_m",
@@ -148,6 +153,7 @@ pub const FIELDS: [Field; 5] = [
         prior: (0.015, 0.010),
         why: "space between the tongue base and the mandible's inner surface, 0.5 to 2.5 cm",
         set: |p, v| p.mandible.clearance_m = v,
+        get: |p| p.mandible.clearance_m,
     },
 ];
 
@@ -543,6 +549,9 @@ pub struct CalibrateSettings {
     pub threads: usize,
     /// The pivot reading.
     pub pivot: PivotReading,
+    /// A patient whose fitted fields replace the first start (the prior
+    /// centres), e.g. an earlier fit to refit on a finer mesh.
+    pub start_from: Option<Patient>,
 }
 
 /// Runs the calibration; writes fits.csv, calibration.md and
@@ -555,7 +564,14 @@ pub fn calibrate(out: &Path, s: &CalibrateSettings) -> CliResult<Vec<FitResult>>
     s.pivot.apply(&mut base);
     let t0 = std::time::Instant::now();
     let mut fits = vec![];
-    for (k, from) in starts(s.starts).iter().enumerate() {
+    let mut from_points = starts(s.starts);
+    if let Some(p) = &s.start_from {
+        from_points[0] = FIELDS
+            .iter()
+            .map(|f| (f.get)(p).clamp(f.bounds.0, f.bounds.1))
+            .collect();
+    }
+    for (k, from) in from_points.iter().enumerate() {
         let f = fit_from(&base, k, from, s.refinement, s.threads);
         eprintln!(
             "start {k}: views {:?} cm, chi2 {:.3}, objective {:.3}, {} evaluations, {}",
@@ -660,8 +676,17 @@ fn report(
     );
     let _ = writeln!(
         m,
-        "Command: `larynx calibrate --starts {} --refine {} --pivot {:?} --out DIR` ({:.0} s on {} threads).\n",
-        s.starts, s.refinement, s.pivot, wall, s.threads
+        "Command: `larynx calibrate --starts {} --refine {} --pivot {:?}{} --out DIR` ({:.0} s on {} threads).\n",
+        s.starts,
+        s.refinement,
+        s.pivot,
+        if s.start_from.is_some() {
+            " --start-from PATIENT (its fields are start 0)"
+        } else {
+            ""
+        },
+        wall,
+        s.threads
     );
     m.push_str(
         "Inputs (never agreement): the paper's Mooney-Rivlin easy-case views at the peak of \
@@ -767,6 +792,19 @@ fn report(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn each_fields_getter_reads_what_its_setter_wrote() {
+        let base = Patient::builtin("plausible-v1").expect("built-in");
+        let p: Vec<f64> = FIELDS
+            .iter()
+            .map(|f| 0.4 * f.bounds.0 + 0.6 * f.bounds.1)
+            .collect();
+        let q = patient_with(&base, &p);
+        for (f, v) in FIELDS.iter().zip(&p) {
+            assert_eq!((f.get)(&q), *v, "{}", f.name);
+        }
+    }
 
     #[test]
     fn the_bound_map_round_trips_and_stays_inside_the_bounds() {

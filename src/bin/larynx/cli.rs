@@ -299,6 +299,11 @@ pub struct CalibrateArgs {
     /// The paper's reading of the blade's fixed point of rotation.
     #[arg(long, value_enum, default_value_t = crate::calibrate::PivotReading::Hyoid)]
     pub pivot: crate::calibrate::PivotReading,
+    /// Start the first fit from this patient's fitted fields (a file or a
+    /// built-in name, e.g. `calibrated` to refit it on a finer mesh)
+    /// instead of the prior centres.
+    #[arg(long)]
+    pub start_from: Option<String>,
     /// Output directory.
     #[arg(long)]
     pub out: PathBuf,
@@ -706,6 +711,15 @@ pub fn run(cli: Cli) -> CliResult<()> {
                     refinement: a.refine,
                     threads: a.threads,
                     pivot: a.pivot,
+                    start_from: a
+                        .start_from
+                        .as_deref()
+                        .map(|p| {
+                            laryngoscopy::model::anatomy::Patient::from_file_or_builtin(
+                                std::path::Path::new(p),
+                            )
+                        })
+                        .transpose()?,
                 },
             )?;
             Ok(())
