@@ -129,7 +129,12 @@ fn body_frame_polar(
         Anchor::Body { .. } => unreachable!(),
     };
     let b = &bodies[0];
-    let q = b.rotation(&[-cf.body_angles(0)[0]]);
+    let angles = cf.body_angles(0);
+    let q = if angles.len() == 1 {
+        b.rotation(&[-angles[0]])
+    } else {
+        b.rotation(angles).transpose()
+    };
     let d = b.pivot + q * (x - b.pivot) - c.centre;
     ((d.x * d.x + d.z * d.z).sqrt(), d.y, d.x.atan2(-d.z))
 }
@@ -198,7 +203,7 @@ fn tangent_errors(
     let cf = config(mesh, bodies, u, u_old, DT);
     let dofs = c.dofs(&cf);
     let m = dofs.len();
-    let a = m - 1;
+    let a = m - bodies[0].n_dofs(); // the angles are last
     let (_, _, k) = evaluate(c, &cf);
     let (mut node, mut angle) = ([0.0f64; 2], [0.0f64; 2]);
     for (j, &dj) in dofs.iter().enumerate() {
@@ -210,7 +215,7 @@ fn tangent_errors(
         let (_, fm, _) = evaluate(c, &config(mesh, bodies, &um, u_old, DT));
         for i in 0..m {
             let err = ((fp[i] - fm[i]) / (2.0 * H) - k[i * m + j]).abs();
-            let slot = if i == a || j == a {
+            let slot = if i >= a || j >= a {
                 &mut angle
             } else {
                 &mut node
@@ -608,4 +613,74 @@ fn snapshots_restore_exactly_with_friction_and_model_exchange_refuses_it() {
     let x = m.me_states();
     let e = m.me_equilibrium(8.0, &x, 5.0).unwrap_err().to_string();
     assert!(e.contains("blade_friction_coefficient"), "{e}");
+}
+
+/// Check 1 on a blade with two and three rotation angles (y, then the yaw
+/// z, then a roll x; turned by (0.05, −0.04, 0.03) rad, each angle moved
+/// back by s, −0.7 s, 0.4 s over the increment): the friction's exact
+/// non-symmetric tangent with respect to the node and every angle against
+/// central differences of the force (step 1e-8), to 1e-6 of the largest
+/// entry of each block, sliding and near stick.
+#[test]
+fn friction_tangent_on_a_blade_with_two_and_three_axes_matches_finite_differences() {
+    let mesh = mesh();
+    let axes = [Vector3::y(), Vector3::z(), Vector3::x()];
+    for n in [2, 3] {
+        let bodies =
+            vec![RigidBody::new("blade", Point::new(0.08, 0.0, 0.03), axes[..n].to_vec()).unwrap()];
+        let mut u = state(&mesh);
+        u.pop();
+        u.extend_from_slice(&[0.05, -0.04, 0.03][..n]);
+        for (label, s) in [("sliding", 1e-3), ("near stick", 2.5e-5)] {
+            let mut u_old = u.clone();
+            let d = Vector3::new(0.6, 0.5, -0.3).normalize();
+            for i in 0..3 {
+                u_old[3 * NODE + i] -= s * d[i];
+            }
+            for (j, r) in [1.0, -0.7, 0.4][..n].iter().enumerate() {
+                u_old[3 * mesh.n_nodes() + j] -= s * r;
+            }
+            let cases = [
+                (Anchor::Node(NODE), Side::Inside, Place::Clear),
+                (Anchor::Node(NODE), Side::Inside, Place::Lateral(0.5)),
+                (Anchor::Node(NODE), Side::Inside, Place::End(0.6)),
+                (
+                    Anchor::Ground(Point::new(-0.01, 0.0, -0.001)),
+                    Side::Outside,
+                    Place::End(0.4),
+                ),
+            ];
+            for (point, side, place) in cases {
+                let c = frictional(placed(&mesh, &bodies, point, side, &u, place), MU);
+                let cf = config(&mesh, &bodies, &u, &u_old, DT);
+                assert!(c.contact.gap(&cf).gap < 0.0);
+                assert_eq!(
+                    c.dofs(&cf).len(),
+                    n + if matches!(point, Anchor::Node(_)) {
+                        3
+                    } else {
+                        0
+                    }
+                );
+                assert!(slip_speed(&mesh, &bodies, &c, &u, &u_old) > 0.0);
+                let (node, angle) = tangent_errors(&mesh, &bodies, &c, &u, &u_old);
+                eprintln!(
+                    "{n} axes, {label} {point:?} {place:?}: node {:.2e} of {:.2e}, angle {:.2e} of {:.2e}",
+                    node[0], node[1], angle[0], angle[1]
+                );
+                if matches!(point, Anchor::Node(_)) {
+                    assert!(node[1] > 0.0);
+                    assert!(
+                        node[0] <= TOL * node[1],
+                        "{n} axes {label} {place:?}: node block"
+                    );
+                }
+                assert!(angle[1] > 0.0);
+                assert!(
+                    angle[0] <= TOL * angle[1],
+                    "{n} axes {label} {point:?} {place:?}: angle"
+                );
+            }
+        }
+    }
 }

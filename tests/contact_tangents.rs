@@ -288,7 +288,7 @@ fn body_frame_polar(
         Anchor::Body { .. } => unreachable!(),
     };
     let b = &bodies[0];
-    let q = b.rotation(&[-config.body_angles(0)[0]]);
+    let q = body_frame_rotation(b, config.body_angles(0));
     let d = b.pivot + q * (x - b.pivot) - c.centre;
     ((d.x * d.x + d.z * d.z).sqrt(), d.y, d.x.atan2(-d.z))
 }
@@ -368,7 +368,7 @@ struct Errors {
 fn arc_fd_errors(mesh: &Mesh, bodies: &[RigidBody], c: &ArcContact, u: &[f64]) -> Errors {
     let dofs = c.dofs(&arc_config(mesh, bodies, u));
     let m = dofs.len();
-    let a = m - 1; // the angle is last
+    let a = m - bodies[0].n_dofs(); // the angles are last
     let (_, f, k) = arc_evaluate(mesh, bodies, c, u);
     let mut e = Errors::default();
     for (j, &dj) in dofs.iter().enumerate() {
@@ -378,9 +378,9 @@ fn arc_fd_errors(mesh: &Mesh, bodies: &[RigidBody], c: &ArcContact, u: &[f64]) -
         um[dj] -= H;
         let (ep, fp, _) = arc_evaluate(mesh, bodies, c, &up);
         let (em, fm, _) = arc_evaluate(mesh, bodies, c, &um);
-        let block = |i: usize| if i == a || j == a { 1 } else { 0 };
+        let block = |i: usize| if i >= a || j >= a { 1 } else { 0 };
         let ef = ((ep - em) / (2.0 * H) - f[j]).abs();
-        let slot = if j == a { &mut e.angle } else { &mut e.node };
+        let slot = if j >= a { &mut e.angle } else { &mut e.node };
         slot[0] = slot[0].max(ef);
         slot[2] = slot[2].max(f[j].abs());
         for i in 0..m {
@@ -625,6 +625,149 @@ fn faded_arc_contact_energy_and_force_are_continuous_at_the_band_boundaries() {
                 dk < 1e-2 * kmax,
                 "{what}: tangent jumps by {dk:e} of {kmax:e}"
             );
+        }
+    }
+}
+
+/// The body-frame rotation Q = Rᵀ: R(−θ) on a hinge, as the contact does.
+fn body_frame_rotation(b: &RigidBody, q: &[f64]) -> nalgebra::Matrix3<f64> {
+    if q.len() == 1 {
+        b.rotation(&[-q[0]])
+    } else {
+        b.rotation(q).transpose()
+    }
+}
+
+/// The blade with the sagittal hinge y, then the yaw z (the model's lateral
+/// freedom) and, for three angles, a roll about x.
+fn multi_axis_blade(n: usize) -> Vec<RigidBody> {
+    let axes = [Vector3::y(), Vector3::z(), Vector3::x()];
+    vec![RigidBody::new("blade", Point::new(0.08, 0.0, 0.03), axes[..n].to_vec()).unwrap()]
+}
+
+/// `arc_state` with `angles` for the blade's angles.
+fn multi_axis_state(mesh: &Mesh, uy: f64, angles: &[f64]) -> Vec<f64> {
+    let mut u = arc_state(mesh, uy);
+    u.pop();
+    u.extend_from_slice(angles);
+    u
+}
+
+/// The multi-axis contact (a blade with 2 and 3 rotation angles, turned by
+/// (0.05, −0.04, 0.03) rad): the gap's, the edge weight's and the energy's
+/// derivatives with respect to the node and every angle against central
+/// differences (step 1e-8), to 1e-6 of the largest entry of each block, in
+/// every band and clear of them, for a node (inside) and a ground point
+/// (outside); the tangent symmetric to 1e-12.
+#[test]
+fn faded_arc_contact_on_a_blade_with_two_and_three_axes_matches_finite_differences() {
+    let mesh = mesh();
+    for n in [2, 3] {
+        let bodies = multi_axis_blade(n);
+        let angles = &[0.05, -0.04, 0.03][..n];
+        for uy in [0.0004, -0.0304] {
+            let u = multi_axis_state(&mesh, uy, angles);
+            for t in [0.2, 0.5, 0.85] {
+                for place in [
+                    Place::Lateral(t),
+                    Place::Start(t),
+                    Place::End(t),
+                    Place::Corner(t),
+                    Place::Clear,
+                ] {
+                    let c = placed(
+                        &mesh,
+                        &bodies,
+                        Anchor::Node(NODE),
+                        Side::Inside,
+                        &u,
+                        place,
+                        BAND,
+                    );
+                    let cf = arc_config(&mesh, &bodies, &u);
+                    assert_eq!(c.dofs(&cf).len(), 3 + n);
+                    let info = c.gap(&cf);
+                    assert!(
+                        (info.gap + 0.002).abs() < 1e-12,
+                        "{place:?}: gap {}",
+                        info.gap
+                    );
+                    let expected = match place {
+                        Place::Corner(t) => smoothstep(t) * smoothstep(1.0 - t),
+                        Place::Clear => 1.0,
+                        _ => smoothstep(t),
+                    };
+                    assert!((info.weight - expected).abs() < 1e-9, "{place:?}: weight");
+                    assert_arc_fd(
+                        &mesh,
+                        &bodies,
+                        &c,
+                        &u,
+                        &format!("{n} axes, node, y {uy:+}, {place:?}"),
+                    );
+                }
+            }
+        }
+        let u = multi_axis_state(&mesh, 0.0, angles);
+        for place in [Place::End(0.4), Place::Start(0.7), Place::Clear] {
+            let c = placed(
+                &mesh,
+                &bodies,
+                Anchor::Ground(Point::new(-0.01, 0.0, -0.001)),
+                Side::Outside,
+                &u,
+                place,
+                BAND,
+            );
+            assert!(c.gap(&arc_config(&mesh, &bodies, &u)).gap < 0.0);
+            assert_arc_fd(
+                &mesh,
+                &bodies,
+                &c,
+                &u,
+                &format!("{n} axes, ground, {place:?}"),
+            );
+        }
+    }
+}
+
+/// A blade with the lateral axes at zero lateral angles is the hinge: the
+/// same gap, weight and force, and on the hinge's dofs the same force and
+/// tangent, to 1e-12 relative.
+#[test]
+fn multi_axis_contact_at_zero_lateral_angles_is_the_hinge() {
+    let mesh = mesh();
+    let hinge = blade();
+    let u1 = arc_state(&mesh, 0.0004);
+    let c = placed(
+        &mesh,
+        &hinge,
+        Anchor::Node(NODE),
+        Side::Inside,
+        &u1,
+        Place::Lateral(0.5),
+        BAND,
+    );
+    let (e1, f1, k1) = arc_evaluate(&mesh, &hinge, &c, &u1);
+    for n in [2, 3] {
+        let bodies = multi_axis_blade(n);
+        let u = multi_axis_state(&mesh, 0.0004, &[0.05, 0.0, 0.0][..n]);
+        let (e, f, k) = arc_evaluate(&mesh, &bodies, &c, &u);
+        let g1 = c.gap(&arc_config(&mesh, &hinge, &u1));
+        let g = c.gap(&arc_config(&mesh, &bodies, &u));
+        let close = |a: f64, b: f64| (a - b).abs() <= 1e-12 * a.abs().max(b.abs()).max(1e-300);
+        assert!(close(g.gap, g1.gap) && close(g.weight, g1.weight) && close(g.force, g1.force));
+        assert!(close(e, e1));
+        let m = 3 + n;
+        let kmax = k1.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        for i in 0..4 {
+            assert!(close(f[i], f1[i]), "force {i}: {} {}", f[i], f1[i]);
+            for j in 0..4 {
+                assert!(
+                    (k[i * m + j] - k1[i * 4 + j]).abs() <= 1e-12 * kmax,
+                    "tangent {i}{j}"
+                );
+            }
         }
     }
 }

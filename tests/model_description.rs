@@ -601,7 +601,8 @@ fn variables_are_legal() {
             "newton_iterations",
             "converged",
             "view_beyond_cords",
-            "view_limited_by_wall"
+            "view_limited_by_wall",
+            "blade_lateral_angle"
         ]
     );
     assert_eq!(of("parameter").len(), 22);
@@ -1114,7 +1115,7 @@ fn outputs_are_listed_once() {
         "time_s,blade_force_n,view_m,view_beyond_cords,blade_angle_rad,\
          blade_tip_displacement_m,tongue_max_displacement_m,contact_force_n,\
          max_von_mises_pa,volume_ratio,max_penetration_m,newton_iterations,converged,\
-         view_limited_by_wall"
+         view_limited_by_wall,blade_lateral_angle_rad"
     );
     // every FMU output is a column, and the getter reads that field
     let outputs: Vec<_> = VARIABLES
@@ -1133,6 +1134,7 @@ fn outputs_are_listed_once() {
         newton_iterations: 8,
         converged: true,
         view_beyond_cords: true,
+        blade_lateral_angle_rad: 9.0,
         ..Outputs::default()
     };
     for v in outputs {
@@ -1152,6 +1154,7 @@ fn outputs_are_listed_once() {
             "newton_iterations" => Scalar::Integer(8),
             "converged" | "view_beyond_cords" => Scalar::Boolean(true),
             "view_limited_by_wall" => Scalar::Boolean(false),
+            "blade_lateral_angle_rad" => Scalar::Real(9.0),
             other => panic!("{other} is not an FMU output"),
         };
         assert_eq!(value, expected, "{}", v.name);

@@ -101,6 +101,7 @@
 
 use crate::engine::mesh::Point;
 use crate::engine::problem::{Anchor, Configuration, Interaction, LocalContribution};
+use crate::engine::rigid::{PointKinematics, RigidBody, MAX_BODY_DOFS};
 use nalgebra::{Matrix3, Vector3};
 
 /// Which side of the arc surface is admissible.
@@ -117,7 +118,7 @@ pub enum Side {
 pub struct ArcContact {
     /// The contact point: a node or a ground point.
     pub point: Anchor,
-    /// Index of the rigid body (must have exactly one rotation axis).
+    /// Index of the rigid body (one to three rotation axes).
     pub body: usize,
     /// Centre of the arc in the body's reference frame (y ignored).
     pub centre: Point,
@@ -151,21 +152,24 @@ pub struct GapInfo {
     pub force: f64,
 }
 
-/// A scalar function of the local dofs q = [point dofs (0 or 3), angle]
-/// with its gradient and Hessian (m × m, row-major, m ≤ 4).
+/// Most local dofs of an arc contact: 3 point dofs and 3 body angles.
+const MAX_LOCAL: usize = 3 + MAX_BODY_DOFS;
+
+/// A scalar function of the local dofs q = [point dofs (0 or 3), body
+/// angles (1 to 3)] with its gradient and Hessian (m × m, row-major, m ≤ 6).
 #[derive(Debug, Clone, Copy)]
 struct Jet {
     v: f64,
-    g: [f64; 4],
-    h: [f64; 16],
+    g: [f64; MAX_LOCAL],
+    h: [f64; MAX_LOCAL * MAX_LOCAL],
 }
 
 impl Jet {
     fn constant(v: f64) -> Self {
         Self {
             v,
-            g: [0.0; 4],
-            h: [0.0; 16],
+            g: [0.0; MAX_LOCAL],
+            h: [0.0; MAX_LOCAL * MAX_LOCAL],
         }
     }
 
@@ -229,7 +233,7 @@ fn smoothstep(t: f64) -> (f64, f64, f64) {
 }
 
 /// Gap and edge weight of a point, each with its derivatives over
-/// [point dofs (0 or 3), angle].
+/// [point dofs (0 or 3), body angles].
 struct ArcGeometry {
     gap: Jet,
     weight: Jet,
@@ -244,39 +248,61 @@ struct ArcGeometry {
     dist: f64,
 }
 
-/// The body-frame map ξ(x, θ) = p + Q(θ)(x − p), Q = R(−θ), and its
-/// derivatives, to carry a function's ξ-derivatives to the local dofs.
+/// The body-frame map ξ(x, θ) = p + Q(θ)(x − p), Q = R(θ)ᵀ (on a hinge
+/// Q = R(−θ)), and its derivatives, to carry a function's ξ-derivatives to
+/// the local dofs.
 struct BodyFrame {
     q: Matrix3<f64>,
-    dq: Matrix3<f64>,
-    xi_t: Vector3<f64>,
-    xi_tt: Vector3<f64>,
+    /// ∂Q/∂θ_k = (∂R/∂θ_k)ᵀ, the mixed derivative ∂²ξ/∂x∂θ_k.
+    dq: [Matrix3<f64>; MAX_BODY_DOFS],
+    /// ξ_k = ∂ξ/∂θ_k = (∂R/∂θ_k)ᵀ (x − p).
+    xi_t: [Vector3<f64>; MAX_BODY_DOFS],
+    /// ξ_kl = ∂²ξ/∂θ_k∂θ_l = (∂²R/∂θ_k∂θ_l)ᵀ (x − p).
+    xi_tt: [[Vector3<f64>; MAX_BODY_DOFS]; MAX_BODY_DOFS],
+    /// Point dofs (0 or 3).
     np: usize,
+    /// Body angles (1 to 3).
+    nb: usize,
 }
 
 impl BodyFrame {
+    /// Number of local dofs m = np + nb.
+    fn m(&self) -> usize {
+        self.np + self.nb
+    }
+
     /// f(ξ) with ∇_ξ f = `gx` and ∇²_ξ f = `hx` as a jet over q = [x, θ]:
-    /// ∇_x f = Qᵀ∇_ξ f, ∇_θ f = ∇_ξ f · ξ_θ, ∇²_xx f = Qᵀ ∇²_ξ f Q,
-    /// ∇²_xθ f = Qᵀ ∇²_ξ f ξ_θ + Q_θᵀ ∇_ξ f, ∇²_θθ f = ξ_θᵀ ∇²_ξ f ξ_θ + ∇_ξ f · ξ_θθ.
+    /// ∇_x f = Qᵀ∇_ξ f, ∇_θk f = ∇_ξ f · ξ_k, ∇²_xx f = Qᵀ ∇²_ξ f Q,
+    /// ∇²_xθk f = Qᵀ ∇²_ξ f ξ_k + (∂Q/∂θ_k)ᵀ ∇_ξ f,
+    /// ∇²_θkθl f = ξ_kᵀ ∇²_ξ f ξ_l + ∇_ξ f · ξ_kl.
     fn jet(&self, v: f64, gx: &Vector3<f64>, hx: &Matrix3<f64>) -> Jet {
         let np = self.np;
-        let m = np + 1;
+        let m = self.m();
         let mut r = Jet::constant(v);
         if np == 3 {
             let g = self.q.transpose() * gx;
             let hxx = self.q.transpose() * hx * self.q;
-            let hxt = self.q.transpose() * (hx * self.xi_t) + self.dq.transpose() * gx;
             for i in 0..3 {
                 r.g[i] = g[i];
                 for j in 0..3 {
                     r.h[i * m + j] = hxx[(i, j)];
                 }
-                r.h[i * m + 3] = hxt[i];
-                r.h[3 * m + i] = hxt[i];
+            }
+            for k in 0..self.nb {
+                let hxt = self.q.transpose() * (hx * self.xi_t[k]) + self.dq[k].transpose() * gx;
+                for i in 0..3 {
+                    r.h[i * m + 3 + k] = hxt[i];
+                    r.h[(3 + k) * m + i] = hxt[i];
+                }
             }
         }
-        r.g[np] = gx.dot(&self.xi_t);
-        r.h[np * m + np] = self.xi_t.dot(&(hx * self.xi_t)) + gx.dot(&self.xi_tt);
+        for k in 0..self.nb {
+            r.g[np + k] = gx.dot(&self.xi_t[k]);
+            for l in 0..self.nb {
+                r.h[(np + k) * m + np + l] =
+                    self.xi_t[k].dot(&(hx * self.xi_t[l])) + gx.dot(&self.xi_tt[k][l]);
+            }
+        }
         r
     }
 }
@@ -287,7 +313,7 @@ impl ArcContact {
     /// t_y = (h − |ξ_y|)/b (h the half width), t₀ = (φ − φ₀)R/b, t₁ = (φ₁ − φ)R/b,
     /// b = [`ArcContact::edge_band`]; `None` where it is zero.
     fn weight(&self, frame: &BodyFrame, d: &Vector3<f64>, r2: f64) -> Option<Jet> {
-        let m = frame.np + 1;
+        let m = frame.m();
         let phi = d.x.atan2(-d.z);
         let b = self.edge_band;
         if b <= 0.0 {
@@ -327,36 +353,79 @@ impl ArcContact {
         (w.v > 0.0).then_some(w)
     }
 
+    /// The body-frame map at a point x: on a hinge (one axis **a**) Q =
+    /// R(**a**, −θ), ∂Q/∂θ = −\[**a**\]× Q, ξ_θ = −**a** × ρ and ξ_θθ =
+    /// **a** × (**a** × ρ) with ρ = Q (x − p); with two or three axes Q = Rᵀ
+    /// and the derivatives of **R** from [`RigidBody::direction`] applied to
+    /// the unit vectors (its columns).
+    fn frame(body: &RigidBody, angles: &[f64], x: &Point, np: usize) -> (BodyFrame, Vector3<f64>) {
+        let p = body.pivot;
+        let nb = body.n_dofs();
+        let zero = Vector3::zeros();
+        if nb == 1 {
+            let a = body.axes[0];
+            let theta = angles[0];
+            // body-frame position ξ = p + Q (x − p), Q = R(−θ)
+            let q_mat = body.rotation(&[-theta]);
+            let rho = q_mat * (x - p);
+            // ∂Q/∂θ = −[a]× Q
+            let skew = Matrix3::new(0.0, -a.z, a.y, a.z, 0.0, -a.x, -a.y, a.x, 0.0);
+            let mut frame = BodyFrame {
+                q: q_mat,
+                dq: [Matrix3::zeros(); MAX_BODY_DOFS],
+                xi_t: [zero; MAX_BODY_DOFS],
+                xi_tt: [[zero; MAX_BODY_DOFS]; MAX_BODY_DOFS],
+                np,
+                nb,
+            };
+            frame.dq[0] = -skew * q_mat;
+            frame.xi_t[0] = -a.cross(&rho); // ∂ξ/∂θ
+            frame.xi_tt[0][0] = a.cross(&a.cross(&rho)); // ∂²ξ/∂θ²
+            return (frame, rho);
+        }
+        let r0 = x - p;
+        let cols: [PointKinematics; 3] =
+            [0, 1, 2].map(|i| body.direction(angles, &Vector3::ith(i, 1.0)));
+        let q_mat = Matrix3::from_columns(&[cols[0].x, cols[1].x, cols[2].x]).transpose();
+        let mut frame = BodyFrame {
+            q: q_mat,
+            dq: [Matrix3::zeros(); MAX_BODY_DOFS],
+            xi_t: [zero; MAX_BODY_DOFS],
+            xi_tt: [[zero; MAX_BODY_DOFS]; MAX_BODY_DOFS],
+            np,
+            nb,
+        };
+        for k in 0..nb {
+            let dr = Matrix3::from_columns(&[cols[0].jac[k], cols[1].jac[k], cols[2].jac[k]]);
+            frame.dq[k] = dr.transpose();
+            frame.xi_t[k] = dr.tr_mul(&r0);
+            for l in 0..nb {
+                let ddr = Matrix3::from_columns(&[
+                    cols[0].hess[k][l],
+                    cols[1].hess[k][l],
+                    cols[2].hess[k][l],
+                ]);
+                frame.xi_tt[k][l] = ddr.tr_mul(&r0);
+            }
+        }
+        (frame, q_mat * r0)
+    }
+
     fn geometry(&self, c: &Configuration) -> Option<ArcGeometry> {
         let body = &c.bodies[self.body];
-        debug_assert_eq!(body.n_dofs(), 1, "ArcContact needs a hinged body");
-        let a = body.axes[0];
-        let theta = c.body_angles(self.body)[0];
         let (x, np) = match self.point {
             Anchor::Node(n) => (c.node_position(n), 3),
             Anchor::Ground(p) => (p, 0),
             Anchor::Body { .. } => return None,
         };
-        let p = body.pivot;
-        // body-frame position ξ = p + Q (x − p), Q = R(−θ)
-        let q_mat = body.rotation(&[-theta]);
-        let rho = q_mat * (x - p);
-        let xi = p + rho;
+        let (frame, rho) = Self::frame(body, c.body_angles(self.body), &x, np);
+        let xi = body.pivot + rho;
         let d = xi - self.centre;
         let dp = Vector3::new(d.x, 0.0, d.z);
         let dist = dp.norm();
         if dist < 1e-12 {
             return None;
         }
-        // ∂Q/∂θ = −[a]× Q
-        let skew = Matrix3::new(0.0, -a.z, a.y, a.z, 0.0, -a.x, -a.y, a.x, 0.0);
-        let frame = BodyFrame {
-            q: q_mat,
-            dq: -skew * q_mat,
-            xi_t: -a.cross(&rho),           // ∂ξ/∂θ
-            xi_tt: a.cross(&a.cross(&rho)), // ∂²ξ/∂θ²
-            np,
-        };
         let weight = self.weight(&frame, &d, dist * dist)?;
         let n = dp / dist;
         let s = match self.side {
@@ -370,7 +439,7 @@ impl ArcContact {
         Some(ArcGeometry {
             gap,
             weight,
-            m: np + 1,
+            m: frame.m(),
             frame,
             xi,
             normal: n,
@@ -382,14 +451,19 @@ impl ArcContact {
     /// vector `u` (the angle at the body's offset in it).
     fn body_frame_position(&self, c: &Configuration, u: &[f64]) -> Option<Vector3<f64>> {
         let body = &c.bodies[self.body];
-        let theta = u[c.body_offsets[self.body]];
+        let o = c.body_offsets[self.body];
+        let angles = &u[o..o + body.n_dofs()];
         let x = match self.point {
             Anchor::Node(n) => c.mesh.nodes[n] + Vector3::new(u[3 * n], u[3 * n + 1], u[3 * n + 2]),
             Anchor::Ground(p) => p,
             Anchor::Body { .. } => return None,
         };
         let p = body.pivot;
-        Some(p + body.rotation(&[-theta]) * (x - p))
+        if angles.len() == 1 {
+            Some(p + body.rotation(&[-angles[0]]) * (x - p))
+        } else {
+            Some(p + body.rotation(angles).tr_mul(&(x - p)))
+        }
     }
 
     /// Gap, edge weight and contact force at a configuration.
@@ -415,7 +489,8 @@ impl Interaction for ArcContact {
             Anchor::Node(n) => vec![3 * n, 3 * n + 1, 3 * n + 2],
             _ => vec![],
         };
-        v.push(c.body_offsets[self.body]);
+        let o = c.body_offsets[self.body];
+        v.extend(o..o + c.bodies[self.body].n_dofs());
         v
     }
 
@@ -502,12 +577,11 @@ impl FrictionalArcContact {
         };
         let t = fr.v * (self.coefficient * f_n / fr.s);
         let body = &c.bodies[self.contact.body];
-        let theta = c.body_angles(self.contact.body)[0];
         FrictionInfo {
             normal_force: f_n,
             slip_velocity: fr.v,
             // the force on the point, −T, back in global coordinates
-            force: -(body.rotation(&[theta]) * t),
+            force: -(body.rotation(c.body_angles(self.contact.body)) * t),
         }
     }
 
@@ -592,7 +666,7 @@ impl Interaction for FrictionalArcContact {
         let k = self.contact.penalty;
         let mu = self.coefficient;
         let f_n = -k * w.v * g.v;
-        let mut dfn = [0.0; 4];
+        let mut dfn = [0.0; MAX_LOCAL];
         for (i, d) in dfn.iter_mut().enumerate().take(m) {
             *d = -k * (w.v * g.g[i] + g.v * w.g[i]);
         }
@@ -603,7 +677,7 @@ impl Interaction for FrictionalArcContact {
             if j < np {
                 frame.q.column(j).into_owned()
             } else {
-                frame.xi_t
+                frame.xi_t[j - np]
             }
         };
         for (i, f) in force.iter_mut().enumerate().take(m) {
@@ -619,19 +693,23 @@ impl Interaction for FrictionalArcContact {
             (Matrix3::identity() / sl.s - sl.v * sl.v.transpose() / sl.s.powi(3)) * (mu * f_n);
         let b = dt_dv * dv_dxi;
         let dt_dfn = sl.v * (mu / sl.s);
-        // (∂J/∂q)ᵀ T: ∂²ξ/∂x_i∂θ = Q_θ e_i, ∂²ξ/∂θ² = ξ_θθ
-        let dqt = frame.dq.transpose() * t;
+        // (∂J/∂q)ᵀ T: ∂²ξ/∂x_i∂θ_k = (∂Q/∂θ_k) e_i, ∂²ξ/∂θ_k∂θ_l = ξ_kl
         for j in 0..m {
             let dtj = dt_dfn * dfn[j] + b * col(j);
             for i in 0..m {
                 kt[i * m + j] += col(i).dot(&dtj);
             }
         }
-        for i in 0..np {
-            kt[i * m + np] += dqt[i];
-            kt[np * m + i] += dqt[i];
+        for k in 0..frame.nb {
+            let dqt = frame.dq[k].transpose() * t;
+            for i in 0..np {
+                kt[i * m + np + k] += dqt[i];
+                kt[(np + k) * m + i] += dqt[i];
+            }
+            for l in 0..frame.nb {
+                kt[(np + k) * m + np + l] += frame.xi_tt[k][l].dot(&t);
+            }
         }
-        kt[np * m + np] += frame.xi_tt.dot(&t);
     }
 }
 
@@ -690,7 +768,6 @@ impl Interaction for PlaneContact {
 mod tests {
     use super::*;
     use crate::engine::mesh::StructuredBlock;
-    use crate::engine::rigid::RigidBody;
 
     /// Central differences of energy → force and force → tangent for a node
     /// penetrating the arc from inside, and for a ground point from outside.

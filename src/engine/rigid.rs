@@ -12,6 +12,7 @@
 //! These give the exact Newton tangent of anything attached to the body.
 
 use crate::engine::mesh::Point;
+use crate::engine::problem::{Configuration, Interaction, LocalContribution};
 use crate::error::{Error, Result};
 use nalgebra::{Matrix3, Rotation3, Unit, Vector3};
 
@@ -142,6 +143,36 @@ impl RigidBody {
             }
         }
         out
+    }
+}
+
+/// A torsional spring on one angle of a rigid body, to its rest angle 0:
+/// energy ψ = ½ k θ_j², generalised force k θ_j, stiffness k (N·m/rad). The
+/// restraint of the laryngoscope blade's lateral rotation (the hand and
+/// wrist that hold the handle).
+#[derive(Debug, Clone, PartialEq)]
+pub struct TorsionalSpring {
+    /// Index of the body.
+    pub body: usize,
+    /// Which of its angles (0-based axis index).
+    pub axis: usize,
+    /// Stiffness k ≥ 0, N·m/rad.
+    pub stiffness: f64,
+}
+
+impl Interaction for TorsionalSpring {
+    fn dofs(&self, c: &Configuration) -> Vec<usize> {
+        vec![c.body_offsets[self.body] + self.axis]
+    }
+
+    fn evaluate(&self, c: &Configuration, out: LocalContribution) {
+        let theta = c.body_angles(self.body)[self.axis];
+        let k = self.stiffness;
+        *out.energy += 0.5 * k * theta * theta;
+        out.force[0] += k * theta;
+        if let Some(t) = out.tangent {
+            t[0] += k;
+        }
     }
 }
 

@@ -166,6 +166,42 @@ pub struct Blade {
     /// patient file: the default.
     #[serde(default = "default_contact_edge_band_m")]
     pub contact_edge_band_m: f64,
+    /// The blade's lateral freedom at the pivot (the lateral path, issue
+    /// 10): `false` (default) is today's hinge about y; `true` adds a yaw ψ
+    /// about the vertical through the pivot, the z axis (perpendicular to the
+    /// incisor–larynx line in the mid-sagittal plane), carried with the
+    /// sagittal rotation θ: **R** = **R**(**y**, θ) **R**(**z**, ψ), so that
+    /// `blade_angle` stays θ and a point at distance Δx in front of the pivot
+    /// moves sideways by about ψ Δx. The paper's pivot is "one fixed point of
+    /// rotation on the top", a point rather than an axis, which allows the
+    /// yaw; the default keeps every earlier patient and number unchanged.
+    /// A roll about the blade's long axis is not modelled (the paper
+    /// describes a sideways swing of the proximal end with the tip at the
+    /// midline, Fig. 21, which is a yaw about a pivot near the tip).
+    #[serde(default, skip_serializing_if = "is_false")]
+    pub lateral_freedom: bool,
+    /// Torsional restraint of the yaw, N·m/rad, in [0, 1e3]: the hand and
+    /// wrist that hold the handle against a sideways swing. Default 0 (the
+    /// paper's free fixed point; no value is given for a restraint); used
+    /// only with [`Blade::lateral_freedom`].
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub lateral_restraint_n_m_per_rad: f64,
+    /// Angle of the two face loads out of the sagittal plane, towards the
+    /// patient's left (+y), degrees, in [−60, 60]: the load direction is
+    /// cos α **n** + sin α **y** with **n** the face normal in the sagittal
+    /// plane (the paper: the loads push the tongue "down and to the left",
+    /// no angle given). Default 0 (today's sagittal load); the load follows
+    /// the blade (it is body-fixed).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub load_lateral_deg: f64,
+}
+
+fn is_false(b: &bool) -> bool {
+    !*b
+}
+
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
 }
 
 fn default_contact_edge_band_m() -> f64 {
@@ -298,6 +334,9 @@ impl Patient {
                 contact_penalty_n_per_m: 2.0e5,
                 incisor_penalty_n_per_m: 1.0e6,
                 contact_edge_band_m: 0.0,
+                lateral_freedom: false,
+                lateral_restraint_n_m_per_rad: 0.0,
+                load_lateral_deg: 0.0,
             },
             ligament: Ligament {
                 condyle_m: [0.020, 0.050, -0.030],
@@ -536,6 +575,20 @@ impl Patient {
             b.contact_edge_band_m,
             0.0,
             (0.5 * b.width_m).min(half_arc),
+            (false, false),
+        )?;
+        check_range(
+            "blade.lateral_restraint_n_m_per_rad",
+            b.lateral_restraint_n_m_per_rad,
+            0.0,
+            1e3,
+            (false, false),
+        )?;
+        check_range(
+            "blade.load_lateral_deg",
+            b.load_lateral_deg,
+            -60.0,
+            60.0,
             (false, false),
         )?;
         if !self.ligament.condyle_m.iter().all(|v| v.is_finite()) {

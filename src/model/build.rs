@@ -6,7 +6,7 @@ use crate::engine::contact::{ArcContact, FrictionalArcContact, PlaneContact, Sid
 use crate::engine::element::Formulation;
 use crate::engine::mesh::{Point, StructuredBlock};
 use crate::engine::problem::{Anchor, BodyForce, Curve, Dirichlet, Problem, Spring, SpringKind};
-use crate::engine::rigid::RigidBody;
+use crate::engine::rigid::{RigidBody, TorsionalSpring};
 use crate::engine::solver::{Solver, SolverSettings};
 use crate::error::{Error, Result};
 use crate::model::anatomy::{dist, Patient};
@@ -194,9 +194,15 @@ impl Model {
         }
         // The blade.
         let bl = &patient.blade;
-        problem
-            .bodies
-            .push(RigidBody::new("blade", p3(bl.pivot_m), vec![Vector3::y()])?);
+        // a hinge about y, or with the lateral freedom y then the yaw about z
+        problem.bodies.push(Self::blade_body_of(bl)?);
+        if bl.lateral_freedom && bl.lateral_restraint_n_m_per_rad > 0.0 {
+            problem.add(TorsionalSpring {
+                body: 0,
+                axis: 1,
+                stiffness: bl.lateral_restraint_n_m_per_rad,
+            });
+        }
         let centre = p3(t.dorsum_centre_m);
         let range = (bl.start_deg.to_radians(), bl.end_deg.to_radians());
         let mut contacts = vec![];
@@ -270,13 +276,19 @@ impl Model {
                 });
             }
         }
-        // Two follower face loads on the middle of the blade, normal to its face.
+        // Two follower face loads on the middle of the blade, normal to its
+        // face, tilted by the lateral angle α towards the patient's left:
+        // cos α n + sin α y (exactly n for α = 0).
         let mut load_ids = [0; 2];
         let mut load_dirs = [Vector3::zeros(); 2];
         let mut load_points = [Point::zeros(); 2];
+        let alpha = bl.load_lateral_deg.to_radians();
         for (k, &deg) in bl.load_points_deg.iter().enumerate() {
             let q = p3(patient.arc_point(deg, bl.radius_m));
-            let dir = (centre - q).normalize();
+            let mut dir = (centre - q).normalize();
+            if alpha != 0.0 {
+                dir = dir * alpha.cos() + Vector3::y() * alpha.sin();
+            }
             load_ids[k] = problem.interactions.len();
             load_dirs[k] = dir;
             load_points[k] = q;
@@ -372,6 +384,19 @@ impl Model {
         };
         m.outputs = m.compute_outputs(0, true)?;
         Ok(m)
+    }
+
+    /// The blade's rigid body: a hinge about **y** through the pivot, or
+    /// with [`crate::model::anatomy::Blade::lateral_freedom`] the axes **y**
+    /// then **z**, **R** = **R**(**y**, θ) **R**(**z**, ψ) (θ the sagittal
+    /// `blade_angle`, ψ the yaw `blade_lateral_angle`).
+    pub(crate) fn blade_body_of(bl: &crate::model::anatomy::Blade) -> Result<RigidBody> {
+        let axes = if bl.lateral_freedom {
+            vec![Vector3::y(), Vector3::z()]
+        } else {
+            vec![Vector3::y()]
+        };
+        RigidBody::new("blade", p3(bl.pivot_m), axes)
     }
 
     pub(super) fn set_load(

@@ -6,10 +6,9 @@ use super::*;
 use crate::engine::element::gauss_point_cauchy;
 use crate::engine::material::{tensor, TimeStep};
 use crate::engine::mesh::Point;
-use crate::engine::rigid::RigidBody;
 use crate::error::Result;
 use crate::model::anatomy::Patient;
-use nalgebra::{Vector2, Vector3};
+use nalgebra::Vector2;
 
 /// Everything needed to draw or export one time step.
 #[derive(Debug, Clone, PartialEq)]
@@ -104,14 +103,14 @@ impl Model {
         let (vm, vr) = self.element_fields();
         // blade surface grid: BLADE_SHELLS + 1 rows of two points (y = ±w/2)
         let bl = &self.patient.blade;
-        let theta = self.blade_angle();
-        let body = RigidBody::new("blade", p3(bl.pivot_m), vec![Vector3::y()])?;
+        let body = self.blade_body()?;
+        let angles = self.blade_angles();
         let mut blade_points = vec![];
         for k in 0..=BLADE_SHELLS {
             let deg = bl.start_deg + (bl.end_deg - bl.start_deg) * k as f64 / BLADE_SHELLS as f64;
             let p = self.patient.arc_point(deg, bl.radius_m);
             for y in [-0.5 * bl.width_m, 0.5 * bl.width_m] {
-                let x = body.point(&[theta], &Point::new(p[0], y, p[1])).x;
+                let x = body.point(angles, &Point::new(p[0], y, p[1])).x;
                 blade_points.push([x.x, x.y, x.z]);
             }
         }

@@ -71,7 +71,6 @@ pub use step::LinearisedStepping;
 
 use crate::engine::contact::ArcContact;
 use crate::engine::mesh::Point;
-use crate::engine::rigid::RigidBody;
 use crate::engine::solver::{Solver, SolverMemory};
 use crate::error::Result;
 use crate::model::anatomy::Patient;
@@ -206,14 +205,16 @@ impl Model {
     /// Current blade profile (sight-side surface), (x, z), `samples` points.
     pub fn blade_profile(&self, radius_offset: f64, samples: usize) -> Vec<Vector2<f64>> {
         let bl = &self.patient.blade;
-        let theta = self.blade_angle();
-        let body = RigidBody::new("blade", p3(bl.pivot_m), vec![Vector3::y()]).expect("valid axis");
+        // the mid-line of the blade (y = 0), with the yaw if any, projected
+        // on the sagittal plane
+        let body = self.blade_body().expect("valid axes");
+        let angles = self.blade_angles();
         (0..samples)
             .map(|k| {
                 let deg =
                     bl.start_deg + (bl.end_deg - bl.start_deg) * k as f64 / (samples - 1) as f64;
                 let p = p3(self.patient.arc_point(deg, bl.radius_m + radius_offset));
-                let x = body.point(&[theta], &p).x;
+                let x = body.point(angles, &p).x;
                 Vector2::new(x.x, x.z)
             })
             .collect()

@@ -6,7 +6,6 @@ use super::*;
 use crate::engine::problem::Configuration;
 use crate::engine::rigid::RigidBody;
 use crate::error::Result;
-use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
 /// The FMU output variable of a field of [`Outputs`]: name, value
@@ -291,17 +290,101 @@ declare_outputs! {
             "The line of sight passes the anterior commissure by 1 cm or more (or is \
              unobstructed): the view is the anterior wall's bound, cords length + 1 cm",
         ),
+        /// Lateral rotation of the blade (yaw about the vertical through its
+        /// pivot, [`crate::model::anatomy::Blade::lateral_freedom`]), rad;
+        /// negative swings the proximal end to the patient's left; 0 without
+        /// the lateral freedom. Last, and in `timeseries.csv` only with the
+        /// lateral freedom (so that the columns of every earlier run stay).
+        blade_lateral_angle_rad: f64 [Some("rad")] => BLADE_LATERAL_ANGLE = OutputDeclaration::real(
+            "blade_lateral_angle",
+            111,
+            "rad",
+            Some("deg"),
+            None,
+            "Lateral rotation of the blade, rad: the yaw about the vertical (z) through its pivot, \
+             after the sagittal rotation blade_angle (negative: the proximal end swings to the \
+             patient's left); 0 unless the patient's blade.lateral_freedom is on",
+        ),
     }
 }
 
 impl Model {
+    /// The blade's angles in the current state: [θ] on a hinge, [θ, ψ]
+    /// with the lateral freedom.
+    pub(super) fn blade_angles(&self) -> &[f64] {
+        let o = 3 * self.grid_nodes();
+        let n = if self.patient.blade.lateral_freedom {
+            2
+        } else {
+            1
+        };
+        &self.state.u[o..o + n]
+    }
+
+    /// The blade's lateral rotation ψ (yaw about the vertical through the
+    /// pivot), rad; 0 without the lateral freedom. Negative ψ swings the
+    /// blade's proximal part, in front of the pivot, towards the patient's
+    /// left (+y): δy ≈ ψ (x − x_pivot).
+    pub fn blade_lateral_angle(&self) -> f64 {
+        self.blade_angles().get(1).copied().unwrap_or(0.0)
+    }
+
+    /// The blade's rigid body (see `blade_body_of`).
+    pub(super) fn blade_body(&self) -> Result<RigidBody> {
+        Self::blade_body_of(&self.patient.blade)
+    }
+
+    /// Moments about the pivot on the blade's angles (θ, then ψ with the
+    /// lateral freedom), N·m: (applied by the two face loads, Q = Σ
+    /// (∂x/∂θ_j)·F; resisting, ∂Π/∂θ_j of everything else: contact, the
+    /// incisor, springs, the torsional restraint). At equilibrium they are
+    /// equal (the blade's rows of the residual).
+    pub fn blade_moments(&self) -> (Vec<f64>, Vec<f64>) {
+        let s = &self.solver;
+        let offsets = s.body_offsets().to_vec();
+        let o = offsets[0];
+        let n = self.blade_angles().len();
+        let cfg = Configuration {
+            time: s.time,
+            mesh: &s.problem.mesh,
+            bodies: &s.problem.bodies,
+            u: &s.u,
+            body_offsets: &offsets,
+            u_old: &s.u,
+            dt: 0.0,
+        };
+        let (mut applied, mut resisting) = (vec![0.0; n], vec![0.0; n]);
+        for (id, i) in s.problem.interactions.iter().enumerate() {
+            let dofs = i.dofs(&cfg);
+            let mut e = 0.0;
+            let mut f = vec![0.0; dofs.len()];
+            i.evaluate(
+                &cfg,
+                crate::engine::problem::LocalContribution {
+                    energy: &mut e,
+                    force: &mut f,
+                    tangent: None,
+                },
+            );
+            for (d, v) in dofs.iter().zip(&f) {
+                if (o..o + n).contains(d) {
+                    if self.load_ids.contains(&id) {
+                        applied[d - o] -= v;
+                    } else {
+                        resisting[d - o] += v;
+                    }
+                }
+            }
+        }
+        (applied, resisting)
+    }
+
     pub(super) fn compute_outputs(&self, iterations: usize, converged: bool) -> Result<Outputs> {
         let view = self.view()?;
         let cords = self.cords();
         let theta = self.blade_angle();
-        let bl = &self.patient.blade;
-        let body = RigidBody::new("blade", p3(bl.pivot_m), vec![Vector3::y()])?;
-        let tip = body.point(&[theta], &self.blade_tip).x;
+        let body = self.blade_body()?;
+        let tip = body.point(self.blade_angles(), &self.blade_tip).x;
         let (vm_e, vr_e) = self.element_fields();
         let vm = vm_e.iter().copied().fold(0.0, f64::max);
         let (mut v, mut v0) = (0.0, 0.0);
@@ -344,6 +427,7 @@ impl Model {
             view_beyond_cords: view.beyond_cords,
             view_limited_by_wall: view.limited_by_wall(&cords),
             blade_angle_rad: theta,
+            blade_lateral_angle_rad: self.blade_lateral_angle(),
             blade_tip_displacement_m: (tip - self.blade_tip).norm(),
             tongue_max_displacement_m: max_u,
             contact_force_n: contact,

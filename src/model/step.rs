@@ -4,10 +4,8 @@
 
 use super::*;
 use crate::engine::problem::Curve;
-use crate::engine::rigid::RigidBody;
 use crate::engine::solver::SolverSettings;
 use crate::error::{check_range, Divergence, Error, Result};
-use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
 /// Haptic-rate stepping: between full nonlinear solves, a step whose load
@@ -92,13 +90,15 @@ impl Model {
     /// ∂**f**_ext/∂F on all dofs: the two face loads act on the blade angle.
     pub(super) fn load_derivative(&self) -> Result<Vec<f64>> {
         let off = 3 * self.grid_nodes();
-        let body = RigidBody::new("blade", p3(self.patient.blade.pivot_m), vec![Vector3::y()])?;
-        let theta = self.blade_angle();
+        let body = self.blade_body()?;
+        let q = self.blade_angles();
         let mut df = vec![0.0; self.state.u.len()];
         for k in 0..2 {
-            let p = body.point(&[theta], &self.load_points[k]);
-            let dir = body.direction(&[theta], &(self.load_dirs[k] * 0.5));
-            df[off] += p.jac[0].dot(&dir.x);
+            let p = body.point(q, &self.load_points[k]);
+            let dir = body.direction(q, &(self.load_dirs[k] * 0.5));
+            for j in 0..p.n {
+                df[off + j] += p.jac[j].dot(&dir.x);
+            }
         }
         Ok(df)
     }

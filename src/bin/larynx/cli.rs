@@ -626,6 +626,20 @@ pub fn csv_bytes<T: serde::Serialize>(rows: impl IntoIterator<Item = T>) -> CliR
         .map_err(|e| io_err(here)(std::io::Error::other(e.to_string())))
 }
 
+/// `timeseries.csv` without its last column, `blade_lateral_angle_rad`
+/// (the blade's yaw, always 0 there), for a patient without the blade's
+/// lateral freedom, so that every earlier run keeps its columns.
+fn without_lateral_column(csv: &[u8]) -> Vec<u8> {
+    let text = String::from_utf8_lossy(csv);
+    let mut out = String::with_capacity(text.len());
+    for line in text.lines() {
+        let keep = line.rsplit_once(',').map_or(line, |(a, _)| a);
+        out.push_str(keep);
+        out.push('\n');
+    }
+    out.into_bytes()
+}
+
 /// Writes `bytes` to a temporary file next to `path` and renames it, so a
 /// failure never leaves a truncated output.
 pub fn write_file(path: &Path, bytes: &[u8]) -> CliResult<()> {
@@ -933,7 +947,10 @@ pub fn simulate(a: &SimulateArgs) -> CliResult<()> {
             .map_err(io_err(&json))?;
         }
         let p = stage.join("timeseries.csv");
-        let csv = csv_bytes(frames.iter().map(|f| f.outputs))?;
+        let mut csv = csv_bytes(frames.iter().map(|f| f.outputs))?;
+        if !model.patient().blade.lateral_freedom {
+            csv = without_lateral_column(&csv);
+        }
         std::fs::write(&p, csv).map_err(io_err(&p))?;
         laryngoscopy::engine::vtu::write_pvd(&stage.join("vtu").join("tongue.pvd"), &tongue_pvd)?;
         let (lp, lq) = laryngoscopy::model::larynx_shells(model.patient());
@@ -1228,5 +1245,11 @@ mod tests {
         let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
         let names: Vec<&str> = o.values().iter().map(|(n, _)| *n).collect();
         assert_eq!(names, header);
+        // without the lateral freedom the last column, the yaw, is dropped
+        assert_eq!(names.last(), Some(&"blade_lateral_angle_rad"));
+        let plain = String::from_utf8(without_lateral_column(csv.as_bytes())).unwrap();
+        let short: Vec<&str> = plain.lines().next().unwrap().split(',').collect();
+        assert_eq!(short[..], names[..names.len() - 1]);
+        assert_eq!(plain.lines().count(), csv.lines().count());
     }
 }

@@ -51,11 +51,11 @@ use crate::fmi2::variables::{rows, Causality, Variable, VariableId, TYPE_DEFINIT
 /// [`GUID_INTERFACE_FINGERPRINT`] and regenerate `modelDescription.xml`
 /// (`LARYNX_BLESS=1 cargo test --test model_description`). The test fails
 /// until both are done.
-pub const GUID: &str = "{6dda66f0-d808-4246-a32a-43fea3e9c90e}";
+pub const GUID: &str = "{229d4123-dfc8-4b48-8ddd-4870d3f702e4}";
 
 /// [`crate::fmi2::variables::interface_fingerprint`] of the variable table
 /// that [`GUID`] was issued for.
-pub const GUID_INTERFACE_FINGERPRINT: u64 = 0x8d10_c2b8_62a5_a957;
+pub const GUID_INTERFACE_FINGERPRINT: u64 = 0xb9ea_499b_dc02_7e02;
 
 /// Whether `<ModelExchange>` is declared: true, Model Exchange is
 /// implemented in the same FMU (see [`crate::model::exchange`]).

@@ -108,6 +108,8 @@ pub enum VariableId {
     ViewBeyondCords = Outputs::VIEW_BEYOND_CORDS.value_reference,
     /// Output `view_limited_by_wall`.
     ViewLimitedByWall = Outputs::VIEW_LIMITED_BY_WALL.value_reference,
+    /// Output `blade_lateral_angle`, rad.
+    BladeLateralAngle = Outputs::BLADE_LATERAL_ANGLE.value_reference,
     /// Parameter `material` (an Integer in [1, 4], [`MATERIAL_ITEMS`]).
     Material = ModelParameters::MATERIAL.value_reference,
     /// Parameter `stiffness`, Pa.
@@ -354,6 +356,7 @@ pub const SCALAR_VARIABLES: &[Variable] = &[
     output(VariableId::Converged, Outputs::CONVERGED),
     output(VariableId::ViewBeyondCords, Outputs::VIEW_BEYOND_CORDS),
     output(VariableId::ViewLimitedByWall, Outputs::VIEW_LIMITED_BY_WALL),
+    output(VariableId::BladeLateralAngle, Outputs::BLADE_LATERAL_ANGLE),
     parameter(VariableId::Material, ModelParameters::MATERIAL),
     parameter(VariableId::Stiffness, ModelParameters::STIFFNESS),
     parameter(VariableId::PoissonRatio, ModelParameters::POISSON_RATIO),

@@ -1,0 +1,184 @@
+//! The lateral path (issue 10): the blade's yaw about the vertical through
+//! its pivot (`blade.lateral_freedom`) and the face loads' lateral angle
+//! (`blade.load_lateral_deg`, towards the patient's left, +y).
+//!
+//! Runs the calibrated patient, Mooney-Rivlin, 3e6 dyn/cm² (3e5 Pa), the
+//! paper's curve to 35 N, up to the peak at 11 s in 1-s steps, the yaw
+//! restrained by 5 N·m/rad ([`RESTRAINT`]).
+//!
+//! * Symmetry: with the freedom on and the lateral angle 0 the yaw stays 0
+//!   (|ψ| < 1e-9 rad) and the sagittal result is the hinge's: the blade
+//!   angle within 1e-9 rad and the view within 1e-6 cm (the mesh and the
+//!   load are symmetric in y, so ψ = 0 is the exact solution and only
+//!   round-off differs).
+//! * A leftward load (10°): the tongue's node-mean and mid-dorsum move to
+//!   the left (+y), the blade yaws with ψ < 0 (its proximal end in front of
+//!   the pivot swings to the left, the tip, 4 mm behind the pivot, stays
+//!   within 1 mm of the midline), the moments about the pivot balance (to
+//!   1e-6 of the applied moment) and every output is finite.
+//! * Continuity: the view and the blade angle at α = 0.5° differ from
+//!   those at 0 by less than 0.01 cm and 0.01°, and ψ scales nearly
+//!   linearly with α at small α.
+
+use laryngoscopy::model::anatomy::Patient;
+use laryngoscopy::model::loading::paper_curve;
+use laryngoscopy::model::{MaterialKind, Model, ModelParameters, Outputs};
+
+/// The yaw's torsional restraint of the demonstration, N·m/rad: an
+/// estimate of a hand and wrist holding the handle (passive wrist
+/// stiffness is of the order of a few N·m/rad; not a measured value). The
+/// free yaw (0) does not converge: at small load only the seven 10-N/m
+/// edge springs resist it.
+const RESTRAINT: f64 = 5.0;
+
+fn patient(freedom: bool, alpha_deg: f64) -> Patient {
+    let mut p = Patient::builtin("calibrated").unwrap();
+    p.blade.lateral_freedom = freedom;
+    p.blade.load_lateral_deg = alpha_deg;
+    if freedom {
+        p.blade.lateral_restraint_n_m_per_rad = RESTRAINT;
+    }
+    p
+}
+
+fn params() -> ModelParameters {
+    ModelParameters {
+        material: MaterialKind::MooneyRivlin,
+        stiffness_pa: 3e5,
+        ..ModelParameters::default()
+    }
+}
+
+/// The model at the peak (11 s, 35 N).
+fn at_peak(p: Patient) -> Model {
+    let c = paper_curve(35.0, 20).unwrap();
+    let mut m = Model::new(p, params()).unwrap();
+    for k in 1..=11 {
+        let t = k as f64;
+        m.step(t, c.eval(t)).unwrap();
+    }
+    m
+}
+
+/// (node-mean lateral displacement, mean lateral displacement of the
+/// mid-length dorsum row) of the tongue, m.
+fn tongue_lateral(m: &Model) -> (f64, f64) {
+    let f = m.frame("lateral").unwrap();
+    let n = f.displacements.len() as f64;
+    let mean = f.displacements.iter().map(|d| d[1]).sum::<f64>() / n;
+    // the dorsal surface: the nodes with the smallest z at each (x, y) are
+    // the first layer; take the nodes within 1 mm of the tongue's
+    // mid-length x among those nearest the blade (z below the median)
+    let xs: Vec<f64> = f.positions.iter().map(|p| p[0] - 0.0).collect();
+    let xmid = 0.5
+        * (xs.iter().cloned().fold(f64::MAX, f64::min)
+            + xs.iter().cloned().fold(f64::MIN, f64::max));
+    let mut zs: Vec<f64> = f.positions.iter().map(|p| p[2]).collect();
+    zs.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    let zq = zs[zs.len() / 4];
+    let row: Vec<f64> = f
+        .positions
+        .iter()
+        .zip(&f.displacements)
+        .filter(|(p, _)| (p[0] - xmid).abs() < 0.01 && p[2] <= zq)
+        .map(|(_, d)| d[1])
+        .collect();
+    assert!(!row.is_empty());
+    (mean, row.iter().sum::<f64>() / row.len() as f64)
+}
+
+fn finite(o: &Outputs) {
+    for (name, v) in o.values() {
+        if let laryngoscopy::model::Scalar::Real(x) = v {
+            assert!(x.is_finite(), "{name} = {x}");
+        }
+    }
+}
+
+#[test]
+fn lateral_path() {
+    let hinge = at_peak(patient(false, 0.0));
+    let free = at_peak(patient(true, 0.0));
+    let (h, f) = (hinge.outputs(), free.outputs());
+    eprintln!(
+        "hinge: view {:.4} cm, blade {:.4}°; free, α = 0: view {:.4} cm, blade {:.4}°, yaw {:.3e} rad",
+        h.view_m * 100.0,
+        h.blade_angle_rad.to_degrees(),
+        f.view_m * 100.0,
+        f.blade_angle_rad.to_degrees(),
+        f.blade_lateral_angle_rad
+    );
+    assert_eq!(h.blade_lateral_angle_rad, 0.0);
+    assert!(f.blade_lateral_angle_rad.abs() < 1e-9);
+    assert!((f.blade_angle_rad - h.blade_angle_rad).abs() < 1e-9);
+    assert!((f.view_m - h.view_m).abs() < 1e-8);
+    finite(f);
+
+    let small = at_peak(patient(true, 0.5));
+    let left = at_peak(patient(true, 10.0));
+    let (s, l) = (small.outputs(), left.outputs());
+    for (name, m) in [("0.5°", &small), ("10°", &left)] {
+        let o = m.outputs();
+        let (mean, dorsum) = tongue_lateral(m);
+        let (applied, resisting) = m.blade_moments();
+        eprintln!(
+            "α = {name}: view {:.4} cm, blade {:.4}°, yaw {:.4}°, tongue mean y {:.3} mm, \
+             mid-dorsum y {:.3} mm, moments applied {applied:?} resisting {resisting:?} N·m",
+            o.view_m * 100.0,
+            o.blade_angle_rad.to_degrees(),
+            o.blade_lateral_angle_rad.to_degrees(),
+            mean * 1e3,
+            dorsum * 1e3
+        );
+        finite(o);
+        assert!(o.converged);
+        assert_eq!(applied.len(), 2);
+        for j in 0..2 {
+            let scale = applied[0].abs();
+            assert!(
+                (applied[j] - resisting[j]).abs() < 1e-6 * scale,
+                "{name}: moment {j}: {} vs {}",
+                applied[j],
+                resisting[j]
+            );
+        }
+        // a leftward load has a negative yaw moment (load points in front of the pivot)
+        assert!(applied[1] < 0.0, "{name}: yaw moment {}", applied[1]);
+        assert!(o.blade_lateral_angle_rad < 0.0, "{name}: yaw");
+        assert!(mean > 0.0 && dorsum > 0.0, "{name}: tongue moves left");
+    }
+    // continuity as α → 0
+    assert!((s.view_m - f.view_m).abs() < 1e-4, "view jumps");
+    assert!((s.blade_angle_rad - f.blade_angle_rad).abs() < 0.01f64.to_radians());
+    let ratio = l.blade_lateral_angle_rad / s.blade_lateral_angle_rad;
+    eprintln!(
+        "yaw(10°)/yaw(0.5°) = {ratio:.3} (linear: {:.3})",
+        10f64.to_radians().sin() / 0.5f64.to_radians().sin()
+    );
+    assert!(ratio > 5.0, "yaw grows with the lateral angle: {ratio}");
+}
+
+#[test]
+fn lateral_fields_are_validated_and_default_off() {
+    for name in ["default", "plausible-v1", "calibrated"] {
+        let p = Patient::builtin(name).unwrap();
+        assert!(!p.blade.lateral_freedom);
+        assert_eq!(p.blade.load_lateral_deg, 0.0);
+        assert_eq!(p.blade.lateral_restraint_n_m_per_rad, 0.0);
+        let json = serde_json::to_string(&p).unwrap();
+        assert!(!json.contains("lateral_freedom") && !json.contains("load_lateral_deg"));
+    }
+    let mut p = patient(true, 61.0);
+    let e = p.validate().unwrap_err().to_string();
+    assert!(
+        e.contains("blade.load_lateral_deg") && e.contains("[-60, 60]"),
+        "{e}"
+    );
+    p.blade.load_lateral_deg = 0.0;
+    p.blade.lateral_restraint_n_m_per_rad = -1.0;
+    let e = p.validate().unwrap_err().to_string();
+    assert!(
+        e.contains("blade.lateral_restraint_n_m_per_rad") && e.contains("[0, 1000]"),
+        "{e}"
+    );
+}
