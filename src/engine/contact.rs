@@ -12,7 +12,8 @@
 //! active set has settled.
 //!
 //! * [`ArcContact`]: points against a circular-cylinder strip of a rigid body
-//!   hinged about a fixed pivot (the blade): in the body frame the surface is
+//!   turning about a fixed pivot (the blade; a hinge, or one to three axes,
+//!   see "Bodies with several axes" below): in the body frame the surface is
 //!   { |(ξ − c)ₓ₂| = R, φ ∈ [φ₀, φ₁], |ξ_y| ≤ w/2 }, axis ∥ y, with the
 //!   admissible side inside (tongue nodes under the concave blade) or outside
 //!   (the incisor point above it).
@@ -20,6 +21,26 @@
 //!   friction (the blade-tongue friction, see "Friction" below).
 //! * [`PlaneContact`]: nodes against a fixed plane (the bony limit of the
 //!   mandible).
+//!
+//! # Bodies with several axes
+//!
+//! Everything is computed in the body frame, ξ = p + Q(θ)(x − p) with
+//! Q = **R**(θ)ᵀ, **R** = **R**(**a**₁, θ₁)…**R**(**a**_n, θ_n) (n = 1 to 3,
+//! [`RigidBody`]), and carried to the local dofs q = [x (0 or 3), θ₁…θ_n]
+//! by the chain rule (`BodyFrame::jet`): for f(ξ) with gradient **g** and
+//! Hessian **H** in ξ,
+//!
+//! ∇_x f = Qᵀ**g**, ∇_θk f = **g**·ξ_k, ∇²_xx f = Qᵀ**H**Q,
+//! ∇²_xθk f = Qᵀ**H**ξ_k + (∂Q/∂θ_k)ᵀ**g**, ∇²_θkθl f = ξ_kᵀ**H**ξ_l + **g**·ξ_kl,
+//!
+//! with ξ_k = (∂**R**/∂θ_k)ᵀ(x − p), ξ_kl = (∂²**R**/∂θ_k∂θ_l)ᵀ(x − p) and
+//! ∂Q/∂θ_k = (∂**R**/∂θ_k)ᵀ (the derivatives of **R** from
+//! [`RigidBody::direction`], column by column). The gap g, the edge weight w
+//! and hence ψ = ½ k w ⟨−g⟩² and the friction's J = ∂ξ/∂q = [Q, ξ_1…ξ_n]
+//! follow with every angle. On a hinge the same quantities are formed as
+//! before (Q = R(**a**, −θ), ξ_θ = −**a** × ρ, ξ_θθ = **a** × (**a** × ρ),
+//! ρ = Q(x − p)), so one-axis results are bit for bit those of the hinge-only
+//! code.
 //!
 //! # Edges of the arc strip
 //!
