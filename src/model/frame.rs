@@ -6,10 +6,9 @@ use super::*;
 use crate::engine::element::gauss_point_cauchy;
 use crate::engine::material::{tensor, TimeStep};
 use crate::engine::mesh::Point;
-use crate::engine::rigid::RigidBody;
 use crate::error::Result;
 use crate::model::anatomy::Patient;
-use nalgebra::{Vector2, Vector3};
+use nalgebra::Vector2;
 
 /// Everything needed to draw or export one time step.
 #[derive(Debug, Clone, PartialEq)]
@@ -105,7 +104,7 @@ impl Model {
             })
             .collect();
         let (vm, vr) = self.element_fields();
-        let blade_points = self.blade_surface(self.blade_angle())?;
+        let blade_points = self.blade_surface(self.blade_angles())?;
         let lateral = self.lateral_document(title)?;
         Ok(Frame {
             outputs: self.outputs,
@@ -119,18 +118,19 @@ impl Model {
         })
     }
 
-    /// The blade's tongue-side surface at blade angle `theta` (rad) as a
+    /// The blade's tongue-side surface as a
     /// grid of [`BLADE_SHELLS`] + 1 rows of two points (y = ∓w/2), row 0 at
-    /// the arc's `start_deg`, m.
-    fn blade_surface(&self, theta: f64) -> Result<Vec<[f64; 3]>> {
+    /// the arc's `start_deg`, m, with the blade turned by `angles` (one per
+    /// axis of [`Model::blade_body`]: the sagittal angle, then the yaw).
+    fn blade_surface(&self, angles: &[f64]) -> Result<Vec<[f64; 3]>> {
         let bl = &self.patient.blade;
-        let body = RigidBody::new("blade", p3(bl.pivot_m), vec![Vector3::y()])?;
+        let body = self.blade_body()?;
         let mut blade_points = Vec::with_capacity(2 * (BLADE_SHELLS + 1));
         for k in 0..=BLADE_SHELLS {
             let deg = bl.start_deg + (bl.end_deg - bl.start_deg) * k as f64 / BLADE_SHELLS as f64;
             let p = self.patient.arc_point(deg, bl.radius_m);
             for y in [-0.5 * bl.width_m, 0.5 * bl.width_m] {
-                let x = body.point(&[theta], &Point::new(p[0], y, p[1])).x;
+                let x = body.point(angles, &Point::new(p[0], y, p[1])).x;
                 blade_points.push([x.x, x.y, x.z]);
             }
         }
@@ -155,11 +155,11 @@ impl Model {
         let mesh = &s.problem.mesh;
         let to3 = |p: Point| [p.x, p.y, p.z];
         let bl = &self.patient.blade;
-        let theta = self.blade_angle();
-        let body = RigidBody::new("blade", p3(bl.pivot_m), vec![Vector3::y()])?;
+        let angles = self.blade_angles();
+        let body = self.blade_body()?;
         let axis_point = |deg: f64| {
             let p = self.patient.arc_point(deg, bl.radius_m);
-            to3(body.point(&[theta], &p3(p)).x)
+            to3(body.point(angles, &p3(p)).x)
         };
         let (start, end) = (axis_point(bl.start_deg), axis_point(bl.end_deg));
         let d2 = |p: [f64; 3]| (p[0] - self.incisor[0]).powi(2) + (p[2] - self.incisor[1]).powi(2);
@@ -178,8 +178,8 @@ impl Model {
                 .collect(),
             elements: mesh.elements.clone(),
             element_max_principal_pa: self.element_max_principal_stress(),
-            blade_initial: self.blade_surface(0.0)?,
-            blade: self.blade_surface(theta)?,
+            blade_initial: self.blade_surface(&vec![0.0; angles.len()])?,
+            blade: self.blade_surface(angles)?,
             blade_axis_m,
             incisor_m: [self.incisor[0], 0.0, self.incisor[1]],
             cords_m: [[c.posterior.x, 0.0, c.posterior.y], [ant.x, 0.0, ant.y]],
