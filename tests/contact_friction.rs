@@ -583,16 +583,29 @@ fn snapshots_restore_exactly_with_friction_and_model_exchange_refuses_it() {
     }
     let snap = m.snapshot();
     let bytes = m.snapshot_bytes();
+    // outputs bit for bit, Newton iterations and factorisations per step
     let go_on = |m: &mut Model| -> Vec<u64> {
         let mut v = vec![];
         for (t, f) in [(5.0, 25.0), (6.0, 20.0), (7.0, 10.0)] {
+            let before = m.factorizations();
             let o = m.step(t, f).unwrap();
             v.extend([o.blade_angle_rad, o.view_m, o.contact_force_n].map(f64::to_bits));
             v.push(o.newton_iterations as u64);
+            v.push((m.factorizations() - before) as u64);
         }
         v
     };
     let reference = go_on(&mut m);
+    // The kept (LU) factorisation is reused across increments with friction:
+    // fewer factorisations than Newton iterations, so the snapshot's factor
+    // is the one the continuation starts from.
+    let (iterations, factorizations) = reference
+        .chunks(5)
+        .fold((0, 0), |(i, f), c| (i + c[3], f + c[4]));
+    assert!(
+        factorizations < iterations,
+        "{factorizations} factorisations for {iterations} iterations"
+    );
     m.restore(&snap).unwrap();
     assert_eq!(go_on(&mut m), reference, "in-memory snapshot");
     m.restore_bytes(&bytes).unwrap();

@@ -44,8 +44,19 @@ pub enum Factorization {
 pub enum FactorCopy {
     /// The values of the Cholesky factor L in the symbolic layout.
     Cholesky(Vec<f64>),
-    /// A numeric LU factorisation.
-    Lu(Box<NumericLu<usize, f64>>),
+    /// An LU factorisation P K Q = L U, held as the matrix K it factorises.
+    ///
+    /// faer's numeric LU has no serialisable form, so what is serialised is
+    /// K's values in the pattern order; [`SparseSolver::set_factor`]
+    /// re-factorises them (the same sequential LU of the same numbers gives
+    /// the same factors bit for bit). An in-memory copy also keeps the
+    /// factors themselves, so that restoring it costs no factorisation.
+    Lu {
+        /// Values of the factorised matrix K (pattern order, both triangles).
+        matrix: Vec<f64>,
+        /// The numeric factors of `matrix` (`None` after deserialisation).
+        numeric: Option<Box<NumericLu<usize, f64>>>,
+    },
 }
 
 /// A reusable sparse direct solver over a fixed compressed-column pattern
@@ -57,6 +68,9 @@ pub struct SparseSolver {
     symmetry: Symmetry,
     llt: Option<(SymbolicCholesky<usize>, Vec<f64>)>,
     lu: Option<(SymbolicLu<usize>, NumericLu<usize, f64>)>,
+    /// The values of the matrix of the last LU factorisation (a snapshot
+    /// holds them, since the numeric LU does not serialise).
+    lu_matrix: Vec<f64>,
     current: Option<Factorization>,
     mem: MemBuffer,
     /// Number of numeric factorisations performed.
@@ -104,6 +118,7 @@ impl SparseSolver {
             symmetry,
             llt: None,
             lu: None,
+            lu_matrix: Vec::new(),
             current: None,
             mem: MemBuffer::new(StackReq::empty()),
             n_factorizations: 0,
@@ -152,6 +167,7 @@ impl SparseSolver {
             sym.solve_in_place_scratch::<f64>(1, Par::Seq),
         );
         self.lu = Some((sym, NumericLu::new()));
+        self.lu_matrix = vec![0.0; self.row_idx.len()];
         self.grow_mem(req);
         Ok(())
     }
@@ -184,10 +200,10 @@ impl SparseSolver {
                 .llt
                 .as_ref()
                 .map(|(_, l)| FactorCopy::Cholesky(l.clone())),
-            Factorization::Lu => self
-                .lu
-                .as_ref()
-                .map(|(_, n)| FactorCopy::Lu(Box::new(n.clone()))),
+            Factorization::Lu => self.lu.as_ref().map(|(_, n)| FactorCopy::Lu {
+                matrix: self.lu_matrix.clone(),
+                numeric: Some(Box::new(n.clone())),
+            }),
         }
     }
 
@@ -222,12 +238,24 @@ impl SparseSolver {
                 l.copy_from_slice(v);
                 self.current = Some(Factorization::Cholesky);
             }
-            Some(FactorCopy::Lu(n)) => {
+            Some(FactorCopy::Lu { matrix, numeric }) => {
+                if matrix.len() != self.row_idx.len() {
+                    return Err(Error::LinearSolver(
+                        "an LU factorisation of another pattern".into(),
+                    ));
+                }
                 if self.lu.is_none() {
                     self.init_lu()?;
                 }
-                let (_, num) = self.lu.as_mut().expect("LU analysed");
-                num.clone_from(n.as_ref());
+                self.lu_matrix.copy_from_slice(matrix);
+                match numeric {
+                    Some(n) => {
+                        let (_, num) = self.lu.as_mut().expect("LU analysed");
+                        num.clone_from(n.as_ref());
+                    }
+                    // deserialised: the factors of the same numbers again
+                    None => self.factorize_lu_kept()?,
+                }
                 self.current = Some(Factorization::Lu);
             }
         }
@@ -266,14 +294,21 @@ impl SparseSolver {
         if self.lu.is_none() {
             self.init_lu()?;
         }
+        self.lu_matrix.copy_from_slice(values);
+        self.factorize_lu_kept()?;
+        self.current = Some(Factorization::Lu);
+        Ok(Factorization::Lu)
+    }
+
+    /// Numeric LU of the matrix held in `lu_matrix` (analysed already).
+    fn factorize_lu_kept(&mut self) -> Result<()> {
         let sym_pat = pattern(self.n, &self.col_ptr, &self.row_idx);
-        let a = SparseColMatRef::new(sym_pat, values);
+        let a = SparseColMatRef::new(sym_pat, &self.lu_matrix);
         let (sym, num) = self.lu.as_mut().expect("LU analysed");
         let stack = MemStack::new(&mut self.mem);
         sym.factorize_numeric_lu(num, a, Par::Seq, stack, Default::default())
             .map_err(|e| Error::LinearSolver(format!("singular tangent: {e:?}")))?;
-        self.current = Some(Factorization::Lu);
-        Ok(Factorization::Lu)
+        Ok(())
     }
 
     /// Solves K x = b in place (b → x) with the current factorisation.

@@ -154,9 +154,10 @@ impl SolverSettings {
 /// The solver's algorithmic memory between increments: the factorisation a
 /// quasi-Newton solver keeps. Part of a model's snapshot, so that a restored
 /// model continues exactly as the original did. Serialised as the Cholesky
-/// factor's values; an LU factorisation is not serialised (the deserialised
-/// solver re-forms its tangent, converging to the same state within the
-/// tolerances).
+/// factor's values, or, for an LU factorisation (an unsymmetric tangent:
+/// friction, follower loads), as the values of the matrix it factorises,
+/// which the deserialised solver factorises again (the same sequential LU of
+/// the same numbers: the same factors bit for bit).
 #[derive(Debug, Clone, Default)]
 pub struct SolverMemory {
     /// The kept factorisation (quasi-Newton only).
@@ -164,17 +165,23 @@ pub struct SolverMemory {
 }
 
 #[derive(Serialize, Deserialize)]
+enum FactorRepr {
+    Cholesky(Vec<f64>),
+    LuMatrix(Vec<f64>),
+}
+
+#[derive(Serialize, Deserialize)]
 struct SolverMemoryRepr {
-    cholesky: Option<Vec<f64>>,
+    factor: Option<FactorRepr>,
 }
 
 impl Serialize for SolverMemory {
     fn serialize<S: serde::Serializer>(&self, ser: S) -> std::result::Result<S::Ok, S::Error> {
         SolverMemoryRepr {
-            cholesky: match &self.factor {
-                Some(FactorCopy::Cholesky(v)) => Some(v.clone()),
-                _ => None,
-            },
+            factor: self.factor.as_ref().map(|f| match f {
+                FactorCopy::Cholesky(v) => FactorRepr::Cholesky(v.clone()),
+                FactorCopy::Lu { matrix, .. } => FactorRepr::LuMatrix(matrix.clone()),
+            }),
         }
         .serialize(ser)
     }
@@ -184,19 +191,29 @@ impl<'de> Deserialize<'de> for SolverMemory {
     fn deserialize<D: serde::Deserializer<'de>>(de: D) -> std::result::Result<Self, D::Error> {
         let r = SolverMemoryRepr::deserialize(de)?;
         Ok(Self {
-            factor: r.cholesky.map(FactorCopy::Cholesky),
+            factor: r.factor.map(|f| match f {
+                FactorRepr::Cholesky(v) => FactorCopy::Cholesky(v),
+                FactorRepr::LuMatrix(matrix) => FactorCopy::Lu {
+                    matrix,
+                    numeric: None,
+                },
+            }),
         })
     }
 }
 
-/// Equal when both hold no factor, or the same Cholesky values bit for bit
-/// (LU copies are not compared: unequal).
+/// Equal when both hold no factor, the same Cholesky values bit for bit, or
+/// LU factorisations of the same matrix bit for bit (its factors follow).
 impl PartialEq for SolverMemory {
     fn eq(&self, other: &Self) -> bool {
+        let same = |a: &[f64], b: &[f64]| {
+            a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
+        };
         match (&self.factor, &other.factor) {
             (None, None) => true,
-            (Some(FactorCopy::Cholesky(a)), Some(FactorCopy::Cholesky(b))) => {
-                a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
+            (Some(FactorCopy::Cholesky(a)), Some(FactorCopy::Cholesky(b))) => same(a, b),
+            (Some(FactorCopy::Lu { matrix: a, .. }), Some(FactorCopy::Lu { matrix: b, .. })) => {
+                same(a, b)
             }
             _ => false,
         }
@@ -469,9 +486,9 @@ impl Solver {
         Ok(())
     }
 
-    /// The algorithmic memory (the kept factorisation) for a snapshot; none
-    /// when increments do not reuse it (`reuse_across_increments` false, as
-    /// the model sets with friction, whose LU factor would not serialise).
+    /// The algorithmic memory (the kept factorisation, Cholesky or LU) for a
+    /// snapshot; none when increments do not reuse it
+    /// (`reuse_across_increments` false).
     pub fn memory(&self) -> SolverMemory {
         SolverMemory {
             factor: if self.factor_valid && self.settings.reuse_across_increments {

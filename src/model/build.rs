@@ -291,11 +291,9 @@ impl Model {
         let blade_tip = p3(patient.arc_point(bl.end_deg, bl.radius_m));
         let settings = SolverSettings {
             residual_tolerance: 1e-8,
-            // With friction the tangent is non-symmetric (LU), and an LU
-            // factorisation is not part of a serialised snapshot: each
-            // increment forms its own tangent, so that a model restored from
-            // bytes continues bit for bit as the original.
-            reuse_across_increments: mu == 0.0,
+            // The kept factorisation (Cholesky, or LU with friction's
+            // unsymmetric tangent) is part of a snapshot, serialised too, so
+            // it is reused across increments with and without friction.
             ..SolverSettings::quasi_newton()
         };
         let mut solver = Solver::new(problem, settings)?;

@@ -32,8 +32,9 @@ use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
 
 /// Version of this unit's FMU-state payload inside the envelope
-/// ([`crate::fmi2::generic::envelope`]; 3: postcard of [`FmuState`]).
-pub const STATE_FORMAT_VERSION: u32 = 3;
+/// ([`crate::fmi2::generic::envelope`]; 4: postcard of [`FmuState`], the
+/// solver memory holding a kept LU factorisation as its matrix).
+pub const STATE_FORMAT_VERSION: u32 = 4;
 
 /// A copy of an instance's mutable state (`fmi2GetFMUstate`), serialised
 /// (postcard) as the payload of the FMU-state envelope.
