@@ -130,17 +130,26 @@ fn hidden_relaxation_is_named_and_recovered() {
 }
 
 /// The issue's held-out criterion: after relaxation is named, the held-out
-/// trial (the paper's curve) has a reduced χ² ≤ 1.2. It fails: 1.24 for
-/// this seed and 0.25-s generating steps (124 over 100 samples; the fitted
-/// trials reach 1.08; the shipped example, seed 1 and 0.1-s steps, gives
-/// 0.92), with the
-/// held-out curve at the ramps' force and at 35 N alike, so it is not an
-/// extrapolation in force; the cause (mesh or time-step error of the
-/// refinement-1 fit against the refinement-2 data, or the relaxation time
-/// fitted on ramps) is not yet found. Kept, failing, so that it is not
-/// forgotten.
+/// trial (the paper's curve) has a reduced χ² ≤ 1.2. It fails for this
+/// seed: 1.24 (124 over 100 samples; the fitted trials reach 1.08), and the
+/// cause is the noise realisation itself, not the model or the fit.
+/// Measured on this test's data (`larynx synth --dt 0.25 --seed 3 --set
+/// relaxation_strength=0.3 --set relaxation_time=5`, the sidecar's σ of
+/// 1.75e-3 rad and 5e-4 m, the ones the noise was drawn with, so no bias of
+/// an estimated σ) against the same synthesis without noise
+/// (`--noise-angle 0 --noise-view 0`): the noise alone gives the paper
+/// trial χ² = 120.7 over 100 (reduced 1.207; 0.94, 0.82, 0.93 on the three
+/// fitted trials). The model at the true parameters on the fitted
+/// discretisation (refinement 1, 0.5-s steps) is 0.7 in χ² from the
+/// refinement-2, 0.25-s generating curve (at most 0.007 σ per sample), and
+/// its 0.5-s and 0.25-s steps differ by at most 0.007 σ from 0.1-s steps,
+/// so the generating step, the fitting step and the mesh are ruled out;
+/// the true parameters give 123.4, the fit 124. P(χ²₁₀₀ > 120.7) ≈ 0.08:
+/// about one seed in twelve fails the 1.2 bound with a perfect model.
+/// Kept, ignored, so that the criterion is not loosened nor the seed
+/// chosen to pass.
 #[test]
-#[ignore = "fails today: held-out reduced chi2 1.24 > 1.2 (issue 11 note)"]
+#[ignore = "fails for seed 3: its noise alone gives the held-out trial reduced chi2 1.207 > 1.2"]
 fn hidden_relaxation_held_out_within_the_noise() {
     let root = tempfile::tempdir().unwrap();
     let (s, stdout) = synth_and_discover(
