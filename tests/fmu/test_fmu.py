@@ -284,6 +284,44 @@ def test_serialized_state_continues_in_fresh_instance(unzipdir, md):
     t.free()
 
 
+def test_serialized_state_with_friction_continues_bit_for_bit(unzipdir, md):
+    """Blade friction (mu = 0.2: an unsymmetric tangent, factorised by LU and
+    kept across steps): stepping 0 -> 17 s straight through, and stepping to
+    8 s, serialising the state, and continuing in a fresh instance from the
+    deserialised state (its kept LU re-formed from the serialised matrix),
+    give the same outputs bit for bit, in place (get/set) too."""
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    mu = {"blade_friction_coefficient": 0.2}
+    s = Slave(unzipdir, md, "straight")
+    s.instantiate()
+    s.fmu.setupExperiment(startTime=0.0)
+    s.fmu.enterInitializationMode()
+    s.fmu.setBoolean([VR["use_builtin_load_curve"]], [False])
+    s.fmu.setReal([vr["blade_friction_coefficient"]], [mu["blade_friction_coefficient"]])
+    s.fmu.exitInitializationMode()
+    run_curve(s, 0, 8, curve_35)
+    st = s.fmu.getFMUstate()
+    blob = s.fmu.serializeFMUstate(st)
+    a = run_curve(s, 8, 17, curve_35)
+    s.fmu.setFMUstate(st)
+    s.fmu.freeFMUstate(st)
+    assert run_curve(s, 8, 17, curve_35) == a, "get/set in place"
+    s.free()
+
+    t = Slave(unzipdir, md, "restored")
+    t.instantiate()
+    t.fmu.setupExperiment(startTime=0.0)
+    t.fmu.enterInitializationMode()
+    t.fmu.setBoolean([VR["use_builtin_load_curve"]], [False])
+    t.fmu.setReal([vr["blade_friction_coefficient"]], [mu["blade_friction_coefficient"]])
+    t.fmu.exitInitializationMode()
+    st = t.fmu.deSerializeFMUstate(blob)
+    t.fmu.setFMUstate(st)
+    t.fmu.freeFMUstate(st)
+    assert run_curve(t, 8, 17, curve_35) == a, "serialised, fresh instance"
+    t.free()
+
+
 def test_bit_flipped_serialized_states_are_refused(unzipdir, md):
     """State integrity: 400 single-bit flips at random positions of a real
     serialised state (seeded), each refused by fmi2DeSerializeFMUstate with
