@@ -109,6 +109,35 @@ pub const fn state_count() -> usize {
 /// absolute tolerance (nominal × relative tolerance) is meaningful.
 pub const STATE_NOMINAL: f64 = 1.0e3;
 
+/// Resolution of the states of one equilibrium: at the same time and load,
+/// states x with Σᵢ |xᵢ − x̂ᵢ| / (|x̂ᵢ| + [`STATE_NOMINAL`]) ≤
+/// `STATE_RESOLUTION` from the states x̂ an equilibrium was solved for are
+/// given that equilibrium's displacements (and outputs), and derivatives
+/// (⟨S₀⟩_z − Q_z)/τ with their own Q_z. At fixed **u** the residual is
+/// affine in **Q** (stress **S**₀ − g**Q**), so such a change moves the
+/// residual by a few 1e-7 of a zone's viscous force, under the Newton
+/// tolerance (1e-9 of the reference force), and a full solve accepts the
+/// old displacements at its first test (zero iterations). CVode's
+/// difference-quotient Jacobian perturbs one state by √ε ≈ 1.5e-8 of it,
+/// so its 3360 columns per Jacobian cost no equilibrium solve. The unit
+/// test `within_resolution_is_what_a_full_solve_gives` shows a full solve
+/// taking no iteration there (one state at 1.5e-8 and at the bound, all
+/// states together at the bound); with every state moved by 1e-7 of
+/// itself (3360 times the bound) a full solve iterates once and the
+/// derivatives move by 2e-8 of their largest value.
+pub const STATE_RESOLUTION: f64 = 1.0e-7;
+
+/// Whether `x` is within [`STATE_RESOLUTION`] of `solved` (see there).
+pub fn within_resolution(solved: &[f64], x: &[f64]) -> bool {
+    solved.len() == x.len()
+        && solved
+            .iter()
+            .zip(x)
+            .map(|(a, b)| (a - b).abs() / (a.abs() + STATE_NOMINAL))
+            .sum::<f64>()
+            <= STATE_RESOLUTION
+}
+
 /// Halvings of a load or state jump tried when one Newton solve fails.
 pub const MAX_CONTINUATION_DEPTH: usize = 6;
 
@@ -217,6 +246,23 @@ impl Model {
         s0.iter().zip(&q).map(|(s, q)| (s - q) / tau).collect()
     }
 
+    /// Per zone of `zones` and Voigt component, the volume-weighted mean
+    /// ⟨S₀⟩_z of the instantaneous isochoric stress at the current
+    /// equilibrium (Pa), so that dQ_z/dt = (⟨S₀⟩_z − Q_z)/τ for any states
+    /// Q that this equilibrium holds for; zeros for the elastic materials.
+    pub fn me_stress_means_with(&self, zones: [usize; 3]) -> Vec<f64> {
+        if !self.has_active_states() {
+            return vec![0.0; COMPONENTS * zones[0] * zones[1] * zones[2]];
+        }
+        let hl = self.gauss_layout().0;
+        self.zone_means(zones, |h, c| h[hl - 6 + c])
+    }
+
+    /// [`Model::me_stress_means_with`] for the FMU's [`ZONES`].
+    pub fn me_stress_means(&self) -> Vec<f64> {
+        self.me_stress_means_with(ZONES)
+    }
+
     /// [`Model::me_derivatives_with`] for the FMU's [`ZONES`].
     pub fn me_derivatives(&self) -> Vec<f64> {
         self.me_derivatives_with(ZONES)
@@ -224,33 +270,37 @@ impl Model {
 
     /// One Newton solve of the equilibrium at time `t`, load `force` and
     /// frozen states `x` (ignored for the elastic materials), from the
-    /// current displacements.
-    fn me_solve_once(&mut self, t: f64, x: &[f64], force: f64, zones: [usize; 3]) -> Result<()> {
-        let mut history = self.state.history.clone();
-        if self.has_active_states() {
+    /// current displacements; `gz` is [`Model::gauss_zones`] of the zoning.
+    /// On failure the model is left as it was.
+    fn me_solve_once(&mut self, t: f64, x: &[f64], force: f64, gz: &[usize]) -> Result<()> {
+        let history = if self.has_active_states() {
             let (hl, _) = self.gauss_layout();
-            let gz = self.gauss_zones(zones);
-            for (p, &z) in gz.iter().enumerate() {
-                let h = &mut history[p * hl..(p + 1) * hl];
-                h.fill(0.0);
+            let mut history = vec![0.0; self.state.history.len()];
+            for (h, &z) in history.chunks_exact_mut(hl).zip(gz) {
                 // one Prony term: H := −Q, S₀ := 0
                 for c in 0..COMPONENTS {
                     h[c] = -x[COMPONENTS * z + c];
                 }
             }
-        }
-        let saved = self.state.clone();
+            history
+        } else {
+            self.state.history.clone()
+        };
+        // what a failed solve puts back (u is left unchanged by one)
+        let (time0, start0, scales0) = (self.state.time, self.state.step_start, self.state.scales);
         self.solver.set_state(t, &self.state.u, &history)?;
         self.state.time = t;
         self.state.step_start = t;
-        self.state.history = history;
+        let history0 = std::mem::replace(&mut self.state.history, history);
         match self.step(t, force) {
             Ok(_) => Ok(()),
             Err(e) => {
-                self.solver
-                    .set_state(saved.time, &saved.u, &saved.history)?;
-                self.solver.set_convergence_scales(saved.scales);
-                self.state = saved;
+                self.solver.set_state(time0, &self.state.u, &history0)?;
+                self.solver.set_convergence_scales(scales0);
+                self.state.time = time0;
+                self.state.step_start = start0;
+                self.state.scales = scales0;
+                self.state.history = history0;
                 Err(e)
             }
         }
@@ -288,12 +338,19 @@ impl Model {
             return Err(Error::invalid("time", t, "a finite time"));
         }
         self.me_check_friction()?;
+        let gz = self.gauss_zones(zones);
+        // the whole change in one solve (the usual case: an integrator's
+        // steps are small), then continuation
+        if self.me_solve_once(t, x, force, &gz).is_ok() {
+            return Ok(self.outputs());
+        }
+        // the failed solve left the model as it was
         let x0 = self.me_states_with(zones);
         let f0 = self.force();
         let saved = self.snapshot();
         // Continuation from (x0, f0) to (x, force): s in (0, 1].
         let mut done = 0.0_f64;
-        let mut h = 1.0_f64;
+        let mut h = 0.5_f64;
         let min_h = 0.5_f64.powi(MAX_CONTINUATION_DEPTH as i32);
         while done < 1.0 {
             let s = (done + h).min(1.0);
@@ -304,7 +361,7 @@ impl Model {
             } else {
                 f0 + s * (force - f0)
             };
-            match self.me_solve_once(t, &xs, fs, zones) {
+            match self.me_solve_once(t, &xs, fs, &gz) {
                 Ok(()) => {
                     done = s;
                     h = (2.0 * h).min(1.0);
@@ -396,6 +453,73 @@ mod tests {
         let back = m.me_states();
         for (a, b) in back.iter().zip(&x2) {
             assert!((a - b).abs() <= 1e-9 * (1.0 + b.abs()), "{a} {b}");
+        }
+    }
+
+    /// States within [`STATE_RESOLUTION`] of a solved equilibrium: a full
+    /// solve there accepts the old displacements at its first convergence
+    /// test (no Newton iteration), so the held equilibrium with the new
+    /// states' derivatives (⟨S₀⟩ − Q)/τ, which the FMU returns without a
+    /// solve, is what a full solve gives. Checked at CVode's
+    /// difference-quotient size (1.5e-8 relative) and at the bound, one
+    /// state and all states sharing it, loaded and deformed (20 N, relaxed
+    /// states).
+    #[test]
+    fn within_resolution_is_what_a_full_solve_gives() {
+        let mut m = Model::new(Patient::default(), visco()).unwrap();
+        let n = state_count();
+        m.me_equilibrium(0.0, &vec![0.0; n], 20.0).unwrap();
+        let x: Vec<f64> = m.me_derivatives().iter().map(|d| 3.0 * d).collect();
+        m.me_equilibrium(3.0, &x, 20.0).unwrap();
+        let s0 = m.me_stress_means();
+        let tau = m.parameters().relaxation_time_s;
+        let scale = m
+            .me_derivatives()
+            .iter()
+            .fold(0.0_f64, |a, d| a.max(d.abs()));
+        assert!(scale > 0.0);
+        let u0 = m.state.u.clone();
+        for (rel, which) in [
+            (1.5e-8, Some(17)),
+            (1.5e-8, Some(2000)),
+            // (just inside the bound, against rounding)
+            (0.999 * STATE_RESOLUTION, Some(17)),
+            (0.999 * STATE_RESOLUTION, None),
+        ] {
+            let mut xp = x.clone();
+            let moved = if which.is_some() { 1.0 } else { n as f64 };
+            for (k, v) in xp.iter_mut().enumerate() {
+                if which.is_none_or(|j| j == k) {
+                    let sign = if k % 2 == 0 { 1.0 } else { -1.0 };
+                    *v += sign * rel / moved * (v.abs() + STATE_NOMINAL);
+                }
+            }
+            assert!(within_resolution(&x, &xp));
+            let snap = m.snapshot();
+            let full = &mut m;
+            let it0 = full.solver.stats.iterations;
+            full.me_equilibrium(3.0, &xp, 20.0).unwrap();
+            let iterations = full.solver.stats.iterations - it0;
+            let d_full = full.me_derivatives();
+            let d_held: Vec<f64> = s0.iter().zip(&xp).map(|(s, q)| (s - q) / tau).collect();
+            let dev = d_full
+                .iter()
+                .zip(&d_held)
+                .fold(0.0_f64, |a, (p, q)| a.max((p - q).abs()));
+            let du = full
+                .state
+                .u
+                .iter()
+                .zip(&u0)
+                .fold(0.0_f64, |a, (p, q)| a.max((p - q).abs()));
+            eprintln!(
+                "rel {rel:e}, state {which:?}: {iterations} Newton iterations, \
+                 max |u change| {du:.3e} m, max |dx/dt full - held| {dev:.3e} \
+                 (of max |dx/dt| {scale:.3e})"
+            );
+            assert_eq!(iterations, 0, "a full solve iterated at rel {rel:e}");
+            assert!(dev <= 1e-9 * scale, "{dev:e}");
+            m.restore(&snap).unwrap();
         }
     }
 

@@ -175,6 +175,36 @@ def test_viscoelastic_model_exchange_matches_co_simulation():
     assert np.abs(mr["view"] - cs["view"]).max() > 5 * dev.max()
 
 
+def test_ramp_hold_release_input_model_exchange_matches_co_simulation():
+    """The held-input protocol of issue 13 (scripts/me_speed.py measures its
+    time; not asserted here): viscoelastic, `blade_force` an input ramping
+    0 -> 35 N over 5 s, held to 12 s, released to 0 N at 14 s, 0.25-s
+    output interval, CVode. The Co-Simulation reference gets the input one
+    interval ahead (fmpy's CS loop sets the input at a step's start and the
+    FMU applies it at its end; its ME loop sets it at each output point), so
+    both carry F(t) at each output t. Same norm as above: |d view| <= 1 %
+    of max|view_CS| at every one of the 69 output points."""
+    import sys
+
+    sys.path.insert(0, str(ROOT / "scripts"))
+    import me_speed
+
+    cs, t_cs, _ = me_speed.run(FMU, "CoSimulation")
+    me, t_me, rhs = me_speed.run(FMU, "ModelExchange")
+    assert len(me) == len(cs) == 69
+    np.testing.assert_allclose(me["time"], cs["time"], atol=1e-9)
+    dev = np.abs(me["view"] - cs["view"])
+    scale = np.abs(cs["view"]).max()
+    print(
+        f"\nramp-hold-release, ME (CVode): {t_me:.1f} s, {rhs} right-hand sides; CS {t_cs:.1f} s; "
+        f"max |d view| = {dev.max():.3e} m = {100 * dev.max() / scale:.2f} % of max|view|"
+    )
+    assert np.all(dev <= 0.01 * scale), dev
+    # the input acts: the view at the hold differs from the unloaded one by
+    # far more than the deviation
+    assert np.abs(cs["view"] - cs["view"][0]).max() > 5 * dev.max()
+
+
 def test_mooney_rivlin_model_exchange_equals_co_simulation():
     """Elastic materials: the states are inert (value 0, derivative 0) and
     the ME outputs are the equilibria of the CS run's loads."""

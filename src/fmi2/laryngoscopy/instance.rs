@@ -25,7 +25,7 @@ use crate::fmi2::variables::{
     by_value_reference, BaseType, Causality, Variable, VariableId, SCALAR_VARIABLES, VARIABLES,
 };
 use crate::model::anatomy::Patient;
-use crate::model::exchange::{state_count, STATE_NOMINAL};
+use crate::model::exchange::{state_count, within_resolution, STATE_NOMINAL};
 pub use crate::model::Scalar;
 use crate::model::{Model, ModelParameters, Outputs, Snapshot};
 use serde::{Deserialize, Serialize};
@@ -89,6 +89,8 @@ pub struct Instance {
     pub interface: Interface,
     /// Model Exchange: the key of the equilibrium the model holds.
     me_key: Option<EquilibriumKey>,
+    /// Model Exchange: ⟨S₀⟩ per zone of the equilibrium of `me_key`.
+    me_stress_means: Vec<f64>,
     /// The importer has set `blade_force`.
     input_set: bool,
     /// The warning that a set `blade_force` is ignored has been given
@@ -146,6 +148,7 @@ impl Instance {
             model: None,
             interface,
             me_key: None,
+            me_stress_means: Vec::new(),
             input_set: false,
             warned_ignored_input: false,
             warnings: Vec::new(),
@@ -425,8 +428,18 @@ impl Instance {
                 Vec::new()
             },
         };
-        if self.me_key.as_ref() == Some(&key) {
-            return Ok(());
+        if let Some(k) = &self.me_key {
+            // the same point, or (viscoelastic) states within the
+            // resolution of the solved ones at the same time and load: the
+            // held equilibrium (exchange::STATE_RESOLUTION)
+            if k == &key
+                || (k.time == key.time
+                    && k.force == key.force
+                    && !key.states.is_empty()
+                    && within_resolution(&k.states, &key.states))
+            {
+                return Ok(());
+            }
         }
         let model = self.model.as_mut().ok_or_else(no_model)?;
         self.me_key = None;
@@ -436,6 +449,7 @@ impl Instance {
             key.states.clone()
         };
         model.me_equilibrium(key.time, &states, key.force)?;
+        self.me_stress_means = model.me_stress_means();
         self.me_key = Some(key);
         Ok(())
     }
@@ -445,7 +459,18 @@ impl Instance {
     pub fn derivatives(&mut self) -> Result<Vec<f64>> {
         self.ensure_equilibrium()?;
         let model = self.model.as_ref().ok_or_else(no_model)?;
-        Ok(model.me_derivatives())
+        if !model.has_active_states() {
+            return Ok(vec![0.0; state_count()]);
+        }
+        // (⟨S₀⟩_z − Q_z)/τ with the instance's states (equal to the ones
+        // the equilibrium was solved for, or within its resolution)
+        let tau = model.parameters().relaxation_time_s;
+        Ok(self
+            .me_stress_means
+            .iter()
+            .zip(&self.states)
+            .map(|(s, q)| (s - q) / tau)
+            .collect())
     }
 
     /// `fmi2SetupExperiment`.
