@@ -12,7 +12,8 @@ tolerance 1e-5, fmpy's default); the Co-Simulation reference gets the
 input one output interval ahead (see `ramp_hold_release`). Accuracy: max |view_ME - view_CS| against
 max |view_CS| (the norm of tests/fmu/test_model_exchange.py, 1 %).
 
-    .venv/bin/python scripts/me_speed.py [--runs 3] [--timeout SECONDS]
+    .venv/bin/python scripts/me_speed.py [--runs 3] [--timeout SECONDS] [--fmu FILE]
+    .venv/bin/python scripts/me_speed.py --protocol builtin   # the 35-N curve, 1-s outputs
 
 Prints each run's wall time, the median, the number of right-hand sides
 (fmi2GetDerivatives calls) of the last ME run, and the deviation.
@@ -31,6 +32,8 @@ from fmpy.fmi2 import FMU2Model
 ROOT = Path(__file__).resolve().parents[1]
 FMU = ROOT / "fmu" / "Laryngoscopy.fmu"
 START = {"material": 3, "relaxation_time": 11.0, "use_builtin_load_curve": False}
+# the run of tests/fmu/test_model_exchange.py: the built-in 35-N curve, 1-s outputs
+BUILTIN = {"use_builtin_load_curve": True, "peak_force": 35.0, "material": 3, "relaxation_time": 11.0}
 OUTPUT_INTERVAL = 0.25
 STOP = 17.0
 
@@ -51,7 +54,7 @@ def ramp_hold_release(lead=0.0):
     return np.array(list(zip(times, force)), dtype=[("time", np.float64), ("blade_force", np.float64)])
 
 
-def run(fmu, fmi_type, timeout=None):
+def run(fmu, fmi_type, timeout=None, protocol="ramp"):
     """One fmpy run; for Model Exchange also the number of right-hand
     sides (fmi2GetDerivatives calls, counted by wrapping the instance's
     method, which costs nothing measurable; fmpy's fmi_call_logger would
@@ -75,14 +78,16 @@ def run(fmu, fmi_type, timeout=None):
         inst.getDerivatives = counted
         inst.instantiate()
         kw = {"solver": "CVode", "fmu_instance": inst}
+    if protocol == "builtin":
+        kw.update(start_values=BUILTIN, output_interval=1.0)
+    else:
+        lead = OUTPUT_INTERVAL if fmi_type == "CoSimulation" else 0.0
+        kw.update(start_values=START, input=ramp_hold_release(lead), output_interval=OUTPUT_INTERVAL)
     t0 = time.perf_counter()
     r = simulate_fmu(
         unzipdir,
         model_description=md,
         fmi_type=fmi_type,
-        start_values=START,
-        input=ramp_hold_release(OUTPUT_INTERVAL if fmi_type == "CoSimulation" else 0.0),
-        output_interval=OUTPUT_INTERVAL,
         stop_time=STOP,
         timeout=timeout,
         **kw,
@@ -98,14 +103,20 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--runs", type=int, default=3)
     ap.add_argument("--fmu", default=str(FMU), help="the FMU (default fmu/Laryngoscopy.fmu)")
+    ap.add_argument(
+        "--protocol",
+        choices=["ramp", "builtin"],
+        default="ramp",
+        help="ramp: the ramp-hold-release input, 0.25-s outputs (default); builtin: the built-in curve, 1-s outputs",
+    )
     ap.add_argument("--timeout", type=float, default=None, help="fmpy's timeout per ME run (s)")
     a = ap.parse_args()
-    cs, t_cs, _ = run(a.fmu, "CoSimulation")
+    cs, t_cs, _ = run(a.fmu, "CoSimulation", protocol=a.protocol)
     print(f"Co-Simulation: {t_cs:.2f} s, {len(cs)} output points")
     times = []
     me = None
     for k in range(a.runs):
-        me, t, rhs = run(a.fmu, "ModelExchange", timeout=a.timeout)
+        me, t, rhs = run(a.fmu, "ModelExchange", timeout=a.timeout, protocol=a.protocol)
         times.append(t)
         print(
             f"Model Exchange run {k + 1}: {t:.2f} s, {len(me)} output points "
