@@ -36,6 +36,8 @@ struct Live {
     rec: Box<Recorder>,
     _cb: Box<fmi2CallbackFunctions>,
     blob: Vec<u8>,
+    /// A copy of `blob` that the edit mode changes in place and restores.
+    scratch: std::cell::RefCell<Vec<u8>>,
 }
 
 impl Live {
@@ -71,6 +73,7 @@ impl Live {
             c,
             rec,
             _cb: cb,
+            scratch: std::cell::RefCell::new(blob.clone()),
             blob,
         }
     }
@@ -147,30 +150,42 @@ fuzz_target!(|data: &[u8]| {
                 l.deserialize(rest, |_, _| {});
             }
             2 | 3 => {
-                let mut blob = l.blob.clone();
-                let mut flips_only = true;
                 if rest.first().is_some_and(|&b| b & 1 == 1) && rest.len() >= 3 {
-                    // A new tail from an offset.
-                    let at = u16::from_le_bytes([rest[1], rest[2]]) as usize % (blob.len() + 1);
-                    blob.truncate(at);
+                    // A new tail from an offset: a prefix of the real blob
+                    // (no copy of the 1.4 MB blob beyond the offset).
+                    let at = u16::from_le_bytes([rest[1], rest[2]]) as usize % (l.blob.len() + 1);
+                    let mut blob = Vec::with_capacity(at + rest.len() - 3);
+                    blob.extend_from_slice(&l.blob[..at]);
                     blob.extend_from_slice(&rest[3..]);
-                    flips_only = false;
+                    l.deserialize(&blob, |_, _| {});
                 } else {
-                    for e in rest.get(1..).unwrap_or(&[]).chunks_exact(3) {
-                        let at = u16::from_le_bytes([e[0], e[1]]) as usize % blob.len();
-                        blob[at] ^= e[2];
+                    // (offset, xor) edits applied in place to the instance's
+                    // scratch copy of the real blob and undone afterwards
+                    // (no 1.4 MB clone, compare or bit count per input).
+                    let edits: Vec<(usize, u8)> = rest
+                        .get(1..)
+                        .unwrap_or(&[])
+                        .chunks_exact(3)
+                        .map(|e| (u16::from_le_bytes([e[0], e[1]]) as usize % l.blob.len(), e[2]))
+                        .collect();
+                    let mut scratch = l.scratch.borrow_mut();
+                    for &(at, x) in &edits {
+                        scratch[at] ^= x;
                     }
-                }
-                let changed = blob != l.blob;
-                let s = l.deserialize(&blob, |_, _| {});
-                if changed && flips_only {
-                    let bits: u32 = blob
+                    let mut touched: Vec<usize> = edits.iter().map(|e| e.0).collect();
+                    touched.sort_unstable();
+                    touched.dedup();
+                    let bits: u32 = touched
                         .iter()
-                        .zip(&l.blob)
-                        .map(|(a, b)| (a ^ b).count_ones())
+                        .map(|&at| (scratch[at] ^ l.blob[at]).count_ones())
                         .sum();
+                    let s = l.deserialize(&scratch, |_, _| {});
+                    for &(at, x) in edits.iter().rev() {
+                        scratch[at] ^= x;
+                    }
+                    debug_assert!(touched.iter().all(|&at| scratch[at] == l.blob[at]));
                     // CRC-32 detects every error of up to 3 flipped bits.
-                    if bits <= 3 {
+                    if bits > 0 && bits <= 3 {
                         assert_eq!(s, fmi2Error, "{bits} flipped bits accepted");
                     }
                 }

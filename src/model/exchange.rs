@@ -59,10 +59,11 @@
 //! per-Gauss-point set reproduces it, which validates the frozen-state
 //! equilibrium.) The split in depth is the best of the 3 360-state sets, as
 //! the tongue bends through its depth under the blade. fmpy's CVode run of
-//! the used set takes 9–15 s on the shared 2-core machine (the dense
-//! difference-quotient Jacobian costs one equilibrium per state; with the
-//! full-Newton solver of before the quasi-Newton one it took 38–114 s, and
-//! the 1 680-state set 13 s); the 13 440-state set would need a dense
+//! the used set takes 3.8 s on the shared 2-core machine (median of 3,
+//! `scripts/me_speed.py --protocol builtin`; 17.5 s before the
+//! difference-quotient columns were made free by [`STATE_RESOLUTION`]:
+//! the dense Jacobian costs one right-hand side per state; with the
+//! full-Newton solver of before the quasi-Newton one it took 38–114 s); the 13 440-state set would need a dense
 //! 13 440² Jacobian (1.4 GB) and is not offered.
 //!
 //! The model has one Prony term (τ = `relaxation_time`, g = 1 − g∞). For
