@@ -166,7 +166,12 @@ fuzz_target!(|data: &[u8]| {
                         .get(1..)
                         .unwrap_or(&[])
                         .chunks_exact(3)
-                        .map(|e| (u16::from_le_bytes([e[0], e[1]]) as usize % l.blob.len(), e[2]))
+                        .map(|e| {
+                            (
+                                u16::from_le_bytes([e[0], e[1]]) as usize % l.blob.len(),
+                                e[2],
+                            )
+                        })
                         .collect();
                     let mut scratch = l.scratch.borrow_mut();
                     for &(at, x) in &edits {
