@@ -544,7 +544,6 @@ impl Instance {
             }
         }
         self.note_ignored_input();
-        self.note_ignored_input();
         let force = self.force_at(t_end);
         let model = self.model.as_mut().ok_or_else(no_model)?;
         model.step(t_end - self.offset, force)?;
