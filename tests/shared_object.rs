@@ -21,6 +21,22 @@ const SIZE_BEFORE_RESTRUCTURING: u64 = 4_672_992;
 /// instances, its variable table and their symbols), budgeted at 48 KiB.
 const HAND_FORCE_CONTROLLER_BUDGET: u64 = 48 * 1024;
 
+/// What library code added after the second unit may add, bytes. Since
+/// the second unit's measurement (4,702,272 bytes) the library grew to
+/// 4,739,944 (+37,672): session 6's hardening (honest ranges, the failure
+/// budget, the state clean-up) within the old limit, then the features of
+/// session 7 (issues 10, 11, 13), each in the library because the FMU runs
+/// it: contact on a blade with 1–3 rotation axes and the yaw
+/// (`engine::contact`, `engine::rigid`), the per-area attachment and floor
+/// laws (`model::build`), a kept LU factor in the solver snapshot
+/// (`engine::linsolve`), the Model Exchange equilibrium reuse
+/// (`model::exchange`) and the element stresses of the snapshots
+/// (`model::frame`). Budgeted at 48 KiB. The symbol test above is what
+/// keeps tool code out; this one catches an unexplained jump in size (a
+/// dependency linked in by accident), so a feature that needs more gets
+/// its own measured line here.
+const PHYSICS_GROWTH_BUDGET: u64 = 48 * 1024;
+
 fn shared_object() -> PathBuf {
     let lib = PathBuf::from(env!("CARGO_BIN_EXE_larynx")).with_file_name("liblaryngoscopy.so");
     assert!(
@@ -91,9 +107,10 @@ fn the_fmu_library_holds_no_tool_code() {
 fn the_fmu_library_is_no_larger_than_before_the_tools_moved_out() {
     let size = std::fs::metadata(shared_object()).unwrap().len();
     eprintln!("liblaryngoscopy.so: {size} bytes");
-    let limit = SIZE_BEFORE_RESTRUCTURING + HAND_FORCE_CONTROLLER_BUDGET;
+    let limit = SIZE_BEFORE_RESTRUCTURING + HAND_FORCE_CONTROLLER_BUDGET + PHYSICS_GROWTH_BUDGET;
     assert!(
         size <= limit,
-        "{size} bytes > {limit} (the size before the restructuring plus the second unit's budget)"
+        "{size} bytes > {limit} (the size before the restructuring plus the second unit's and \
+         the later physics' budgets)"
     );
 }
