@@ -55,21 +55,8 @@ impl Model {
         let mut vm = Vec::with_capacity(mesh.n_elements());
         let mut vr = Vec::with_capacity(mesh.n_elements());
         for e in 0..mesh.n_elements() {
-            let mat = &*s.problem.materials[s.problem.element_material[e]];
-            let ue = mesh.elements[e].map(|n| {
-                let d = s.displacement(n);
-                [d.x, d.y, d.z]
-            });
             let geom = s.element_geometry(e);
-            // dt = 0: the stress of the converged state with its own history
-            let gp = gauss_point_cauchy(
-                geom,
-                &ue,
-                mat,
-                s.problem.formulation,
-                TimeStep { dt: 0.0 },
-                s.element_history(e),
-            );
+            let gp = converged_gauss_stresses(s, e);
             vm.push(
                 gp.iter()
                     .map(|(_, sg)| tensor::von_mises(sg))
@@ -306,20 +293,8 @@ pub fn element_max_principal_stresses(solver: &Solver) -> Vec<f64> {
     let mesh = &solver.problem.mesh;
     (0..mesh.n_elements())
         .map(|e| {
-            let mat = &*solver.problem.materials[solver.problem.element_material[e]];
-            let ue = mesh.elements[e].map(|n| {
-                let d = solver.displacement(n);
-                [d.x, d.y, d.z]
-            });
             let geom = solver.element_geometry(e);
-            let gp = gauss_point_cauchy(
-                geom,
-                &ue,
-                mat,
-                solver.problem.formulation,
-                TimeStep { dt: 0.0 },
-                solver.element_history(e),
-            );
+            let gp = converged_gauss_stresses(solver, e);
             let (mut v, mut sv) = (0.0, nalgebra::Matrix3::zeros());
             for ((j, sigma), dv) in gp.iter().zip(geom.dv.iter()) {
                 v += j * dv;
@@ -331,6 +306,28 @@ pub fn element_max_principal_stresses(solver: &Solver) -> Vec<f64> {
             sym.symmetric_eigenvalues().max()
         })
         .collect()
+}
+
+/// Element `e`'s Gauss points of the converged state: (J, Cauchy stress)
+/// with Δt = 0, i.e. the element's own history, no new rate.
+fn converged_gauss_stresses(
+    solver: &Solver,
+    e: usize,
+) -> [(f64, nalgebra::Matrix3<f64>); crate::engine::reference_cell::N_GAUSS] {
+    let mesh = &solver.problem.mesh;
+    let mat = &*solver.problem.materials[solver.problem.element_material[e]];
+    let ue = mesh.elements[e].map(|n| {
+        let d = solver.displacement(n);
+        [d.x, d.y, d.z]
+    });
+    gauss_point_cauchy(
+        solver.element_geometry(e),
+        &ue,
+        mat,
+        solver.problem.formulation,
+        TimeStep { dt: 0.0 },
+        solver.element_history(e),
+    )
 }
 
 /// Writes a frame's tongue and blade as VTU files `tongue_NNNN.vtu`,

@@ -344,15 +344,7 @@ impl Model {
         let offsets = s.body_offsets().to_vec();
         let o = offsets[0];
         let n = self.blade_angles().len();
-        let cfg = Configuration {
-            time: s.time,
-            mesh: &s.problem.mesh,
-            bodies: &s.problem.bodies,
-            u: &s.u,
-            body_offsets: &offsets,
-            u_old: &s.u,
-            dt: 0.0,
-        };
+        let cfg = converged_configuration(s, &offsets);
         let (mut applied, mut resisting) = (vec![0.0; n], vec![0.0; n]);
         for (id, i) in s.problem.interactions.iter().enumerate() {
             let dofs = i.dofs(&cfg);
@@ -400,15 +392,7 @@ impl Model {
                 .map(|i| s.displacement(i).norm())
                 .fold(0.0, f64::max);
             let offsets = s.body_offsets().to_vec();
-            let cfg = Configuration {
-                time: s.time,
-                mesh: &s.problem.mesh,
-                bodies: &s.problem.bodies,
-                u: &s.u,
-                body_offsets: &offsets,
-                u_old: &s.u,
-                dt: 0.0,
-            };
+            let cfg = converged_configuration(s, &offsets);
             let mut contact = 0.0;
             let mut pen: f64 = 0.0;
             for c in &self.contacts {
@@ -437,6 +421,21 @@ impl Model {
             newton_iterations: iterations,
             converged,
         })
+    }
+}
+
+/// The solver's converged state as a configuration outside an increment
+/// (`u_old` = `u`, Δt = 0, so rate-dependent interactions such as friction
+/// contribute no rate): what the outputs and the blade's moments evaluate.
+fn converged_configuration<'a>(s: &'a Solver, offsets: &'a [usize]) -> Configuration<'a> {
+    Configuration {
+        time: s.time,
+        mesh: &s.problem.mesh,
+        bodies: &s.problem.bodies,
+        u: &s.u,
+        body_offsets: offsets,
+        u_old: &s.u,
+        dt: 0.0,
     }
 }
 

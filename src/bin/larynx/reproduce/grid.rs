@@ -136,6 +136,28 @@ pub fn configuration(name: &str) -> Option<&'static Configuration> {
     CONFIGURATIONS.iter().find(|c| c.name == name)
 }
 
+/// The configuration named `name`, or an error naming the option `flag`
+/// and the configurations there are.
+pub fn configuration_for(
+    flag: &str,
+    name: &str,
+) -> laryngoscopy::error::Result<&'static Configuration> {
+    configuration(name).ok_or_else(|| {
+        laryngoscopy::error::Error::invalid(
+            flag,
+            name,
+            format!(
+                "one of {}",
+                CONFIGURATIONS
+                    .iter()
+                    .map(|c| c.name)
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ),
+        )
+    })
+}
+
 /// The paper's clinical cases.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum Case {

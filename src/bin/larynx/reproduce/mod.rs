@@ -77,20 +77,7 @@ fn read_records(path: &std::path::Path) -> CliResult<Vec<runner::Record>> {
 /// The design the arguments ask for (checked: nothing has run yet).
 pub fn design(a: &ReproduceArgs) -> laryngoscopy::error::Result<Design> {
     for c in &a.configs {
-        if configuration(c).is_none() {
-            return Err(Error::invalid(
-                "--configs",
-                c,
-                format!(
-                    "one of {}",
-                    CONFIGURATIONS
-                        .iter()
-                        .map(|c| c.name)
-                        .collect::<Vec<_>>()
-                        .join(", ")
-                ),
-            ));
-        }
+        grid::configuration_for("--configs", c)?;
     }
     let custom = !a.stiffnesses.is_empty() || !a.forces.is_empty();
     if custom {

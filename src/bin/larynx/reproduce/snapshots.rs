@@ -7,7 +7,7 @@
 //! `larynx reproduce` draws them for its patient into its figures folder;
 //! `larynx figures snapshots` draws them alone.
 
-use super::grid::{configuration, Case, Configuration, CONFIGURATIONS};
+use super::grid::{configuration, configuration_for, Case, Configuration};
 use crate::error::{io_err, CliResult};
 use crate::ranges::{real, End::Closed, End::Open};
 use laryngoscopy::error::{Error, Result};
@@ -137,20 +137,7 @@ pub fn write_snapshots(
 /// `larynx figures snapshots`: checks everything, runs, draws into a
 /// staging folder inside `--out` and moves the three files into place.
 pub fn snapshots_command(a: &SnapshotArgs) -> CliResult<()> {
-    let config = configuration(&a.config).ok_or_else(|| {
-        Error::invalid(
-            "--config",
-            &a.config,
-            format!(
-                "one of {}",
-                CONFIGURATIONS
-                    .iter()
-                    .map(|c| c.name)
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            ),
-        )
-    })?;
+    let config = configuration_for("--config", &a.config)?;
     if a.times.is_empty() || a.times.len() > 6 {
         return Err(Error::invalid("--times", a.times.len(), "1 to 6 times").into());
     }
