@@ -212,3 +212,182 @@ fn lateral_fields_are_validated_and_default_off() {
         "{e}"
     );
 }
+
+/// Measurement, not a check (run by hand, see docs/lateral-path.md): the
+/// calibrated run with the lateral freedom, stepped in `LAT_DT` s (default
+/// 0.25) to `LAT_T` s (default 11) at α = `LAT_ALPHA` (default 5°) and
+/// restraint `LAT_K` N·m/rad (default 5), full Newton with `LAT_NEWTON=1`,
+/// symmetric edge springs with `LAT_SYM=1`, diagnostics at the end only (then re-solved with full Newton) with `LAT_END=1`, edge band `LAT_BAND` m; prints the blade diagnostics
+/// (residual, moment residuals, condensed stiffness of (θ, ψ), the contact
+/// set and its edge band) after every step and the error of a failing one.
+#[test]
+#[ignore]
+fn lateral_diagnostics() {
+    let var = |k: &str, d: f64| {
+        std::env::var(k)
+            .ok()
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(d)
+    };
+    let (alpha, k, dt, t_end) = (
+        var("LAT_ALPHA", 5.0),
+        var("LAT_K", RESTRAINT),
+        var("LAT_DT", 0.25),
+        var("LAT_T", 11.0),
+    );
+    let mut p = patient(true, alpha);
+    p.blade.lateral_restraint_n_m_per_rad = k;
+    p.blade.symmetric_edge_springs = var("LAT_SYM", 0.0) != 0.0;
+    p.blade.contact_edge_band_m = var("LAT_BAND", p.blade.contact_edge_band_m);
+    let c = paper_curve(35.0, 20).unwrap();
+    let mut m = Model::new(p, params()).unwrap();
+    if var("LAT_NEWTON", 0.0) != 0.0 {
+        let mut s = m.solver_settings();
+        s.max_updates = 0;
+        m.set_solver_settings(s);
+    }
+    eprintln!("alpha {alpha} k {k} dt {dt}");
+    eprintln!("t F theta_deg psi_deg |R| Fref Mres_theta Mres_psi S_tt S_tp S_pt S_pp eig_min eig_max active in_band wmin Fc Fband yc_mm");
+    let n = (t_end / dt).round() as usize;
+    for i in 1..=n {
+        let t = i as f64 * dt;
+        match m.step(t, c.eval(t)) {
+            Ok(_) => {}
+            Err(e) => {
+                eprintln!("FAILED at step to t = {t}: {e}");
+                break;
+            }
+        }
+        if var("LAT_END", 0.0) != 0.0 && i < n {
+            continue;
+        }
+        print_diagnostics(&mut m, t, c.eval(t));
+    }
+    if var("LAT_END", 0.0) != 0.0 {
+        // the same state re-solved with full Newton from where it is
+        let mut s = m.solver_settings();
+        s.max_updates = 0;
+        m.set_solver_settings(s);
+        let t = t_end + 1e-6;
+        m.step(t, c.eval(t_end)).unwrap();
+        eprintln!("re-solved with full Newton, 1e-6 s later:");
+        print_diagnostics(&mut m, t, c.eval(t_end));
+    }
+}
+
+fn print_diagnostics(m: &mut Model, t: f64, force: f64) {
+    {
+        let o = *m.outputs();
+        let d = m.blade_diagnostics().unwrap();
+        let s = &d.condensed_stiffness;
+        let ev = d.stiffness_eigenvalues();
+        eprintln!(
+            "{t:.3} {:.3} {:.4} {:.6} {:.3e} {:.3e} {:.2e} {:.2e} {:.4e} {:.3e} {:.3e} {:.4e} {:.4e} {:.4e} {} {} {:.3} {:.3} {:.3} {:.4}",
+            force,
+            o.blade_angle_rad.to_degrees(),
+            o.blade_lateral_angle_rad.to_degrees(),
+            d.residual,
+            d.reference,
+            d.moment_residual[0],
+            d.moment_residual[1],
+            s[0],
+            s[1],
+            s[2],
+            s[3],
+            ev[0],
+            ev[1],
+            d.active,
+            d.in_band,
+            d.min_weight,
+            d.contact_force,
+            d.band_force,
+            d.force_centre_y * 1e3
+        );
+    }
+}
+
+/// Symmetric blade-edge springs (`blade.symmetric_edge_springs`): with the
+/// freedom on and a sagittal load the model is symmetric about y = 0, so
+/// the blade does not yaw (the alternating default yaws by 8.7e-4 rad) and
+/// the coupling of θ and ψ in the condensed stiffness vanishes; the
+/// sagittal result stays the hinge's within 0.002° and 0.002 cm.
+#[test]
+fn symmetric_edge_springs_do_not_yaw() {
+    let hinge = at_peak(patient(false, 0.0));
+    let mut p = patient(true, 0.0);
+    p.blade.symmetric_edge_springs = true;
+    let mut sym = at_peak(p);
+    let (h, s) = (*hinge.outputs(), *sym.outputs());
+    let d = sym.blade_diagnostics().unwrap();
+    eprintln!(
+        "symmetric springs: yaw {:e} rad, blade {:.4}° (hinge {:.4}°), view {:.4} cm (hinge {:.4} cm), S = {:?} N·m/rad",
+        s.blade_lateral_angle_rad,
+        s.blade_angle_rad.to_degrees(),
+        h.blade_angle_rad.to_degrees(),
+        s.view_m * 100.0,
+        h.view_m * 100.0,
+        d.condensed_stiffness
+    );
+    assert!(s.converged);
+    assert!(
+        s.blade_lateral_angle_rad.abs() < 1e-9,
+        "{}",
+        s.blade_lateral_angle_rad
+    );
+    let sc = &d.condensed_stiffness;
+    assert!(
+        sc[1].abs() < 1e-9 * sc[0] && sc[2].abs() < 1e-9 * sc[0],
+        "{sc:?}"
+    );
+    assert!((s.blade_angle_rad - h.blade_angle_rad).abs() < 0.002f64.to_radians());
+    assert!((s.view_m - h.view_m).abs() < 2e-5);
+    // the default (alternating) springs are kept for every earlier patient
+    let json = serde_json::to_string(&Patient::builtin("calibrated").unwrap()).unwrap();
+    assert!(!json.contains("symmetric_edge_springs"));
+}
+
+/// Why α = 5° stalls (docs/lateral-path.md): with the default 2.5-mm edge
+/// band the condensed yaw stiffness S_ψψ (the restraint plus the tongue,
+/// the tissue relaxed) falls as the load grows, from 5.35 N·m/rad at 1 s
+/// to 2.9 at 5.5 s, the tongue's share turning negative: a row of loaded
+/// nodes slides out through the band, where the faded penalty softens. The
+/// yaw branch folds (S_ψψ → 0) at the stall, 5.58 s. A 7.5-mm band (the
+/// same patient field, a softer edge) keeps S_ψψ above 2 N·m/rad and runs
+/// α = 5° and 10° to the peak.
+#[test]
+fn yaw_stiffness_collapses_at_the_stall() {
+    let c = paper_curve(35.0, 20).unwrap();
+    let mut m = Model::new(patient(true, 5.0), params()).unwrap();
+    let mut spp = vec![];
+    for t in [1.0, 2.0, 3.0, 4.0, 5.0, 5.5] {
+        m.step(t, c.eval(t)).unwrap();
+        let d = m.blade_diagnostics().unwrap();
+        eprintln!(
+            "α = 5°, t = {t}: S = {:?}, in band {}, w_min {:.3}",
+            d.condensed_stiffness, d.in_band, d.min_weight
+        );
+        assert!(d.moment_residual.iter().all(|r| r.abs() < 1e-9));
+        spp.push(d.condensed_stiffness[3]);
+    }
+    assert!(spp.windows(2).all(|w| w[1] < w[0]), "{spp:?}");
+    assert!(spp[0] > RESTRAINT && spp[5] < 0.6 * RESTRAINT, "{spp:?}");
+    for alpha in [5.0, 10.0] {
+        let mut p = patient(true, alpha);
+        p.blade.contact_edge_band_m = 0.0075;
+        let mut m = Model::new(p, params()).unwrap();
+        let mut s_min = f64::INFINITY;
+        for k in 1..=11 {
+            let t = k as f64;
+            m.step(t, c.eval(t)).unwrap();
+            s_min = s_min.min(m.blade_diagnostics().unwrap().stiffness_eigenvalues()[0]);
+        }
+        let o = m.outputs();
+        eprintln!(
+            "α = {alpha}°, 7.5-mm band: yaw {:.4}°, blade {:.4}°, smallest stiffness {s_min:.3} N·m/rad",
+            o.blade_lateral_angle_rad.to_degrees(),
+            o.blade_angle_rad.to_degrees()
+        );
+        assert!(o.converged && o.blade_lateral_angle_rad < 0.0);
+        assert!(s_min > 2.0, "{s_min}");
+    }
+}

@@ -176,6 +176,61 @@ impl Interaction for TorsionalSpring {
     }
 }
 
+/// Diagnostics of a rigid body's equilibrium in a converged (or last
+/// converged) state: how well its moments balance, how stiff the rest of
+/// the model holds each of its angles, and how its contacts carry the load
+/// (see `docs/lateral-path.md`, where they are used to find why the
+/// blade's lateral path stalls).
+#[derive(Debug, Clone, PartialEq)]
+pub struct BodyDiagnostics {
+    /// ‖**R**‖ over the free dofs, N (mixed with N·m on the angles).
+    pub residual: f64,
+    /// The solver's reference force F_ref, N.
+    pub reference: f64,
+    /// The body's rows of the residual: applied minus resisting moment on
+    /// each angle, N·m.
+    pub moment_residual: Vec<f64>,
+    /// The condensed (Schur-complement) stiffness of the body's angles,
+    /// n × n row-major, N·m/rad: **S** = **C**⁻¹ with C_ij = δθ_i for a unit
+    /// moment on angle j, **K** δ**u** = **e**_j, every tissue dof free (the
+    /// tissue relaxed). Its smallest eigenvalue (of the symmetric part) is
+    /// the stiffness of the softest rotation; near 0 the body's angles are
+    /// nearly a zero-energy mode and Newton's steps along it are ill
+    /// conditioned.
+    pub condensed_stiffness: Vec<f64>,
+    /// Contact points of the body in contact (g ≤ 0).
+    pub active: usize,
+    /// Of those, the points inside the edge band (weight w < 1).
+    pub in_band: usize,
+    /// The smallest edge weight of a point in contact (1 without one in the band).
+    pub min_weight: f64,
+    /// Total normal contact force k w ⟨−g⟩, N.
+    pub contact_force: f64,
+    /// The part of it carried by points in the band, N.
+    pub band_force: f64,
+    /// Mean lateral coordinate ξ_y of the contact force (force-weighted, in
+    /// the body frame), m.
+    pub force_centre_y: f64,
+}
+
+impl BodyDiagnostics {
+    /// Eigenvalues (ascending) of the symmetric part of the condensed
+    /// stiffness (one or two angles; more are not needed here).
+    pub fn stiffness_eigenvalues(&self) -> Vec<f64> {
+        let s = &self.condensed_stiffness;
+        match s.len() {
+            1 => vec![s[0]],
+            4 => {
+                let (a, b, d) = (s[0], 0.5 * (s[1] + s[2]), s[3]);
+                let m = 0.5 * (a + d);
+                let r = (0.25 * (a - d).powi(2) + b * b).sqrt();
+                vec![m - r, m + r]
+            }
+            _ => vec![],
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

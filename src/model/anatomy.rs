@@ -217,6 +217,17 @@ pub struct Blade {
     /// the blade (it is body-fixed).
     #[serde(default, skip_serializing_if = "is_zero")]
     pub load_lateral_deg: f64,
+    /// Mirror-symmetric blade-edge springs: `false` (default, every
+    /// earlier patient and number unchanged) places the
+    /// [`Blade::springs`] springs alternately on the edges at −y and +y
+    /// (four at −y and three at +y for seven, at different x: the model's
+    /// only lateral asymmetry, a yaw of 0.05° at 35 N with the lateral
+    /// freedom and a sagittal load); `true` splits each into a pair at ±y
+    /// of half the stiffness, [`Blade::spring_stiffness_n_per_m`]/2 each,
+    /// so the total stiffness and the x stations are the same and the model
+    /// is symmetric about y = 0 (docs/lateral-path.md).
+    #[serde(default, skip_serializing_if = "is_false")]
+    pub symmetric_edge_springs: bool,
 }
 
 fn is_false(b: &bool) -> bool {
@@ -373,6 +384,7 @@ impl Patient {
                 lateral_freedom: false,
                 lateral_restraint_n_m_per_rad: 0.0,
                 load_lateral_deg: 0.0,
+                symmetric_edge_springs: false,
             },
             ligament: Ligament {
                 condyle_m: [0.020, 0.050, -0.030],

@@ -5,8 +5,9 @@ use super::*;
 use crate::engine::contact::{ArcContact, FrictionalArcContact, PlaneContact, Side};
 use crate::engine::element::Formulation;
 use crate::engine::mesh::{Mesh, Point, StructuredBlock};
+use crate::engine::problem::Configuration;
 use crate::engine::problem::{Anchor, BodyForce, Curve, Dirichlet, Problem, Spring, SpringKind};
-use crate::engine::rigid::{RigidBody, TorsionalSpring};
+use crate::engine::rigid::{BodyDiagnostics, RigidBody, TorsionalSpring};
 use crate::engine::solver::{Solver, SolverSettings};
 use crate::error::{Error, Result};
 use crate::model::anatomy::{dist, Patient};
@@ -146,28 +147,34 @@ impl Model {
         };
         let incisor_id = problem.interactions.len();
         problem.add(incisor_contact(incisor));
-        // Seven low-stiffness axial springs from the blade edges to the tongue periphery.
+        // Seven low-stiffness axial springs from the blade edges to the
+        // tongue periphery: alternately at −y and +y, or (symmetric) a pair
+        // of half stiffness at ±y at each station.
+        let (lo, hi) = ((0, -0.5 * bl.width_m), (n[1], 0.5 * bl.width_m));
         for s in 0..bl.springs {
             let f = (s as f64 + 0.5) / bl.springs as f64;
             let i = ((f * n[0] as f64).round() as usize).min(n[0]);
-            let (j, y) = if s % 2 == 0 {
-                (0, -0.5 * bl.width_m)
+            let (sides, stiffness) = if bl.symmetric_edge_springs {
+                (vec![lo, hi], 0.5 * bl.spring_stiffness_n_per_m)
+            } else if s % 2 == 0 {
+                (vec![lo], bl.spring_stiffness_n_per_m)
             } else {
-                (n[1], 0.5 * bl.width_m)
+                (vec![hi], bl.spring_stiffness_n_per_m)
             };
-            let node = grid.id(i, j, 0);
             let phi = phi0 + (phi1 - phi0) * frac(i, n[0]);
             let bp = patient.arc_point(phi, bl.radius_m);
-            if bl.spring_stiffness_n_per_m > 0.0 {
-                problem.add(Spring {
-                    a: Anchor::Body {
-                        body: 0,
-                        point: Point::new(bp[0], y, bp[1]),
-                    },
-                    b: Anchor::Node(node),
-                    stiffness: bl.spring_stiffness_n_per_m,
-                    kind: SpringKind::Axial { rest_length: None },
-                });
+            if stiffness > 0.0 {
+                for (j, y) in sides {
+                    problem.add(Spring {
+                        a: Anchor::Body {
+                            body: 0,
+                            point: Point::new(bp[0], y, bp[1]),
+                        },
+                        b: Anchor::Node(grid.id(i, j, 0)),
+                        stiffness,
+                        kind: SpringKind::Axial { rest_length: None },
+                    });
+                }
             }
         }
         // Two follower face loads on the middle of the blade, normal to its
@@ -315,6 +322,87 @@ impl Model {
                 curve: curve.clone(),
             });
         }
+    }
+}
+
+impl Model {
+    /// Diagnostics of the blade's equilibrium at the current (converged)
+    /// state: the residual and the blade's moment residuals, the condensed
+    /// stiffness of its angles (θ, then ψ with the lateral freedom) and how
+    /// the tongue-blade contact carries the load (see
+    /// [`BodyDiagnostics`]). It factorises the tangent at the state, so a
+    /// quasi-Newton run re-forms its tangent at the next increment (the
+    /// path then differs from an undiagnosed run within the tolerances).
+    pub fn blade_diagnostics(&mut self) -> Result<BodyDiagnostics> {
+        let (applied, resisting) = self.blade_moments();
+        let moment_residual: Vec<f64> =
+            applied.iter().zip(&resisting).map(|(a, r)| a - r).collect();
+        let nb = applied.len();
+        let norms = self.solver.assemble_tangent()?;
+        let o = self.solver.body_offsets()[0];
+        // C_ij = δθ_i for a unit moment on angle j
+        let mut c = vec![0.0; nb * nb];
+        for j in 0..nb {
+            let mut df = vec![0.0; self.solver.u.len()];
+            df[o + j] = 1.0;
+            let du = self.solver.linear_response(0.0, &df)?;
+            for i in 0..nb {
+                c[i * nb + j] = du[o + i];
+            }
+        }
+        let condensed_stiffness = match nb {
+            1 => vec![1.0 / c[0]],
+            _ => {
+                let det = c[0] * c[3] - c[1] * c[2];
+                vec![c[3] / det, -c[1] / det, -c[2] / det, c[0] / det]
+            }
+        };
+        let s = &self.solver;
+        let offsets = s.body_offsets().to_vec();
+        let cfg = Configuration {
+            time: s.time,
+            mesh: &s.problem.mesh,
+            bodies: &s.problem.bodies,
+            u: &s.u,
+            body_offsets: &offsets,
+            u_old: &s.u,
+            dt: 0.0,
+        };
+        let body = &s.problem.bodies[0];
+        let rot = body.rotation(cfg.body_angles(0));
+        let mut d = BodyDiagnostics {
+            residual: norms.residual,
+            reference: norms.reference,
+            moment_residual,
+            condensed_stiffness,
+            active: 0,
+            in_band: 0,
+            min_weight: 1.0,
+            contact_force: 0.0,
+            band_force: 0.0,
+            force_centre_y: 0.0,
+        };
+        for ct in &self.contacts {
+            let g = ct.gap(&cfg);
+            if !(g.gap <= 0.0) {
+                continue;
+            }
+            d.active += 1;
+            d.contact_force += g.force;
+            if g.weight < 1.0 {
+                d.in_band += 1;
+                d.band_force += g.force;
+                d.min_weight = d.min_weight.min(g.weight);
+            }
+            if let Anchor::Node(n) = ct.point {
+                let xi = body.pivot + rot.tr_mul(&(cfg.node_position(n) - body.pivot));
+                d.force_centre_y += g.force * xi.y;
+            }
+        }
+        if d.contact_force > 0.0 {
+            d.force_centre_y /= d.contact_force;
+        }
+        Ok(d)
     }
 }
 
