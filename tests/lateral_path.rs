@@ -30,8 +30,10 @@ use laryngoscopy::model::{MaterialKind, Model, ModelParameters, Outputs};
 /// The yaw's torsional restraint of the demonstration, N·m/rad: an
 /// estimate of a hand and wrist holding the handle (passive wrist
 /// stiffness is of the order of a few N·m/rad; not a measured value). The
-/// free yaw (0) does not converge: at small load only the seven 10-N/m
-/// edge springs resist it.
+/// free yaw (0) does not converge: the tongue's own yaw stiffness is
+/// +0.35 N·m/rad at zero load (the edge springs) and 0 ± 0.01 N·m/rad at
+/// 35 N (a frictionless cylinder sliding along its generators), see
+/// docs/lateral-path.md.
 const RESTRAINT: f64 = 5.0;
 
 fn patient(freedom: bool, alpha_deg: f64) -> Patient {
@@ -130,10 +132,13 @@ fn lateral_path() {
         f_mean * 1e3,
         f_dorsum * 1e3
     );
-    // (KNOWN LIMIT: at α = 5° and 10° the runs stall, at 5.58 s and 4.04 s,
-    // probably where the yaw moves loaded rows of nodes into the 2.5-mm edge
-    // band, the band's documented non-convexity, not checked; 0.5°, 2° and
-    // 20° run to the peak.)
+    // (KNOWN LIMIT: at α = 5° and 10° the runs stall, at 5.58 s and 4.04 s:
+    // the yaw slides a loaded row of nodes into the 2.5-mm edge band, whose
+    // softening drives the condensed yaw stiffness to 0, a fold of the
+    // static equilibrium (measured in `yaw_stiffness_collapses_at_the_stall`
+    // and docs/lateral-path.md); 0.5°, 2° and 20° run to the peak. At 20°
+    // full Newton finds another stable equilibrium, θ 8.98° and ψ −5.36°
+    // against 8.43° and −5.50° here: the result is path dependent.)
     let small = at_peak(patient(true, 0.5));
     let left = at_peak(patient(true, 20.0));
     let (s, l) = (small.outputs(), left.outputs());
@@ -217,7 +222,7 @@ fn lateral_fields_are_validated_and_default_off() {
 /// calibrated run with the lateral freedom, stepped in `LAT_DT` s (default
 /// 0.25) to `LAT_T` s (default 11) at α = `LAT_ALPHA` (default 5°) and
 /// restraint `LAT_K` N·m/rad (default 5), full Newton with `LAT_NEWTON=1`,
-/// symmetric edge springs with `LAT_SYM=1`, diagnostics at the end only (then re-solved with full Newton) with `LAT_END=1`, edge band `LAT_BAND` m; prints the blade diagnostics
+/// symmetric edge springs with `LAT_SYM=1`, diagnostics at the end only (then re-solved with full Newton) with `LAT_END=1`, edge band `LAT_BAND` m, blade friction `LAT_MU`; prints the blade diagnostics
 /// (residual, moment residuals, condensed stiffness of (θ, ψ), the contact
 /// set and its edge band) after every step and the error of a failing one.
 #[test]
@@ -240,14 +245,16 @@ fn lateral_diagnostics() {
     p.blade.symmetric_edge_springs = var("LAT_SYM", 0.0) != 0.0;
     p.blade.contact_edge_band_m = var("LAT_BAND", p.blade.contact_edge_band_m);
     let c = paper_curve(35.0, 20).unwrap();
-    let mut m = Model::new(p, params()).unwrap();
+    let mut prm = params();
+    prm.blade_friction_coefficient = var("LAT_MU", 0.0);
+    let mut m = Model::new(p, prm).unwrap();
     if var("LAT_NEWTON", 0.0) != 0.0 {
         let mut s = m.solver_settings();
         s.max_updates = 0;
         m.set_solver_settings(s);
     }
     eprintln!("alpha {alpha} k {k} dt {dt}");
-    eprintln!("t F theta_deg psi_deg |R| Fref Mres_theta Mres_psi S_tt S_tp S_pt S_pp eig_min eig_max active in_band wmin Fc Fband yc_mm");
+    eprintln!("t F theta_deg psi_deg |R| M_psi_applied Mres_theta Mres_psi S_tt S_tp S_pt S_pp eig_min eig_max active in_band wmin Fc Fband yc_mm");
     let n = (t_end / dt).round() as usize;
     for i in 1..=n {
         let t = i as f64 * dt;
@@ -287,7 +294,7 @@ fn print_diagnostics(m: &mut Model, t: f64, force: f64) {
             o.blade_angle_rad.to_degrees(),
             o.blade_lateral_angle_rad.to_degrees(),
             d.residual,
-            d.reference,
+            d.applied_moment[1],
             d.moment_residual[0],
             d.moment_residual[1],
             s[0],

@@ -185,8 +185,9 @@ impl Interaction for TorsionalSpring {
 pub struct BodyDiagnostics {
     /// ‖**R**‖ over the free dofs, N (mixed with N·m on the angles).
     pub residual: f64,
-    /// The solver's reference force F_ref, N.
-    pub reference: f64,
+    /// The moments applied by the loads on each angle, N·m (the scale of
+    /// [`BodyDiagnostics::moment_residual`]).
+    pub applied_moment: Vec<f64>,
     /// The body's rows of the residual: applied minus resisting moment on
     /// each angle, N·m.
     pub moment_residual: Vec<f64>,

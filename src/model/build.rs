@@ -372,7 +372,7 @@ impl Model {
         let rot = body.rotation(cfg.body_angles(0));
         let mut d = BodyDiagnostics {
             residual: norms.residual,
-            reference: norms.reference,
+            applied_moment: applied,
             moment_residual,
             condensed_stiffness,
             active: 0,
