@@ -202,6 +202,8 @@ fn lateral_fields_are_validated_and_default_off() {
         assert_eq!(p.blade.lateral_restraint_n_m_per_rad, 0.0);
         let json = serde_json::to_string(&p).unwrap();
         assert!(!json.contains("lateral_freedom") && !json.contains("load_lateral_deg"));
+        assert_eq!(p.blade.lateral_damping_n_m_s_per_rad, 0.0);
+        assert!(!json.contains("lateral_damping") && !json.contains("symmetric_edge_springs"));
     }
     let mut p = patient(true, 61.0);
     let e = p.validate().unwrap_err().to_string();
@@ -210,6 +212,13 @@ fn lateral_fields_are_validated_and_default_off() {
         "{e}"
     );
     p.blade.load_lateral_deg = 0.0;
+    p.blade.lateral_damping_n_m_s_per_rad = 101.0;
+    let e = p.validate().unwrap_err().to_string();
+    assert!(
+        e.contains("blade.lateral_damping_n_m_s_per_rad") && e.contains("[0, 100]"),
+        "{e}"
+    );
+    p.blade.lateral_damping_n_m_s_per_rad = 0.0;
     p.blade.lateral_restraint_n_m_per_rad = -1.0;
     let e = p.validate().unwrap_err().to_string();
     assert!(
@@ -222,7 +231,7 @@ fn lateral_fields_are_validated_and_default_off() {
 /// calibrated run with the lateral freedom, stepped in `LAT_DT` s (default
 /// 0.25) to `LAT_T` s (default 11) at α = `LAT_ALPHA` (default 5°) and
 /// restraint `LAT_K` N·m/rad (default 5), full Newton with `LAT_NEWTON=1`,
-/// symmetric edge springs with `LAT_SYM=1`, diagnostics at the end only (then re-solved with full Newton) with `LAT_END=1`, edge band `LAT_BAND` m, blade friction `LAT_MU`; prints the blade diagnostics
+/// symmetric edge springs with `LAT_SYM=1`, diagnostics at the end only (then re-solved with full Newton) with `LAT_END=1`, edge band `LAT_BAND` m, blade width `LAT_WIDTH` m, yaw damping `LAT_C` N·m·s/rad, blade friction `LAT_MU`; prints the blade diagnostics
 /// (residual, moment residuals, condensed stiffness of (θ, ψ), the contact
 /// set and its edge band) after every step and the error of a failing one.
 #[test]
@@ -244,6 +253,8 @@ fn lateral_diagnostics() {
     p.blade.lateral_restraint_n_m_per_rad = k;
     p.blade.symmetric_edge_springs = var("LAT_SYM", 0.0) != 0.0;
     p.blade.contact_edge_band_m = var("LAT_BAND", p.blade.contact_edge_band_m);
+    p.blade.width_m = var("LAT_WIDTH", p.blade.width_m);
+    p.blade.lateral_damping_n_m_s_per_rad = var("LAT_C", 0.0);
     let c = paper_curve(35.0, 20).unwrap();
     let mut prm = params();
     prm.blade_friction_coefficient = var("LAT_MU", 0.0);
@@ -397,4 +408,33 @@ fn yaw_stiffness_collapses_at_the_stall() {
         assert!(o.converged && o.blade_lateral_angle_rad < 0.0);
         assert!(s_min > 2.0, "{s_min}");
     }
+}
+
+/// The yaw damper (`blade.lateral_damping_n_m_s_per_rad`) at α = 10°,
+/// c = 0.5 N·m·s/rad: the default band's fold of the yaw (the run without
+/// it stalls at 4.04 s) is passed in short increments and the run reaches
+/// the peak, where the damping moment is below 1 % of the load's yaw
+/// moment (the yaw has nearly settled; 6.5e-4 of 0.31 N·m measured).
+#[test]
+fn yaw_damper_passes_the_10_degree_fold() {
+    let mut p = patient(true, 10.0);
+    p.blade.lateral_damping_n_m_s_per_rad = 0.5;
+    let mut m = at_peak(p);
+    let o = *m.outputs();
+    let d = m.blade_diagnostics().unwrap();
+    // the diagnostics are at Δt = 0, without the damper: the ψ row's
+    // residual is the damping moment
+    eprintln!(
+        "α = 10°, c = 0.5: yaw {:.4}°, blade {:.4}°, view {:.4} cm, load's yaw moment {:.4e}, damping moment {:.3e} N·m",
+        o.blade_lateral_angle_rad.to_degrees(),
+        o.blade_angle_rad.to_degrees(),
+        o.view_m * 100.0,
+        d.applied_moment[1],
+        d.moment_residual[1]
+    );
+    assert!(o.converged);
+    finite(&o);
+    assert!(o.blade_lateral_angle_rad < -2f64.to_radians());
+    assert!(d.moment_residual[1].abs() < 0.01 * d.applied_moment[1].abs());
+    assert!(d.moment_residual[0].abs() < 1e-9);
 }

@@ -176,6 +176,52 @@ impl Interaction for TorsionalSpring {
     }
 }
 
+/// A viscous torsional damper on one angle of a rigid body, backward Euler
+/// over the increment: moment M = c (θ_j − θ_j,old)/Δt, stiffness c/Δt
+/// (c in N·m·s/rad, θ_old the last converged angle,
+/// [`Configuration::u_old`], Δt = [`Configuration::dt`]). Off for Δt = 0
+/// (no rate) and for c = 0. Dissipative: it adds no energy. The viscous
+/// part of the hand and wrist that hold the blade against a sideways
+/// swing; it also lets a quasi-static run pass a fold of the yaw
+/// equilibrium (a snap) in short increments, the damping carrying the
+/// out-of-balance moment while the yaw moves (docs/lateral-path.md).
+#[derive(Debug, Clone, PartialEq)]
+pub struct TorsionalDamper {
+    /// Index of the body.
+    pub body: usize,
+    /// Which of its angles (0-based axis index).
+    pub axis: usize,
+    /// Damping coefficient c ≥ 0, N·m·s/rad.
+    pub damping: f64,
+}
+
+impl TorsionalDamper {
+    /// The damping moment c (θ − θ_old)/Δt at a configuration, N·m (0 for Δt = 0).
+    pub fn moment(&self, c: &Configuration) -> f64 {
+        if !(c.dt > 0.0) {
+            return 0.0;
+        }
+        let d = c.body_offsets[self.body] + self.axis;
+        self.damping * (c.u[d] - c.u_old[d]) / c.dt
+    }
+}
+
+impl Interaction for TorsionalDamper {
+    fn dofs(&self, c: &Configuration) -> Vec<usize> {
+        vec![c.body_offsets[self.body] + self.axis]
+    }
+
+    fn evaluate(&self, c: &Configuration, out: LocalContribution) {
+        if !(c.dt > 0.0) || !(self.damping > 0.0) {
+            return;
+        }
+        out.force[0] += self.moment(c);
+        if let Some(t) = out.tangent {
+            t[0] += self.damping / c.dt;
+        }
+    }
+}
+
 /// Diagnostics of a rigid body's equilibrium in a converged (or last
 /// converged) state: how well its moments balance, how stiff the rest of
 /// the model holds each of its angles, and how its contacts carry the load
@@ -235,6 +281,65 @@ impl BodyDiagnostics {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The damper's moment is c (ψ − ψ_old)/Δt, its tangent the derivative
+    /// of the moment (central differences), and it is off at Δt = 0.
+    #[test]
+    fn damper_moment_and_tangent() {
+        let mesh = crate::engine::mesh::StructuredBlock::boxed([0.01; 3], [1, 1, 1])
+            .build()
+            .unwrap();
+        let body = RigidBody::new(
+            "b",
+            Point::new(0.0, 0.0, 0.0),
+            vec![Vector3::y(), Vector3::z()],
+        )
+        .unwrap();
+        let bodies = vec![body];
+        let o = 3 * mesh.n_nodes();
+        let offsets = vec![o];
+        let damper = TorsionalDamper {
+            body: 0,
+            axis: 1,
+            damping: 0.5,
+        };
+        let mut u_old = vec![0.0; o + 2];
+        u_old[o + 1] = -0.01;
+        let eval = |u: &[f64], dt: f64| -> (f64, f64) {
+            let c = Configuration {
+                time: 1.0,
+                mesh: &mesh,
+                bodies: &bodies,
+                u,
+                body_offsets: &offsets,
+                u_old: &u_old,
+                dt,
+            };
+            assert_eq!(damper.dofs(&c), vec![o + 1]);
+            let (mut e, mut f, mut k) = (0.0, [0.0], [0.0]);
+            damper.evaluate(
+                &c,
+                LocalContribution {
+                    energy: &mut e,
+                    force: &mut f,
+                    tangent: Some(&mut k),
+                },
+            );
+            assert_eq!(e, 0.0);
+            (f[0], k[0])
+        };
+        let mut u = u_old.clone();
+        u[o + 1] = 0.03;
+        let (f, k) = eval(&u, 0.25);
+        assert!((f - 0.5 * 0.04 / 0.25).abs() < 1e-15, "{f}");
+        let h = 1e-7;
+        let (mut up, mut um) = (u.clone(), u.clone());
+        up[o + 1] += h;
+        um[o + 1] -= h;
+        let fd = (eval(&up, 0.25).0 - eval(&um, 0.25).0) / (2.0 * h);
+        assert!((fd - k).abs() < 1e-6 * k, "{fd} vs {k}");
+        assert_eq!(eval(&u, 0.0), (0.0, 0.0));
+    }
 
     #[test]
     fn derivatives_match_finite_differences() {

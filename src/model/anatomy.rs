@@ -228,6 +228,14 @@ pub struct Blade {
     /// is symmetric about y = 0 (docs/lateral-path.md).
     #[serde(default, skip_serializing_if = "is_false")]
     pub symmetric_edge_springs: bool,
+    /// Viscous damping of the yaw, N·m·s/rad, in [0, 100]: a damper
+    /// c (ψ − ψ_old)/Δt (backward Euler over each increment; off at zero-time
+    /// steps such as the Model Exchange equilibria), the viscous part of the
+    /// hand and wrist. Default 0 (none; no value is given in the paper); used
+    /// only with [`Blade::lateral_freedom`]. It lets a run pass a fold of the
+    /// yaw (docs/lateral-path.md).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub lateral_damping_n_m_s_per_rad: f64,
 }
 
 fn is_false(b: &bool) -> bool {
@@ -385,6 +393,7 @@ impl Patient {
                 lateral_restraint_n_m_per_rad: 0.0,
                 load_lateral_deg: 0.0,
                 symmetric_edge_springs: false,
+                lateral_damping_n_m_s_per_rad: 0.0,
             },
             ligament: Ligament {
                 condyle_m: [0.020, 0.050, -0.030],
@@ -634,6 +643,13 @@ impl Patient {
             b.lateral_restraint_n_m_per_rad,
             0.0,
             1e3,
+            (false, false),
+        )?;
+        check_range(
+            "blade.lateral_damping_n_m_s_per_rad",
+            b.lateral_damping_n_m_s_per_rad,
+            0.0,
+            100.0,
             (false, false),
         )?;
         check_range(

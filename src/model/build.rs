@@ -7,7 +7,7 @@ use crate::engine::element::Formulation;
 use crate::engine::mesh::{Mesh, Point, StructuredBlock};
 use crate::engine::problem::Configuration;
 use crate::engine::problem::{Anchor, BodyForce, Curve, Dirichlet, Problem, Spring, SpringKind};
-use crate::engine::rigid::{BodyDiagnostics, RigidBody, TorsionalSpring};
+use crate::engine::rigid::{BodyDiagnostics, RigidBody, TorsionalDamper, TorsionalSpring};
 use crate::engine::solver::{Solver, SolverSettings};
 use crate::error::{Error, Result};
 use crate::model::anatomy::{dist, Patient};
@@ -96,6 +96,13 @@ impl Model {
                 body: 0,
                 axis: 1,
                 stiffness: bl.lateral_restraint_n_m_per_rad,
+            });
+        }
+        if bl.lateral_freedom && bl.lateral_damping_n_m_s_per_rad > 0.0 {
+            problem.add(TorsionalDamper {
+                body: 0,
+                axis: 1,
+                damping: bl.lateral_damping_n_m_s_per_rad,
             });
         }
         let centre = p3(t.dorsum_centre_m);
