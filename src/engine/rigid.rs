@@ -176,9 +176,170 @@ impl Interaction for TorsionalSpring {
     }
 }
 
+/// A viscous torsional damper on one angle of a rigid body, backward Euler
+/// over the increment: moment M = c (θ_j − θ_j,old)/Δt, stiffness c/Δt
+/// (c in N·m·s/rad, θ_old the last converged angle,
+/// [`Configuration::u_old`], Δt = [`Configuration::dt`]). Off for Δt = 0
+/// (no rate) and for c = 0. Dissipative: it adds no energy. The viscous
+/// part of the hand and wrist that hold the blade against a sideways
+/// swing; it also lets a quasi-static run pass a fold of the yaw
+/// equilibrium (a snap) in short increments, the damping carrying the
+/// out-of-balance moment while the yaw moves (docs/lateral-path.md).
+#[derive(Debug, Clone, PartialEq)]
+pub struct TorsionalDamper {
+    /// Index of the body.
+    pub body: usize,
+    /// Which of its angles (0-based axis index).
+    pub axis: usize,
+    /// Damping coefficient c ≥ 0, N·m·s/rad.
+    pub damping: f64,
+}
+
+impl TorsionalDamper {
+    /// The damping moment c (θ − θ_old)/Δt at a configuration, N·m (0 for Δt = 0).
+    pub fn moment(&self, c: &Configuration) -> f64 {
+        if !(c.dt > 0.0) {
+            return 0.0;
+        }
+        let d = c.body_offsets[self.body] + self.axis;
+        self.damping * (c.u[d] - c.u_old[d]) / c.dt
+    }
+}
+
+impl Interaction for TorsionalDamper {
+    fn dofs(&self, c: &Configuration) -> Vec<usize> {
+        vec![c.body_offsets[self.body] + self.axis]
+    }
+
+    fn evaluate(&self, c: &Configuration, out: LocalContribution) {
+        if !(c.dt > 0.0) || !(self.damping > 0.0) {
+            return;
+        }
+        out.force[0] += self.moment(c);
+        if let Some(t) = out.tangent {
+            t[0] += self.damping / c.dt;
+        }
+    }
+}
+
+/// Diagnostics of a rigid body's equilibrium in a converged (or last
+/// converged) state: how well its moments balance, how stiff the rest of
+/// the model holds each of its angles, and how its contacts carry the load
+/// (see `docs/lateral-path.md`, where they are used to find why the
+/// blade's lateral path stalls).
+#[derive(Debug, Clone, PartialEq)]
+pub struct BodyDiagnostics {
+    /// ‖**R**‖ over the free dofs, N (mixed with N·m on the angles).
+    pub residual: f64,
+    /// The moments applied by the loads on each angle, N·m (the scale of
+    /// [`BodyDiagnostics::moment_residual`]).
+    pub applied_moment: Vec<f64>,
+    /// The body's rows of the residual: applied minus resisting moment on
+    /// each angle, N·m.
+    pub moment_residual: Vec<f64>,
+    /// The condensed (Schur-complement) stiffness of the body's angles,
+    /// n × n row-major, N·m/rad: **S** = **C**⁻¹ with C_ij = δθ_i for a unit
+    /// moment on angle j, **K** δ**u** = **e**_j, every tissue dof free (the
+    /// tissue relaxed). Its smallest eigenvalue (of the symmetric part) is
+    /// the stiffness of the softest rotation; near 0 the body's angles are
+    /// nearly a zero-energy mode and Newton's steps along it are ill
+    /// conditioned.
+    pub condensed_stiffness: Vec<f64>,
+    /// Contact points of the body in contact (g ≤ 0).
+    pub active: usize,
+    /// Of those, the points inside the edge band (weight w < 1).
+    pub in_band: usize,
+    /// The smallest edge weight of a point in contact (1 without one in the band).
+    pub min_weight: f64,
+    /// Total normal contact force k w ⟨−g⟩, N.
+    pub contact_force: f64,
+    /// The part of it carried by points in the band, N.
+    pub band_force: f64,
+    /// Mean lateral coordinate ξ_y of the contact force (force-weighted, in
+    /// the body frame), m.
+    pub force_centre_y: f64,
+}
+
+impl BodyDiagnostics {
+    /// Eigenvalues (ascending) of the symmetric part of the condensed
+    /// stiffness (one or two angles; more are not needed here).
+    pub fn stiffness_eigenvalues(&self) -> Vec<f64> {
+        let s = &self.condensed_stiffness;
+        match s.len() {
+            1 => vec![s[0]],
+            4 => {
+                let (a, b, d) = (s[0], 0.5 * (s[1] + s[2]), s[3]);
+                let m = 0.5 * (a + d);
+                let r = (0.25 * (a - d).powi(2) + b * b).sqrt();
+                vec![m - r, m + r]
+            }
+            _ => vec![],
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The damper's moment is c (ψ − ψ_old)/Δt, its tangent the derivative
+    /// of the moment (central differences), and it is off at Δt = 0.
+    #[test]
+    fn damper_moment_and_tangent() {
+        let mesh = crate::engine::mesh::StructuredBlock::boxed([0.01; 3], [1, 1, 1])
+            .build()
+            .unwrap();
+        let body = RigidBody::new(
+            "b",
+            Point::new(0.0, 0.0, 0.0),
+            vec![Vector3::y(), Vector3::z()],
+        )
+        .unwrap();
+        let bodies = vec![body];
+        let o = 3 * mesh.n_nodes();
+        let offsets = vec![o];
+        let damper = TorsionalDamper {
+            body: 0,
+            axis: 1,
+            damping: 0.5,
+        };
+        let mut u_old = vec![0.0; o + 2];
+        u_old[o + 1] = -0.01;
+        let eval = |u: &[f64], dt: f64| -> (f64, f64) {
+            let c = Configuration {
+                time: 1.0,
+                mesh: &mesh,
+                bodies: &bodies,
+                u,
+                body_offsets: &offsets,
+                u_old: &u_old,
+                dt,
+            };
+            assert_eq!(damper.dofs(&c), vec![o + 1]);
+            let (mut e, mut f, mut k) = (0.0, [0.0], [0.0]);
+            damper.evaluate(
+                &c,
+                LocalContribution {
+                    energy: &mut e,
+                    force: &mut f,
+                    tangent: Some(&mut k),
+                },
+            );
+            assert_eq!(e, 0.0);
+            (f[0], k[0])
+        };
+        let mut u = u_old.clone();
+        u[o + 1] = 0.03;
+        let (f, k) = eval(&u, 0.25);
+        assert!((f - 0.5 * 0.04 / 0.25).abs() < 1e-15, "{f}");
+        let h = 1e-7;
+        let (mut up, mut um) = (u.clone(), u.clone());
+        up[o + 1] += h;
+        um[o + 1] -= h;
+        let fd = (eval(&up, 0.25).0 - eval(&um, 0.25).0) / (2.0 * h);
+        assert!((fd - k).abs() < 1e-6 * k, "{fd} vs {k}");
+        assert_eq!(eval(&u, 0.0), (0.0, 0.0));
+    }
 
     #[test]
     fn derivatives_match_finite_differences() {

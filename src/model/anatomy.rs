@@ -217,6 +217,25 @@ pub struct Blade {
     /// the blade (it is body-fixed).
     #[serde(default, skip_serializing_if = "is_zero")]
     pub load_lateral_deg: f64,
+    /// Mirror-symmetric blade-edge springs: `false` (default, every
+    /// earlier patient and number unchanged) places the
+    /// [`Blade::springs`] springs alternately on the edges at −y and +y
+    /// (four at −y and three at +y for seven, at different x: the model's
+    /// only lateral asymmetry, a yaw of 0.05° at 35 N with the lateral
+    /// freedom and a sagittal load); `true` splits each into a pair at ±y
+    /// of half the stiffness, [`Blade::spring_stiffness_n_per_m`]/2 each,
+    /// so the total stiffness and the x stations are the same and the model
+    /// is symmetric about y = 0 (docs/lateral-path.md).
+    #[serde(default, skip_serializing_if = "is_false")]
+    pub symmetric_edge_springs: bool,
+    /// Viscous damping of the yaw, N·m·s/rad, in [0, 100]: a damper
+    /// c (ψ − ψ_old)/Δt (backward Euler over each increment; off at zero-time
+    /// steps such as the Model Exchange equilibria), the viscous part of the
+    /// hand and wrist. Default 0 (none; no value is given in the paper); used
+    /// only with [`Blade::lateral_freedom`]. It lets a run pass a fold of the
+    /// yaw (docs/lateral-path.md).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub lateral_damping_n_m_s_per_rad: f64,
 }
 
 fn is_false(b: &bool) -> bool {
@@ -373,6 +392,8 @@ impl Patient {
                 lateral_freedom: false,
                 lateral_restraint_n_m_per_rad: 0.0,
                 load_lateral_deg: 0.0,
+                symmetric_edge_springs: false,
+                lateral_damping_n_m_s_per_rad: 0.0,
             },
             ligament: Ligament {
                 condyle_m: [0.020, 0.050, -0.030],
@@ -622,6 +643,13 @@ impl Patient {
             b.lateral_restraint_n_m_per_rad,
             0.0,
             1e3,
+            (false, false),
+        )?;
+        check_range(
+            "blade.lateral_damping_n_m_s_per_rad",
+            b.lateral_damping_n_m_s_per_rad,
+            0.0,
+            100.0,
             (false, false),
         )?;
         check_range(
