@@ -148,3 +148,121 @@ fn a_prosthesis_that_cannot_be_inserted_is_an_error_naming_it() {
         "{s}"
     );
 }
+
+/// The prototype (docs/difficult-case.md): `patient` with the pivot on the
+/// top, under the incisor point in use.
+fn fulcrum(mut p: Patient) -> Patient {
+    p.prosthesis_carries_pivot = true;
+    p
+}
+
+/// One run to the peak (11 s) of the paper's curve: the outputs and the
+/// blade's reactions there.
+fn peak(
+    p: &Patient,
+    m: ModelParameters,
+    force: f64,
+) -> (Outputs, laryngoscopy::model::BladeReactions) {
+    let c = paper_curve(force, 20).unwrap();
+    let mut model = Model::new(p.clone(), m).unwrap();
+    for k in 1..=11 {
+        let t = k as f64;
+        model.step(t, c.eval(t)).unwrap();
+    }
+    (*model.outputs(), model.blade_reactions().unwrap())
+}
+
+/// The table of docs/difficult-case.md: `cargo test --release --test
+/// difficult_case -- --ignored --nocapture fulcrum_table`.
+#[test]
+#[ignore = "measurement table for docs/difficult-case.md"]
+fn fulcrum_table() {
+    println!(
+        "patient pivot material E_dyn F case | angle_deg view_cm tongue_N pivot_N pivot_pressing_N incisor_N load_moment_Nm moment_residual_Nm"
+    );
+    for (name, base) in [
+        ("default", Patient::default()),
+        ("calibrated", Patient::calibrated()),
+    ] {
+        for top in [false, true] {
+            let p = if top {
+                fulcrum(base.clone())
+            } else {
+                base.clone()
+            };
+            for (mk, mname) in [
+                (MaterialKind::MooneyRivlin, "MR"),
+                (MaterialKind::Linear, "linear"),
+            ] {
+                for e in [3e5, 4e5] {
+                    for f in [35.0, 52.0] {
+                        for (th, case) in [(0.0, "easy"), (0.015, "difficult")] {
+                            let (o, r) = peak(&p, params(mk, e, th), f);
+                            let t = (r.tongue_n[0].powi(2) + r.tongue_n[1].powi(2)).sqrt();
+                            let pv = (r.pivot_n[0].powi(2) + r.pivot_n[1].powi(2)).sqrt();
+                            println!(
+                                "{name} {} {mname} {:.0e} {f} {case} | {:.4} {:.3} {:.2} {:.2} {:.2} {:.3} {:.4} {:.1e}",
+                                if top { "top" } else { "hyoid" },
+                                e * 10.0,
+                                o.blade_angle_rad.to_degrees(),
+                                o.view_m * 100.0,
+                                t,
+                                pv,
+                                r.pivot_pressing_n,
+                                r.incisor_contact_n,
+                                r.load_moment_n_m,
+                                r.moment_residual_n_m
+                            );
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// Issue 10's criterion with the prototype on: with the pivot under the
+/// teeth, the 1.5 cm prosthesis moves the fulcrum 1.4 cm along the blade,
+/// and at the paper's 52 N point (Mooney-Rivlin, 4e6 dyn/cm², calibrated
+/// patient) the difficult blade angle differs from the easy one by more
+/// than 1 % (measured 2.9 %). The reactions balance: the moment of the
+/// loads and contacts about the pivot is below 1 % of the loads' own.
+#[test]
+fn with_the_pivot_under_the_teeth_the_difficult_blade_angle_differs_at_52_n() {
+    let p = fulcrum(Patient::calibrated());
+    let (easy, re) = peak(&p, params(MaterialKind::MooneyRivlin, 4e5, 0.0), 52.0);
+    let (hard, rh) = peak(&p, params(MaterialKind::MooneyRivlin, 4e5, 0.015), 52.0);
+    let rel = (hard.blade_angle_rad - easy.blade_angle_rad).abs() / easy.blade_angle_rad.abs();
+    assert!(
+        rel > 0.01,
+        "easy {}°, difficult {}°",
+        easy.blade_angle_rad.to_degrees(),
+        hard.blade_angle_rad.to_degrees()
+    );
+    for r in [re, rh] {
+        assert!(
+            r.moment_residual_n_m.abs() < 0.01 * r.load_moment_n_m.abs(),
+            "{r:?}"
+        );
+    }
+    // the obstacle at the tip: the fulcrum is the pivot, the penalty contact stays open
+    assert_eq!(rh.incisor_contact_n, 0.0);
+}
+
+/// Without the prototype's translation dofs the pivot cannot be under a
+/// prosthesis tip that reaches into the blade: a clear error naming the
+/// field.
+#[test]
+fn the_pivot_under_a_tip_inside_the_blade_is_an_error_naming_the_field() {
+    let Err(e) = Model::new(
+        fulcrum(tooth_axis_patient()),
+        params(MaterialKind::MooneyRivlin, 3e5, 0.015),
+    ) else {
+        panic!("the 20° tip reaches 4 mm into the blade");
+    };
+    let s = e.to_string();
+    assert!(
+        s.contains("prosthesis_carries_pivot") && s.contains("inside"),
+        "{s}"
+    );
+}

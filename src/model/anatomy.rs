@@ -64,6 +64,18 @@ pub struct Patient {
     /// edge, degrees from +z (anterior) towards −x (out of the mouth): 60,
     /// the labial inclination of upper incisors plus the prosthesis' bulk.
     pub prosthesis_direction_deg: f64,
+    /// The prototype of a difficult case that differs mechanically (issue
+    /// 10, docs/difficult-case.md): the blade's fixed point of rotation is
+    /// the paper's "one fixed point of rotation on the top", carried by the
+    /// upper teeth: the point **P** = **c** + (r + h)(**I** − **c**)/|**I** − **c**|
+    /// of the blade's sight-side surface (radius r + h about the dorsum
+    /// centre **c**) nearest the incisor point in use **I** (the bare
+    /// incisor edge, or the prosthesis tip), replacing `blade.pivot_m`. The
+    /// prosthesis then moves the fulcrum along the blade by
+    /// (r + h)·Δφ, and the two cases have different lever arms. Off by
+    /// default (the pivot is `blade.pivot_m`, near the hyoid).
+    #[serde(default, skip_serializing_if = "is_false")]
+    pub prosthesis_carries_pivot: bool,
     /// The tongue.
     pub tongue: Tongue,
     /// The laryngoscope blade.
@@ -341,6 +353,7 @@ impl Patient {
             cords_tilt_deg: 0.0,
             mouth_opening_m: 0.025,
             prosthesis_direction_deg: 60.0,
+            prosthesis_carries_pivot: false,
             tongue: Tongue {
                 dorsum_centre_m: [0.035, 0.062],
                 dorsum_radius_m: 0.0645,
@@ -685,6 +698,52 @@ impl Patient {
             self.incisor_point_m[0] - thickness * a.sin(),
             self.incisor_point_m[1] + thickness * a.cos(),
         ]
+    }
+
+    /// The blade's fulcrum under the upper teeth (with
+    /// [`Patient::prosthesis_carries_pivot`]): the point
+    /// **P** = **c** + (r + h)(**I** − **c**)/|**I** − **c**| of the blade's
+    /// sight-side surface nearest the incisor point **I** with a prosthesis
+    /// (or incisor offset) of `thickness` m, **c** the dorsum centre, r the
+    /// blade radius, h its thickness. Errors (naming the field) when **I**
+    /// lies inside the sight-side surface (a blade inserted under it would
+    /// need translation dofs, which the prototype does not have) or when
+    /// **P** is not on the blade (its arc angle outside
+    /// [`blade.start_deg`, `blade.end_deg`]).
+    pub fn tooth_pivot(&self, thickness: f64) -> Result<[f64; 2]> {
+        let c = self.tongue.dorsum_centre_m;
+        let b = &self.blade;
+        let rs = b.radius_m + b.thickness_m;
+        let i = self.incisor_with_prosthesis(thickness);
+        let d = dist(i, c);
+        if d < rs {
+            return Err(Error::invalid(
+                "prosthesis_carries_pivot",
+                true,
+                format!(
+                    "an incisor point on or outside the blade's sight-side surface: \
+                     with prosthesis_direction_deg = {} and {:.1} mm it lies {:.1} mm \
+                     inside (set prosthesis_carries_pivot = false)",
+                    self.prosthesis_direction_deg,
+                    thickness * 1e3,
+                    (rs - d) * 1e3
+                ),
+            ));
+        }
+        // arc angle from −z towards +x about c: sin φ = Δx/ρ, −cos φ = Δz/ρ
+        let phi = (i[0] - c[0]).atan2(-(i[1] - c[1])).to_degrees();
+        if !(b.start_deg..=b.end_deg).contains(&phi) {
+            return Err(Error::invalid(
+                "prosthesis_carries_pivot",
+                true,
+                format!(
+                    "an incisor point over the blade: its arc angle {phi:.1}° is outside \
+                     blade.start_deg..blade.end_deg = {}..{}",
+                    b.start_deg, b.end_deg
+                ),
+            ));
+        }
+        Ok(self.arc_point(phi, rs))
     }
 
     /// Distance from the incisor point (with a prosthesis of `thickness` m)

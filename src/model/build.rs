@@ -5,7 +5,9 @@ use super::*;
 use crate::engine::contact::{ArcContact, FrictionalArcContact, PlaneContact, Side};
 use crate::engine::element::Formulation;
 use crate::engine::mesh::{Mesh, Point, StructuredBlock};
-use crate::engine::problem::{Anchor, BodyForce, Curve, Dirichlet, Problem, Spring, SpringKind};
+use crate::engine::problem::{
+    Anchor, BodyForce, Configuration, Curve, Dirichlet, Problem, Spring, SpringKind,
+};
 use crate::engine::rigid::{RigidBody, TorsionalSpring};
 use crate::engine::solver::{Solver, SolverSettings};
 use crate::error::{Error, Result};
@@ -21,9 +23,15 @@ fn smoothstep(s: f64) -> f64 {
 
 impl Model {
     /// Builds the model for a patient and parameters, at t = 0 unloaded.
-    pub fn new(patient: Patient, params: ModelParameters) -> Result<Self> {
+    pub fn new(mut patient: Patient, params: ModelParameters) -> Result<Self> {
         patient.validate()?;
         params.validate()?;
+        // The prototype difficult case (docs/difficult-case.md): the pivot
+        // on the top, under the incisor point in use, so that a prosthesis
+        // moves the blade's fulcrum.
+        if patient.prosthesis_carries_pivot {
+            patient.blade.pivot_m = patient.tooth_pivot(params.incisor_thickness_m())?;
+        }
         let t = &patient.tongue;
         let r = params.mesh_refinement;
         let n = t.elements.map(|c| c * r);
@@ -278,6 +286,88 @@ impl Model {
         Ok(m)
     }
 
+    /// The forces on the blade's fixed point of rotation and on the upper
+    /// teeth in the current state (the prototype difficult case,
+    /// docs/difficult-case.md). Without friction the blade takes the two
+    /// face loads **F**_k (followers, **R**(θ) **d**_k F/2), the tongue's
+    /// contact forces f_i **n**_i (**n**_i the outward radial direction from
+    /// the rotated dorsum centre **c**(θ) through node i), the incisor
+    /// point's contact force −f_I **n**_I, and the pivot's reaction **R**;
+    /// the seven 10 N/m springs (≲ 0.05 N) are left out. Equilibrium of
+    /// forces gives **R** = −(Σ**F**_k + Σ f_i **n**_i − f_I **n**_I).
+    pub fn blade_reactions(&self) -> Result<BladeReactions> {
+        let body = self.blade_body()?;
+        let angles = self.blade_angles().to_vec();
+        let bl = &self.patient.blade;
+        let centre = body
+            .point(&angles, &p3(self.patient.tongue.dorsum_centre_m))
+            .x;
+        let p = p3(bl.pivot_m);
+        // the y moment about the pivot of a force f at x
+        let moment = |x: Point, f: Vector3<f64>| (x - p).cross(&f).y;
+        let mut sum = Vector3::zeros();
+        let mut load_moment = 0.0;
+        for k in 0..2 {
+            let f = body.direction(&angles, &self.load_dirs[k]).x * (0.5 * self.state.force);
+            sum += f;
+            load_moment += moment(body.point(&angles, &self.load_points[k]).x, f);
+        }
+        let incisor = ArcContact {
+            point: Anchor::Ground(p3(self.incisor)),
+            body: 0,
+            centre: p3(self.patient.tongue.dorsum_centre_m),
+            radius: bl.radius_m + bl.thickness_m,
+            range: (bl.start_deg.to_radians(), bl.end_deg.to_radians()),
+            half_width: f64::INFINITY,
+            side: Side::Outside,
+            penalty: bl.incisor_penalty_n_per_m,
+            edge_band: bl.contact_edge_band_m,
+        };
+        let tongue = self.with_solver(|s| {
+            let offsets = s.body_offsets().to_vec();
+            let cfg = Configuration {
+                time: s.time,
+                mesh: &s.problem.mesh,
+                bodies: &s.problem.bodies,
+                u: &s.u,
+                body_offsets: &offsets,
+                u_old: &s.u,
+                dt: 0.0,
+            };
+            let mut tongue = Vector3::zeros();
+            let mut m = 0.0;
+            for c in &self.contacts {
+                let g = c.gap(&cfg);
+                if g.force > 0.0 {
+                    if let Anchor::Node(id) = c.point {
+                        // radial in the sagittal plane (the arc is a cylinder about y)
+                        let x = s.problem.mesh.nodes[id] + s.displacement(id);
+                        let mut d = x - centre;
+                        d.y = 0.0;
+                        let f = d.normalize() * g.force;
+                        tongue += f;
+                        m += moment(x, f);
+                    }
+                }
+            }
+            let f = -(p3(self.incisor) - centre).normalize() * incisor.gap(&cfg).force;
+            m += moment(p3(self.incisor), f);
+            (tongue, f, m)
+        });
+        let (tongue, tooth, contact_moment) = tongue;
+        let pivot = -(sum + tongue + tooth);
+        // inward at the pivot: from the pivot towards the rotated centre
+        let inward = (centre - p).normalize();
+        Ok(BladeReactions {
+            pivot_n: [pivot.x, pivot.z],
+            pivot_pressing_n: pivot.dot(&inward),
+            incisor_contact_n: tooth.norm(),
+            tongue_n: [tongue.x, tongue.z],
+            load_moment_n_m: load_moment,
+            moment_residual_n_m: load_moment + contact_moment,
+        })
+    }
+
     /// The blade's rigid body: a hinge about **y** through the pivot, or
     /// with [`crate::model::anatomy::Blade::lateral_freedom`] the axes **y**
     /// then **z**, **R** = **R**(**y**, θ) **R**(**z**, ψ) (θ the sagittal
@@ -316,6 +406,30 @@ impl Model {
             });
         }
     }
+}
+
+/// The forces on the blade ([`Model::blade_reactions`]), N, in (x, z).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BladeReactions {
+    /// The pivot's reaction on the blade **R**.
+    pub pivot_n: [f64; 2],
+    /// **R** · (**c**(θ) − **P**)/|**c**(θ) − **P**|: its component towards
+    /// the dorsum centre. With the pivot under the teeth
+    /// ([`crate::model::anatomy::Patient::prosthesis_carries_pivot`]),
+    /// positive means the teeth push the blade (a contact could carry it),
+    /// negative that they would have to pull it (only a hinge can).
+    pub pivot_pressing_n: f64,
+    /// The incisor point's contact force (the penalty obstacle against the
+    /// sight-side surface, active at every increment), magnitude.
+    pub incisor_contact_n: f64,
+    /// The tongue's resultant contact force on the blade.
+    pub tongue_n: [f64; 2],
+    /// The face loads' moment about the pivot, M = Σ ((**x**_k − **P**) × **F**_k)·**y**, N·m.
+    pub load_moment_n_m: f64,
+    /// The moment of all the forces above about the pivot, N·m: zero at
+    /// equilibrium up to the springs' moment and the solver's tolerance (a
+    /// check of the reaction's bookkeeping).
+    pub moment_residual_n_m: f64,
 }
 
 /// The tongue block at mesh refinement `r`: `tongue.elements` × r bricks,

@@ -60,6 +60,7 @@ pub mod exchange;
 pub mod loading;
 pub mod view;
 
+pub use build::BladeReactions;
 pub use frame::{
     element_max_principal_stresses, larynx_shells, write_frame_vtu, DeformationSnapshot, Frame,
     BLADE_SHELLS,
