@@ -4,7 +4,7 @@
 //! so the tongue starts pre-compressed and the blade's angle is held until
 //! the load turns it further than the insertion did.
 
-use laryngoscopy::model::anatomy::Patient;
+use laryngoscopy::model::anatomy::{Patient, ToothPivot};
 use laryngoscopy::model::loading::paper_curve;
 use laryngoscopy::model::{MaterialKind, Model, ModelParameters, Outputs, Scalar};
 
@@ -152,7 +152,7 @@ fn a_prosthesis_that_cannot_be_inserted_is_an_error_naming_it() {
 /// The prototype (docs/difficult-case.md): `patient` with the pivot on the
 /// top, under the incisor point in use.
 fn fulcrum(mut p: Patient) -> Patient {
-    p.prosthesis_carries_pivot = true;
+    p.tooth_pivot = ToothPivot::Carried;
     p
 }
 
@@ -184,11 +184,17 @@ fn fulcrum_table() {
         ("default", Patient::default()),
         ("calibrated", Patient::calibrated()),
     ] {
-        for top in [false, true] {
-            let p = if top {
-                fulcrum(base.clone())
-            } else {
-                base.clone()
+        for (pivot, dir) in [
+            (ToothPivot::Off, 60.0),
+            (ToothPivot::Carried, 60.0),
+            (ToothPivot::Fixed, 60.0),
+            (ToothPivot::Off, 20.0),
+            (ToothPivot::Fixed, 20.0),
+        ] {
+            let p = Patient {
+                tooth_pivot: pivot,
+                prosthesis_direction_deg: dir,
+                ..base.clone()
             };
             for (mk, mname) in [
                 (MaterialKind::MooneyRivlin, "MR"),
@@ -202,7 +208,7 @@ fn fulcrum_table() {
                             let pv = (r.pivot_n[0].powi(2) + r.pivot_n[1].powi(2)).sqrt();
                             println!(
                                 "{name} {} {mname} {:.0e} {f} {case} | {:.4} {:.3} {:.2} {:.2} {:.2} {:.3} {:.4} {:.1e}",
-                                if top { "top" } else { "hyoid" },
+                                format!("{pivot:?}/{dir}"),
                                 e * 10.0,
                                 o.blade_angle_rad.to_degrees(),
                                 o.view_m * 100.0,
@@ -261,8 +267,33 @@ fn the_pivot_under_a_tip_inside_the_blade_is_an_error_naming_the_field() {
         panic!("the 20° tip reaches 4 mm into the blade");
     };
     let s = e.to_string();
+    assert!(s.contains("tooth_pivot") && s.contains("inside"), "{s}");
+}
+
+/// The other prototype reading, the fulcrum kept under the bare incisors
+/// ([`ToothPivot::Fixed`]) with the tooth-axis prosthesis (20°, its tip 4 mm
+/// into the blade): inserting the blade under the tip turns it about the
+/// fulcrum the other way, lifting its distal part off the tongue, and under
+/// load the prosthesis obstacle jams it: the tip's penalty contact carries
+/// more than three times the load (the lever), the tongue about 1 N, and the
+/// material no longer matters (docs/difficult-case.md).
+#[test]
+fn a_fixed_fulcrum_under_the_incisors_jams_the_blade_against_the_prosthesis() {
+    let p = Patient {
+        tooth_pivot: ToothPivot::Fixed,
+        ..tooth_axis_patient()
+    };
+    let (easy, re) = peak(&p, params(MaterialKind::MooneyRivlin, 3e5, 0.0), 35.0);
+    let (hard, rh) = peak(&p, params(MaterialKind::MooneyRivlin, 3e5, 0.015), 35.0);
+    let (lin, _) = peak(&p, params(MaterialKind::Linear, 3e5, 0.015), 35.0);
+    assert!(easy.blade_angle_rad < 0.0 && hard.blade_angle_rad > 0.0);
+    assert_eq!(re.incisor_contact_n, 0.0);
+    assert!(rh.incisor_contact_n > 3.0 * 35.0, "{rh:?}");
     assert!(
-        s.contains("prosthesis_carries_pivot") && s.contains("inside"),
-        "{s}"
+        hard.contact_force_n < 0.1 * 35.0,
+        "{}",
+        hard.contact_force_n
     );
+    let d = (lin.blade_angle_rad - hard.blade_angle_rad).abs() / hard.blade_angle_rad;
+    assert!(d < 1e-4, "linear vs Mooney-Rivlin {d}");
 }

@@ -65,17 +65,12 @@ pub struct Patient {
     /// the labial inclination of upper incisors plus the prosthesis' bulk.
     pub prosthesis_direction_deg: f64,
     /// The prototype of a difficult case that differs mechanically (issue
-    /// 10, docs/difficult-case.md): the blade's fixed point of rotation is
-    /// the paper's "one fixed point of rotation on the top", carried by the
-    /// upper teeth: the point **P** = **c** + (r + h)(**I** − **c**)/|**I** − **c**|
-    /// of the blade's sight-side surface (radius r + h about the dorsum
-    /// centre **c**) nearest the incisor point in use **I** (the bare
-    /// incisor edge, or the prosthesis tip), replacing `blade.pivot_m`. The
-    /// prosthesis then moves the fulcrum along the blade by
-    /// (r + h)·Δφ, and the two cases have different lever arms. Off by
-    /// default (the pivot is `blade.pivot_m`, near the hyoid).
-    #[serde(default, skip_serializing_if = "is_false")]
-    pub prosthesis_carries_pivot: bool,
+    /// 10, docs/difficult-case.md): the blade's fixed point of rotation
+    /// "on the top", under the upper teeth, replacing `blade.pivot_m`
+    /// ([`ToothPivot`]). Off by default (the pivot is `blade.pivot_m`, near
+    /// the hyoid).
+    #[serde(default, skip_serializing_if = "ToothPivot::is_off")]
+    pub tooth_pivot: ToothPivot,
     /// The tongue.
     pub tongue: Tongue,
     /// The laryngoscope blade.
@@ -159,6 +154,35 @@ pub struct Tongue {
     /// tissue of thickness E/k_a ≈ 0.3 mm at 3e5 Pa.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub attachment_traction_n_per_m3: Option<f64>,
+}
+
+/// Where the blade's fixed point of rotation is, for the prototype of a
+/// mechanical difficult case ([`Patient::tooth_pivot`]). With the pivot
+/// under the teeth it is the paper's "one fixed point of rotation on the
+/// top": the point **P** = **c** + (r + h)(**I** − **c**)/|**I** − **c**| of the
+/// blade's sight-side surface (radius r + h about the dorsum centre **c**)
+/// nearest a tooth point **I** ([`Patient::tooth_pivot_point`]).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ToothPivot {
+    /// `blade.pivot_m` (near the hyoid): today's model.
+    #[default]
+    Off,
+    /// Under the incisor point in use (the prosthesis tip in the difficult
+    /// case): the prosthesis carries the fulcrum, moving it along the blade
+    /// by (r + h)·Δφ, so the two cases have different lever arms.
+    Carried,
+    /// Under the bare incisor edge in both cases (the hand keeps its
+    /// fulcrum); the prosthesis tip stays the penalty obstacle for the
+    /// sight-side surface, which the blade's proximal end, on the far side
+    /// of the pivot from the loads, turns towards under load.
+    Fixed,
+}
+
+impl ToothPivot {
+    fn is_off(&self) -> bool {
+        *self == ToothPivot::Off
+    }
 }
 
 /// The Macintosh-type blade: a rigid circular arc concentric with the dorsum.
@@ -353,7 +377,7 @@ impl Patient {
             cords_tilt_deg: 0.0,
             mouth_opening_m: 0.025,
             prosthesis_direction_deg: 60.0,
-            prosthesis_carries_pivot: false,
+            tooth_pivot: ToothPivot::Off,
             tongue: Tongue {
                 dorsum_centre_m: [0.035, 0.062],
                 dorsum_radius_m: 0.0645,
@@ -701,7 +725,7 @@ impl Patient {
     }
 
     /// The blade's fulcrum under the upper teeth (with
-    /// [`Patient::prosthesis_carries_pivot`]): the point
+    /// [`Patient::tooth_pivot`]): the point
     /// **P** = **c** + (r + h)(**I** − **c**)/|**I** − **c**| of the blade's
     /// sight-side surface nearest the incisor point **I** with a prosthesis
     /// (or incisor offset) of `thickness` m, **c** the dorsum centre, r the
@@ -710,7 +734,7 @@ impl Patient {
     /// need translation dofs, which the prototype does not have) or when
     /// **P** is not on the blade (its arc angle outside
     /// [`blade.start_deg`, `blade.end_deg`]).
-    pub fn tooth_pivot(&self, thickness: f64) -> Result<[f64; 2]> {
+    pub fn tooth_pivot_point(&self, thickness: f64) -> Result<[f64; 2]> {
         let c = self.tongue.dorsum_centre_m;
         let b = &self.blade;
         let rs = b.radius_m + b.thickness_m;
@@ -718,12 +742,12 @@ impl Patient {
         let d = dist(i, c);
         if d < rs {
             return Err(Error::invalid(
-                "prosthesis_carries_pivot",
-                true,
+                "tooth_pivot",
+                "carried",
                 format!(
                     "an incisor point on or outside the blade's sight-side surface: \
                      with prosthesis_direction_deg = {} and {:.1} mm it lies {:.1} mm \
-                     inside (set prosthesis_carries_pivot = false)",
+                     inside (use tooth_pivot = off or fixed)",
                     self.prosthesis_direction_deg,
                     thickness * 1e3,
                     (rs - d) * 1e3
@@ -734,8 +758,8 @@ impl Patient {
         let phi = (i[0] - c[0]).atan2(-(i[1] - c[1])).to_degrees();
         if !(b.start_deg..=b.end_deg).contains(&phi) {
             return Err(Error::invalid(
-                "prosthesis_carries_pivot",
-                true,
+                "tooth_pivot",
+                "carried",
                 format!(
                     "an incisor point over the blade: its arc angle {phi:.1}° is outside \
                      blade.start_deg..blade.end_deg = {}..{}",

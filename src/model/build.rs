@@ -11,7 +11,7 @@ use crate::engine::problem::{
 use crate::engine::rigid::{RigidBody, TorsionalSpring};
 use crate::engine::solver::{Solver, SolverSettings};
 use crate::error::{Error, Result};
-use crate::model::anatomy::{dist, Patient};
+use crate::model::anatomy::{dist, Patient, ToothPivot};
 use nalgebra::Vector3;
 use std::sync::Arc;
 
@@ -29,8 +29,12 @@ impl Model {
         // The prototype difficult case (docs/difficult-case.md): the pivot
         // on the top, under the incisor point in use, so that a prosthesis
         // moves the blade's fulcrum.
-        if patient.prosthesis_carries_pivot {
-            patient.blade.pivot_m = patient.tooth_pivot(params.incisor_thickness_m())?;
+        match patient.tooth_pivot {
+            ToothPivot::Off => {}
+            ToothPivot::Carried => {
+                patient.blade.pivot_m = patient.tooth_pivot_point(params.incisor_thickness_m())?
+            }
+            ToothPivot::Fixed => patient.blade.pivot_m = patient.tooth_pivot_point(0.0)?,
         }
         let t = &patient.tongue;
         let r = params.mesh_refinement;
@@ -415,7 +419,7 @@ pub struct BladeReactions {
     pub pivot_n: [f64; 2],
     /// **R** · (**c**(θ) − **P**)/|**c**(θ) − **P**|: its component towards
     /// the dorsum centre. With the pivot under the teeth
-    /// ([`crate::model::anatomy::Patient::prosthesis_carries_pivot`]),
+    /// ([`crate::model::anatomy::Patient::tooth_pivot`]),
     /// positive means the teeth push the blade (a contact could carry it),
     /// negative that they would have to pull it (only a hinge can).
     pub pivot_pressing_n: f64,
