@@ -207,8 +207,7 @@ fn fulcrum_table() {
                             let t = (r.tongue_n[0].powi(2) + r.tongue_n[1].powi(2)).sqrt();
                             let pv = (r.pivot_n[0].powi(2) + r.pivot_n[1].powi(2)).sqrt();
                             println!(
-                                "{name} {} {mname} {:.0e} {f} {case} | {:.4} {:.3} {:.2} {:.2} {:.2} {:.3} {:.4} {:.1e}",
-                                format!("{pivot:?}/{dir}"),
+                                "{name} {pivot:?}/{dir} {mname} {:.0e} {f} {case} | {:.4} {:.3} {:.2} {:.2} {:.2} {:.3} {:.4} {:.1e}",
                                 e * 10.0,
                                 o.blade_angle_rad.to_degrees(),
                                 o.view_m * 100.0,
