@@ -4,7 +4,7 @@
 //! so the tongue starts pre-compressed and the blade's angle is held until
 //! the load turns it further than the insertion did.
 
-use laryngoscopy::model::anatomy::Patient;
+use laryngoscopy::model::anatomy::{Patient, ToothPivot};
 use laryngoscopy::model::loading::paper_curve;
 use laryngoscopy::model::{MaterialKind, Model, ModelParameters, Outputs, Scalar};
 
@@ -147,4 +147,152 @@ fn a_prosthesis_that_cannot_be_inserted_is_an_error_naming_it() {
         s.contains("prosthesis_thickness") && s.contains("mm into"),
         "{s}"
     );
+}
+
+/// The prototype (docs/difficult-case.md): `patient` with the pivot on the
+/// top, under the incisor point in use.
+fn fulcrum(mut p: Patient) -> Patient {
+    p.tooth_pivot = ToothPivot::Carried;
+    p
+}
+
+/// One run to the peak (11 s) of the paper's curve: the outputs and the
+/// blade's reactions there.
+fn peak(
+    p: &Patient,
+    m: ModelParameters,
+    force: f64,
+) -> (Outputs, laryngoscopy::model::BladeReactions) {
+    let c = paper_curve(force, 20).unwrap();
+    let mut model = Model::new(p.clone(), m).unwrap();
+    for k in 1..=11 {
+        let t = k as f64;
+        model.step(t, c.eval(t)).unwrap();
+    }
+    (*model.outputs(), model.blade_reactions().unwrap())
+}
+
+/// The table of docs/difficult-case.md: `cargo test --release --test
+/// difficult_case -- --ignored --nocapture fulcrum_table`.
+#[test]
+#[ignore = "measurement table for docs/difficult-case.md"]
+fn fulcrum_table() {
+    println!(
+        "patient pivot material E_dyn F case | angle_deg view_cm tongue_N pivot_N pivot_pressing_N incisor_N load_moment_Nm moment_residual_Nm"
+    );
+    for (name, base) in [
+        ("default", Patient::default()),
+        ("calibrated", Patient::calibrated()),
+    ] {
+        for (pivot, dir) in [
+            (ToothPivot::Off, 60.0),
+            (ToothPivot::Carried, 60.0),
+            (ToothPivot::Fixed, 60.0),
+            (ToothPivot::Off, 20.0),
+            (ToothPivot::Fixed, 20.0),
+        ] {
+            let p = Patient {
+                tooth_pivot: pivot,
+                prosthesis_direction_deg: dir,
+                ..base.clone()
+            };
+            for (mk, mname) in [
+                (MaterialKind::MooneyRivlin, "MR"),
+                (MaterialKind::Linear, "linear"),
+            ] {
+                for e in [3e5, 4e5] {
+                    for f in [35.0, 52.0] {
+                        for (th, case) in [(0.0, "easy"), (0.015, "difficult")] {
+                            let (o, r) = peak(&p, params(mk, e, th), f);
+                            let t = (r.tongue_n[0].powi(2) + r.tongue_n[1].powi(2)).sqrt();
+                            let pv = (r.pivot_n[0].powi(2) + r.pivot_n[1].powi(2)).sqrt();
+                            println!(
+                                "{name} {pivot:?}/{dir} {mname} {:.0e} {f} {case} | {:.4} {:.3} {:.2} {:.2} {:.2} {:.3} {:.4} {:.1e}",
+                                e * 10.0,
+                                o.blade_angle_rad.to_degrees(),
+                                o.view_m * 100.0,
+                                t,
+                                pv,
+                                r.pivot_pressing_n,
+                                r.incisor_contact_n,
+                                r.load_moment_n_m,
+                                r.moment_residual_n_m
+                            );
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// Issue 10's criterion with the prototype on: with the pivot under the
+/// teeth, the 1.5 cm prosthesis moves the fulcrum 1.4 cm along the blade,
+/// and at the paper's 52 N point (Mooney-Rivlin, 4e6 dyn/cm², calibrated
+/// patient) the difficult blade angle differs from the easy one by more
+/// than 1 % (measured 2.9 %). The reactions balance: the moment of the
+/// loads and contacts about the pivot is below 1 % of the loads' own.
+#[test]
+fn with_the_pivot_under_the_teeth_the_difficult_blade_angle_differs_at_52_n() {
+    let p = fulcrum(Patient::calibrated());
+    let (easy, re) = peak(&p, params(MaterialKind::MooneyRivlin, 4e5, 0.0), 52.0);
+    let (hard, rh) = peak(&p, params(MaterialKind::MooneyRivlin, 4e5, 0.015), 52.0);
+    let rel = (hard.blade_angle_rad - easy.blade_angle_rad).abs() / easy.blade_angle_rad.abs();
+    assert!(
+        rel > 0.01,
+        "easy {}°, difficult {}°",
+        easy.blade_angle_rad.to_degrees(),
+        hard.blade_angle_rad.to_degrees()
+    );
+    for r in [re, rh] {
+        assert!(
+            r.moment_residual_n_m.abs() < 0.01 * r.load_moment_n_m.abs(),
+            "{r:?}"
+        );
+    }
+    // the obstacle at the tip: the fulcrum is the pivot, the penalty contact stays open
+    assert_eq!(rh.incisor_contact_n, 0.0);
+}
+
+/// Without the prototype's translation dofs the pivot cannot be under a
+/// prosthesis tip that reaches into the blade: a clear error naming the
+/// field.
+#[test]
+fn the_pivot_under_a_tip_inside_the_blade_is_an_error_naming_the_field() {
+    let Err(e) = Model::new(
+        fulcrum(tooth_axis_patient()),
+        params(MaterialKind::MooneyRivlin, 3e5, 0.015),
+    ) else {
+        panic!("the 20° tip reaches 4 mm into the blade");
+    };
+    let s = e.to_string();
+    assert!(s.contains("tooth_pivot") && s.contains("inside"), "{s}");
+}
+
+/// The other prototype reading, the fulcrum kept under the bare incisors
+/// ([`ToothPivot::Fixed`]) with the tooth-axis prosthesis (20°, its tip 4 mm
+/// into the blade): inserting the blade under the tip turns it about the
+/// fulcrum the other way, lifting its distal part off the tongue, and under
+/// load the prosthesis obstacle jams it: the tip's penalty contact carries
+/// more than three times the load (the lever), the tongue about 1 N, and the
+/// material no longer matters (docs/difficult-case.md).
+#[test]
+fn a_fixed_fulcrum_under_the_incisors_jams_the_blade_against_the_prosthesis() {
+    let p = Patient {
+        tooth_pivot: ToothPivot::Fixed,
+        ..tooth_axis_patient()
+    };
+    let (easy, re) = peak(&p, params(MaterialKind::MooneyRivlin, 3e5, 0.0), 35.0);
+    let (hard, rh) = peak(&p, params(MaterialKind::MooneyRivlin, 3e5, 0.015), 35.0);
+    let (lin, _) = peak(&p, params(MaterialKind::Linear, 3e5, 0.015), 35.0);
+    assert!(easy.blade_angle_rad < 0.0 && hard.blade_angle_rad > 0.0);
+    assert_eq!(re.incisor_contact_n, 0.0);
+    assert!(rh.incisor_contact_n > 3.0 * 35.0, "{rh:?}");
+    assert!(
+        hard.contact_force_n < 0.1 * 35.0,
+        "{}",
+        hard.contact_force_n
+    );
+    let d = (lin.blade_angle_rad - hard.blade_angle_rad).abs() / hard.blade_angle_rad;
+    assert!(d < 1e-4, "linear vs Mooney-Rivlin {d}");
 }
