@@ -14,10 +14,25 @@ pub const EASY_VIEW_CM: f64 = 1.6;
 pub const EASY_TOL_CM: f64 = 0.05;
 /// The difficult case's accepted views, cm (the paper: 0 to −0.5 cm around −0.3).
 pub const DIFFICULT_BAND_CM: (f64, f64) = (-0.5, 0.0);
-/// The peak force of the easy-case ranges, N. The paper does not say which
-/// load curve its easy ranges (Figs. 8, 10, 12) use; the ranges are computed
-/// at every force and reported at 35 N (Bucx's peak, the force of Fig. 19).
-pub const EASY_FORCE_N: f64 = 35.0;
+/// The peak force of the easy-case ranges, N: 52 N, the paper's top load
+/// curve, the force of its difficult case.
+///
+/// The paper does not name the curve of its easy ranges (Figs. 8, 10, 12),
+/// but its own numbers fix it:
+/// * §5 explains the Mooney-Rivlin easy range (4.3–4.7e6 dyn/cm²) by its
+///   lower neighbour: "a stiffness value of 4e6 subject to a loading of 52 N
+///   achieves a view of 2 cm in the easy case", beyond the cords, so it is
+///   out of the range;
+/// * its easy ∩ difficult range (4.5–4.7e6) compares one subject at one
+///   force, and the difficult case is at 52 N;
+/// * at 35 N the paper's Fig. 19 (1.59 cm at 3e6) puts the 35-N
+///   Mooney-Rivlin range near 3e6, not 4.3–4.7e6; the line through the
+///   paper's three Mooney-Rivlin points, view ≈ −2.12 + 0.317 F/E, gives
+///   1.6 cm at 52 N for E = 4.43e6.
+///
+/// Up to session 8 the ranges were compared at 35 N (Bucx's peak); the table
+/// of the easy ranges at every force of the grid keeps that reading visible.
+pub const EASY_FORCE_N: f64 = 52.0;
 /// The peak force of the difficult case, N ("the top end of Figure 6").
 pub const DIFFICULT_FORCE_N: f64 = 52.0;
 /// Tolerance for a single view compared with the paper's, cm.
@@ -1070,7 +1085,13 @@ mod tests {
             for k in 0..=56 {
                 let s = 0.25e6 * k as f64 + 1e6;
                 let x = s / 1e6;
-                v.push(rec(c, Case::Easy, 35.0, s, Some(1.6 - 0.4 * (x - s_easy))));
+                v.push(rec(
+                    c,
+                    Case::Easy,
+                    EASY_FORCE_N,
+                    s,
+                    Some(1.6 - 0.4 * (x - s_easy)),
+                ));
                 // the linear difficult band lies at 7.4-8.6e6: a view at its easy 6.5e6
                 v.push(rec(
                     c,
@@ -1119,7 +1140,17 @@ mod tests {
         assert_eq!(get("ve1-degenerates"), Verdict::Missing);
         assert_eq!(get("fig19-mr"), Verdict::Input);
         let (agree, counted, missing) = count(&f);
-        assert_eq!(agree, 8);
+        // the eight range findings, and saturation: the easy runs are at
+        // 52 N, the grid's largest force, where the soft end runs collapse
+        assert_eq!(
+            agree,
+            9,
+            "{:?}",
+            f.iter()
+                .filter(|x| x.verdict == Verdict::Agree)
+                .map(|x| x.id)
+                .collect::<Vec<_>>()
+        );
         assert!(counted > agree && missing > 0);
         // move the Mooney-Rivlin easy range away: it differs
         let mut t2 = t.clone();

@@ -262,8 +262,8 @@ fn all_names(filter: impl Fn(&Configuration) -> bool) -> Vec<&'static str> {
 
 impl Design {
     /// The full study: every configuration and both cases; stiffness
-    /// 1e6 … 14e6 dyn/cm² in 0.25e6 steps (53 values) at 35 N (the easy
-    /// ranges) and 52 N (the difficult ranges), and in 1e6 steps (14 values)
+    /// 1e6 … 14e6 dyn/cm² in 0.25e6 steps (53 values) at 35 N (Fig. 19's
+    /// force) and 52 N (the easy and difficult ranges), and in 1e6 steps (14 values)
     /// at the other peak forces of `PAPER_PEAK_FORCES_N`.
     pub fn full() -> Self {
         let configs = all_names(|_| true);

@@ -92,9 +92,13 @@ pub fn markdown(
          interpolation across it).\n\
          * Easy case: the view {EASY_VIEW_CM} ± {EASY_TOL_CM} cm. The paper measured 1.4 cm, \
          corrected to 1.6 cm (1.65 cm from the blade measurements) and states no tolerance: \
-         ± {EASY_TOL_CM} cm spans 1.6 and 1.65. The paper does not say which load curve its \
-         easy ranges use: they are computed at every force of the grid (table below) and \
-         compared at {EASY_FORCE_N} N (Bucx's peak, the force of Fig. 19).\n\
+         ± {EASY_TOL_CM} cm spans 1.6 and 1.65. The paper does not name the load curve of its \
+         easy ranges; they are computed at every force of the grid (table below) and \
+         compared at {EASY_FORCE_N} N, the force its own numbers imply: §5 excludes 4e6 from \
+         the Mooney-Rivlin easy range 4.3–4.7e6 because 4e6 \"subject to a loading of 52 N \
+         achieves a view of 2 cm\", the easy ∩ difficult range compares one subject at one \
+         force, and at 35 N its Fig. 19 (1.59 cm at 3e6) would put that range near 3e6. \
+         (Earlier reports compared at 35 N, Bucx's peak.)\n\
          * Difficult case (1.5 cm prosthesis): the view in [{}, {}] cm at {DIFFICULT_FORCE_N} N \
          (the paper's top load curve).\n\
          * Ranges: crossings interpolated linearly in stiffness between grid points. The \
