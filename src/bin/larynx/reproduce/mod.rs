@@ -18,6 +18,7 @@
 //! created.
 
 pub mod analysis;
+pub mod causes;
 pub mod grid;
 pub mod report;
 pub mod runner;

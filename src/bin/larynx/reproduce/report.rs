@@ -6,6 +6,7 @@ use super::analysis::{
     count, findings, fmt_intervals, ranges, Finding, Reading, Table, Verdict, DIFFICULT_BAND_CM,
     DIFFICULT_FORCE_N, EASY_FORCE_N, EASY_TOL_CM, EASY_VIEW_CM, ORDER_STIFFNESS_DYN, VIEW_TOL_CM,
 };
+use super::causes::causes;
 use super::grid::{Design, CONFIGURATIONS, G03_READING, INCREMENTS_READING, SOFTEST_DYN};
 use super::runner::Outcome;
 use std::fmt::Write;
@@ -121,6 +122,17 @@ pub fn markdown(
     o.push_str("## The paper's results\n\n");
     table(&mut o, &primary);
     let _ = writeln!(o, "\n{}\n", count_line(&primary));
+    let why = causes(t, &Reading::default_reading(), &primary);
+    if !why.is_empty() {
+        o.push_str(
+            "### Why they differ\n\nThe mechanism behind each differing finding, with the runs \
+             of this study that show it (src/bin/larynx/reproduce/causes.rs).\n\n",
+        );
+        for (id, c) in &why {
+            let _ = writeln!(o, "* `{id}`: {c}.");
+        }
+        o.push('\n');
+    }
     o.push_str("## Stiffness ranges of every configuration\n\n");
     let _ = writeln!(
         o,
