@@ -37,7 +37,12 @@
 //! ∂Q/∂θ_k = (∂**R**/∂θ_k)ᵀ (the derivatives of **R** from
 //! [`RigidBody::direction`], column by column). The gap g, the edge weight w
 //! and hence ψ = ½ k w ⟨−g⟩² and the friction's J = ∂ξ/∂q = [Q, ξ_1…ξ_n]
-//! follow with every angle. On a hinge the same quantities are formed as
+//! follow with every angle. A translating body (dofs [θ₁…θ_n, t₁…t_m],
+//! [`RigidBody::with_translations`]) has ξ = p + Q(θ)(x − p − t),
+//! t = Σ t_a e_a, and the same chain rule with the translation columns
+//! ξ_a = −Q e_a, ∂²ξ/∂x∂t_a = 0, ξ_ka = −(∂Q/∂θ_k) e_a, ξ_ab = 0 (so the
+//! incisor point, a ground point, now has a gap that the translation
+//! changes). On a hinge the same quantities are formed as
 //! before (Q = R(**a**, −θ), ξ_θ = −**a** × ρ, ξ_θθ = **a** × (**a** × ρ),
 //! ρ = Q(x − p)), so one-axis results are bit for bit those of the hinge-only
 //! code.
@@ -173,11 +178,12 @@ pub struct GapInfo {
     pub force: f64,
 }
 
-/// Most local dofs of an arc contact: 3 point dofs and 3 body angles.
+/// Most local dofs of an arc contact: 3 point dofs and the body's dofs
+/// (3 angles, 3 translations).
 const MAX_LOCAL: usize = 3 + MAX_BODY_DOFS;
 
 /// A scalar function of the local dofs q = [point dofs (0 or 3), body
-/// angles (1 to 3)] with its gradient and Hessian (m × m, row-major, m ≤ 6).
+/// dofs (1 to 6)] with its gradient and Hessian (m × m, row-major, m ≤ 9).
 #[derive(Debug, Clone, Copy)]
 struct Jet {
     v: f64,
@@ -282,7 +288,7 @@ struct BodyFrame {
     xi_tt: [[Vector3<f64>; MAX_BODY_DOFS]; MAX_BODY_DOFS],
     /// Point dofs (0 or 3).
     np: usize,
-    /// Body angles (1 to 3).
+    /// Body dofs (1 to 3 angles, then 0 to 3 translations).
     nb: usize,
 }
 
@@ -376,60 +382,75 @@ impl ArcContact {
 
     /// The body-frame map at a point x: on a hinge (one axis **a**) Q =
     /// R(**a**, −θ), ∂Q/∂θ = −\[**a**\]× Q, ξ_θ = −**a** × ρ and ξ_θθ =
-    /// **a** × (**a** × ρ) with ρ = Q (x − p); with two or three axes Q = Rᵀ
+    /// **a** × (**a** × ρ) with ρ = Q (x − p − t); with two or three axes Q = Rᵀ
     /// and the derivatives of **R** from [`RigidBody::direction`] applied to
-    /// the unit vectors (its columns).
-    fn frame(body: &RigidBody, angles: &[f64], x: &Point, np: usize) -> (BodyFrame, Vector3<f64>) {
+    /// the unit vectors (its columns). A translating body
+    /// ([`RigidBody::with_translations`], ξ = p + Q(θ)(x − p − t),
+    /// t = Σ t_a e_a) adds, for each translation dof t_a after the angles,
+    /// ∂ξ/∂t_a = −Q e_a, ∂²ξ/∂x∂t_a = 0, ∂²ξ/∂θ_k∂t_a = −(∂Q/∂θ_k) e_a and
+    /// ∂²ξ/∂t_a∂t_b = 0; without translations the map is bit for bit the
+    /// fixed-pivot one.
+    fn frame(body: &RigidBody, q: &[f64], x: &Point, np: usize) -> (BodyFrame, Vector3<f64>) {
         let p = body.pivot;
+        let na = body.n_angles();
         let nb = body.n_dofs();
         let zero = Vector3::zeros();
-        if nb == 1 {
-            let a = body.axes[0];
-            let theta = angles[0];
-            // body-frame position ξ = p + Q (x − p), Q = R(−θ)
-            let q_mat = body.rotation(&[-theta]);
-            let rho = q_mat * (x - p);
-            // ∂Q/∂θ = −[a]× Q
-            let skew = Matrix3::new(0.0, -a.z, a.y, a.z, 0.0, -a.x, -a.y, a.x, 0.0);
-            let mut frame = BodyFrame {
-                q: q_mat,
-                dq: [Matrix3::zeros(); MAX_BODY_DOFS],
-                xi_t: [zero; MAX_BODY_DOFS],
-                xi_tt: [[zero; MAX_BODY_DOFS]; MAX_BODY_DOFS],
-                np,
-                nb,
-            };
-            frame.dq[0] = -skew * q_mat;
-            frame.xi_t[0] = -a.cross(&rho); // ∂ξ/∂θ
-            frame.xi_tt[0][0] = a.cross(&a.cross(&rho)); // ∂²ξ/∂θ²
-            return (frame, rho);
-        }
-        let r0 = x - p;
-        let cols: [PointKinematics; 3] =
-            [0, 1, 2].map(|i| body.direction(angles, &Vector3::ith(i, 1.0)));
-        let q_mat = Matrix3::from_columns(&[cols[0].x, cols[1].x, cols[2].x]).transpose();
         let mut frame = BodyFrame {
-            q: q_mat,
+            q: Matrix3::zeros(),
             dq: [Matrix3::zeros(); MAX_BODY_DOFS],
             xi_t: [zero; MAX_BODY_DOFS],
             xi_tt: [[zero; MAX_BODY_DOFS]; MAX_BODY_DOFS],
             np,
             nb,
         };
-        for k in 0..nb {
-            let dr = Matrix3::from_columns(&[cols[0].jac[k], cols[1].jac[k], cols[2].jac[k]]);
-            frame.dq[k] = dr.transpose();
-            frame.xi_t[k] = dr.tr_mul(&r0);
-            for l in 0..nb {
-                let ddr = Matrix3::from_columns(&[
-                    cols[0].hess[k][l],
-                    cols[1].hess[k][l],
-                    cols[2].hess[k][l],
-                ]);
-                frame.xi_tt[k][l] = ddr.tr_mul(&r0);
+        let r0 = if body.translations.is_empty() {
+            x - p
+        } else {
+            x - p - body.translation(q)
+        };
+        let rho = if na == 1 {
+            let a = body.axes[0];
+            let theta = q[0];
+            // body-frame position ξ = p + Q (x − p − t), Q = R(−θ)
+            let q_mat = body.rotation(&[-theta]);
+            let rho = q_mat * r0;
+            // ∂Q/∂θ = −[a]× Q
+            let skew = Matrix3::new(0.0, -a.z, a.y, a.z, 0.0, -a.x, -a.y, a.x, 0.0);
+            frame.q = q_mat;
+            frame.dq[0] = -skew * q_mat;
+            frame.xi_t[0] = -a.cross(&rho); // ∂ξ/∂θ
+            frame.xi_tt[0][0] = a.cross(&a.cross(&rho)); // ∂²ξ/∂θ²
+            rho
+        } else {
+            let cols: [PointKinematics; 3] =
+                [0, 1, 2].map(|i| body.direction(q, &Vector3::ith(i, 1.0)));
+            let q_mat = Matrix3::from_columns(&[cols[0].x, cols[1].x, cols[2].x]).transpose();
+            frame.q = q_mat;
+            for k in 0..na {
+                let dr = Matrix3::from_columns(&[cols[0].jac[k], cols[1].jac[k], cols[2].jac[k]]);
+                frame.dq[k] = dr.transpose();
+                frame.xi_t[k] = dr.tr_mul(&r0);
+                for l in 0..na {
+                    let ddr = Matrix3::from_columns(&[
+                        cols[0].hess[k][l],
+                        cols[1].hess[k][l],
+                        cols[2].hess[k][l],
+                    ]);
+                    frame.xi_tt[k][l] = ddr.tr_mul(&r0);
+                }
+            }
+            q_mat * r0
+        };
+        for (a, e) in body.translations.iter().enumerate() {
+            let j = na + a;
+            frame.xi_t[j] = -(frame.q * e);
+            for k in 0..na {
+                let m = -(frame.dq[k] * e);
+                frame.xi_tt[k][j] = m;
+                frame.xi_tt[j][k] = m;
             }
         }
-        (frame, q_mat * r0)
+        (frame, rho)
     }
 
     fn geometry(&self, c: &Configuration) -> Option<ArcGeometry> {
@@ -468,8 +489,8 @@ impl ArcContact {
         })
     }
 
-    /// The body-frame position ξ = p + R(θ)ᵀ(x − p) of the point at the dof
-    /// vector `u` (the angle at the body's offset in it).
+    /// The body-frame position ξ = p + R(θ)ᵀ(x − p − t) of the point at the
+    /// dof vector `u` (the body's dofs at its offset in it).
     fn body_frame_position(&self, c: &Configuration, u: &[f64]) -> Option<Vector3<f64>> {
         let body = &c.bodies[self.body];
         let o = c.body_offsets[self.body];
@@ -480,10 +501,15 @@ impl ArcContact {
             Anchor::Body { .. } => return None,
         };
         let p = body.pivot;
-        if angles.len() == 1 {
-            Some(p + body.rotation(&[-angles[0]]) * (x - p))
+        let r0 = if body.translations.is_empty() {
+            x - p
         } else {
-            Some(p + body.rotation(angles).tr_mul(&(x - p)))
+            x - p - body.translation(angles)
+        };
+        if body.n_angles() == 1 {
+            Some(p + body.rotation(&[-angles[0]]) * r0)
+        } else {
+            Some(p + body.rotation(angles).tr_mul(&r0))
         }
     }
 

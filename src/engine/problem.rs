@@ -256,13 +256,13 @@ pub struct AnchorKinematics {
     /// Current position.
     pub x: Point,
     /// Global dof indices it depends on (first `n` valid).
-    pub dofs: [usize; 3],
-    /// Number of dofs (0 ground, 3 node, 1-3 body).
+    pub dofs: [usize; MAX_BODY_DOFS],
+    /// Number of dofs (0 ground, 3 node, 1-6 body: angles, then translations).
     pub n: usize,
     /// ∂**x**/∂q_j.
-    pub jac: [Vector3<f64>; 3],
+    pub jac: [Vector3<f64>; MAX_BODY_DOFS],
     /// ∂²**x**/∂q_i∂q_j (zero for nodes).
-    pub hess: [[Vector3<f64>; 3]; 3],
+    pub hess: [[Vector3<f64>; MAX_BODY_DOFS]; MAX_BODY_DOFS],
 }
 
 impl Configuration<'_> {
@@ -271,7 +271,7 @@ impl Configuration<'_> {
         self.mesh.nodes[n] + Vector3::new(self.u[3 * n], self.u[3 * n + 1], self.u[3 * n + 2])
     }
 
-    /// Angles of a body.
+    /// The dofs of a body: its angles, then its translations (if any).
     pub fn body_angles(&self, b: usize) -> &[f64] {
         let o = self.body_offsets[b];
         &self.u[o..o + self.bodies[b].n_dofs()]
@@ -279,22 +279,30 @@ impl Configuration<'_> {
 
     /// Position and derivatives of an anchor.
     pub fn anchor(&self, a: &Anchor) -> AnchorKinematics {
-        let zero = [Vector3::zeros(); 3];
+        let zero = [Vector3::zeros(); MAX_BODY_DOFS];
         match *a {
             Anchor::Ground(p) => AnchorKinematics {
                 x: p,
-                dofs: [0; 3],
+                dofs: [0; MAX_BODY_DOFS],
                 n: 0,
                 jac: zero,
-                hess: [zero; 3],
+                hess: [zero; MAX_BODY_DOFS],
             },
-            Anchor::Node(n) => AnchorKinematics {
-                x: self.node_position(n),
-                dofs: [3 * n, 3 * n + 1, 3 * n + 2],
-                n: 3,
-                jac: [Vector3::x(), Vector3::y(), Vector3::z()],
-                hess: [zero; 3],
-            },
+            Anchor::Node(n) => {
+                let mut dofs = [0; MAX_BODY_DOFS];
+                let mut jac = zero;
+                for i in 0..3 {
+                    dofs[i] = 3 * n + i;
+                    jac[i] = Vector3::ith(i, 1.0);
+                }
+                AnchorKinematics {
+                    x: self.node_position(n),
+                    dofs,
+                    n: 3,
+                    jac,
+                    hess: [zero; MAX_BODY_DOFS],
+                }
+            }
             Anchor::Body { body, point } => {
                 let k: PointKinematics = self.bodies[body].point(self.body_angles(body), &point);
                 let o = self.body_offsets[body];

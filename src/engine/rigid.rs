@@ -1,4 +1,4 @@
-//! Rigid bodies rotating about a fixed pivot.
+//! Rigid bodies rotating about a pivot, optionally translating.
 //!
 //! A body has one to three rotation axes through its pivot **p**, fixed in
 //! space, applied in sequence: **R**(θ) = **R**(**a**₁, θ₁) **R**(**a**₂, θ₂)
@@ -10,6 +10,20 @@
 //! ∂**x**/∂θ_j = **R**₁…**R**_{j−1} \[**a**_j\]× **R**_j…**R**_n **r**₀,
 //! and the second derivatives insert a second \[**a**_i\]× in the same way.
 //! These give the exact Newton tangent of anything attached to the body.
+//!
+//! # Translation
+//!
+//! A body may also translate along up to three fixed directions **e**_a
+//! ([`RigidBody::with_translations`]): its dofs are then
+//! q = [θ₁…θ_n, t₁…t_m] (the angles first, so `q[0]` stays the first
+//! angle) and a body point is at
+//!
+//! **x**(q) = **p** + **t** + **R**(θ)(**X** − **p**),  **t** = Σ_a t_a **e**_a,
+//!
+//! with ∂**x**/∂t_a = **e**_a and every second derivative involving a t_a
+//! zero. **p** is then the body's reference point (the pivot at t = 0); the
+//! rotation is still about the moving point **p** + **t**. A rotated
+//! direction **R v** does not depend on **t**.
 
 use crate::engine::mesh::Point;
 use crate::engine::problem::{Configuration, Interaction, LocalContribution};
@@ -17,7 +31,13 @@ use crate::error::{Error, Result};
 use nalgebra::{Matrix3, Rotation3, Unit, Vector3};
 
 /// At most three rotation angles per body.
-pub const MAX_BODY_DOFS: usize = 3;
+pub const MAX_AXES: usize = 3;
+
+/// At most three translation directions per body.
+pub const MAX_TRANSLATIONS: usize = 3;
+
+/// At most six dofs per body: the angles, then the translations.
+pub const MAX_BODY_DOFS: usize = MAX_AXES + MAX_TRANSLATIONS;
 
 /// A rigid body with a fixed pivot.
 #[derive(Debug, Clone, PartialEq)]
@@ -28,6 +48,9 @@ pub struct RigidBody {
     pub pivot: Point,
     /// Rotation axes (unit vectors, spatial), applied left to right.
     pub axes: Vec<Vector3<f64>>,
+    /// Translation directions **e**_a (unit vectors, spatial; none: the
+    /// pivot is fixed), whose dofs follow the angles.
+    pub translations: Vec<Vector3<f64>>,
 }
 
 /// Position of a body point and its derivatives with respect to the angles.
@@ -35,11 +58,11 @@ pub struct RigidBody {
 pub struct PointKinematics {
     /// Current position.
     pub x: Point,
-    /// ∂**x**/∂θ_j, one column per angle.
+    /// ∂**x**/∂q_j, one column per body dof (angles, then translations).
     pub jac: [Vector3<f64>; MAX_BODY_DOFS],
-    /// ∂²**x**/∂θ_i∂θ_j (symmetric).
+    /// ∂²**x**/∂q_i∂q_j (symmetric; zero in every translation row).
     pub hess: [[Vector3<f64>; MAX_BODY_DOFS]; MAX_BODY_DOFS],
-    /// Number of angles.
+    /// Number of body dofs.
     pub n: usize,
 }
 
@@ -57,32 +80,50 @@ impl RigidBody {
                 "1 to 3 rotation axes",
             ));
         }
-        let mut unit = Vec::with_capacity(axes.len());
-        for a in axes {
-            let n = a.norm();
-            if !(n > 0.0 && n.is_finite()) {
-                return Err(Error::invalid(
-                    "rigid body axis",
-                    format!("{a:?}"),
-                    "a non-zero finite vector",
-                ));
-            }
-            unit.push(a / n);
-        }
         Ok(Self {
             name: name.into(),
             pivot,
-            axes: unit,
+            axes: unit_vectors("rigid body axis", axes)?,
+            translations: vec![],
         })
     }
 
-    /// Number of rotation angles (degrees of freedom).
+    /// The body with translation dofs along `directions` (normalised; 0 to
+    /// 3 of them), after its angles (see the module documentation).
+    pub fn with_translations(mut self, directions: Vec<Vector3<f64>>) -> Result<Self> {
+        if directions.len() > MAX_TRANSLATIONS {
+            return Err(Error::invalid(
+                "rigid body translations",
+                directions.len(),
+                "0 to 3 translation directions",
+            ));
+        }
+        self.translations = unit_vectors("rigid body translation", directions)?;
+        Ok(self)
+    }
+
+    /// Number of degrees of freedom: the angles, then the translations.
     pub fn n_dofs(&self) -> usize {
+        self.axes.len() + self.translations.len()
+    }
+
+    /// Number of rotation angles (the first dofs).
+    pub fn n_angles(&self) -> usize {
         self.axes.len()
     }
 
-    fn factors(&self, q: &[f64]) -> [Matrix3<f64>; MAX_BODY_DOFS] {
-        let mut r = [Matrix3::identity(); MAX_BODY_DOFS];
+    /// The translation **t** = Σ_a t_a **e**_a at the dofs `q` (zero without
+    /// translation dofs).
+    pub fn translation(&self, q: &[f64]) -> Vector3<f64> {
+        let na = self.axes.len();
+        self.translations
+            .iter()
+            .enumerate()
+            .fold(Vector3::zeros(), |t, (a, e)| t + e * q[na + a])
+    }
+
+    fn factors(&self, q: &[f64]) -> [Matrix3<f64>; MAX_AXES] {
+        let mut r = [Matrix3::identity(); MAX_AXES];
         for (j, a) in self.axes.iter().enumerate() {
             r[j] = *Rotation3::from_axis_angle(&Unit::new_unchecked(*a), q[j]).matrix();
         }
@@ -96,24 +137,34 @@ impl RigidBody {
     }
 
     /// Current position of the body point with reference position `x_ref`,
-    /// and its first and second derivatives.
+    /// **x** = **p** + **t** + **R**(**X** − **p**), and its first and second
+    /// derivatives.
     pub fn point(&self, q: &[f64], x_ref: &Point) -> PointKinematics {
-        self.vector(q, &(x_ref - self.pivot), true)
+        let mut k = self.vector(q, &(x_ref - self.pivot), true);
+        if !self.translations.is_empty() {
+            k.x += self.translation(q);
+            let na = self.axes.len();
+            for (a, e) in self.translations.iter().enumerate() {
+                k.jac[na + a] = *e;
+            }
+        }
+        k
     }
 
-    /// Rotated body-fixed vector **R v** (no pivot offset) and its derivatives.
+    /// Rotated body-fixed vector **R v** (no pivot offset, no translation)
+    /// and its derivatives (zero with respect to the translations).
     pub fn direction(&self, q: &[f64], v: &Vector3<f64>) -> PointKinematics {
         self.vector(q, v, false)
     }
 
     fn vector(&self, q: &[f64], r0: &Vector3<f64>, add_pivot: bool) -> PointKinematics {
-        let n = self.n_dofs();
+        let na = self.axes.len();
         let r = self.factors(q);
         let s: Vec<Matrix3<f64>> = self.axes.iter().map(skew).collect();
         // product of factors with skew matrices inserted before factor i and j
         let chain = |ins: &[usize]| -> Vector3<f64> {
             let mut m = Matrix3::identity();
-            for k in 0..MAX_BODY_DOFS {
+            for k in 0..MAX_AXES {
                 for &i in ins {
                     if i == k {
                         m *= s[k];
@@ -132,11 +183,11 @@ impl RigidBody {
                 },
             jac: [Vector3::zeros(); MAX_BODY_DOFS],
             hess: [[Vector3::zeros(); MAX_BODY_DOFS]; MAX_BODY_DOFS],
-            n,
+            n: self.n_dofs(),
         };
-        for i in 0..n {
+        for i in 0..na {
             out.jac[i] = chain(&[i]);
-            for j in i..n {
+            for j in i..na {
                 let h = chain(&[i, j]);
                 out.hess[i][j] = h;
                 out.hess[j][i] = h;
@@ -144,6 +195,23 @@ impl RigidBody {
         }
         out
     }
+}
+
+/// Normalised copies of non-zero finite vectors (`what` names them in the error).
+fn unit_vectors(what: &str, v: Vec<Vector3<f64>>) -> Result<Vec<Vector3<f64>>> {
+    let mut unit = Vec::with_capacity(v.len());
+    for a in v {
+        let n = a.norm();
+        if !(n > 0.0 && n.is_finite()) {
+            return Err(Error::invalid(
+                what,
+                format!("{a:?}"),
+                "a non-zero finite vector",
+            ));
+        }
+        unit.push(a / n);
+    }
+    Ok(unit)
 }
 
 /// A torsional spring on one angle of a rigid body, to its rest angle 0:

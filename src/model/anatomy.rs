@@ -272,6 +272,64 @@ pub struct Blade {
     /// yaw (docs/lateral-path.md).
     #[serde(default, skip_serializing_if = "is_zero")]
     pub lateral_damping_n_m_s_per_rad: f64,
+    /// The blade's sagittal translation held by the hand
+    /// ([`BladeTranslation`]): `None` (default, not serialised; every earlier
+    /// patient and number unchanged) keeps the pivot fixed.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub translation: Option<BladeTranslation>,
+}
+
+/// A restrained translating blade (issue 10, docs/difficult-case.md): the
+/// blade gets two translation dofs t = (t_x, t_z) in the sagittal plane
+/// after its angles, a body point moving as x = p + t + R(θ)(X − p) (p =
+/// [`Blade::pivot_m`], the rotation still about the moving p + t), and the
+/// hand holds it with a linear spring at the handle point H:
+///
+/// ψ_hand = ½ k_h |x_H(q) − H|², x_H(q) = p + t + R(θ)(H − p),
+///
+/// force −k_h (x_H − H) on the blade at x_H. At the default H = p it is
+/// ψ_hand = ½ k_h |t|²: the hand holds the blade's position and leaves its
+/// rotation to the face loads. Away from p it also resists the rotation
+/// (stiffness k_h |H − p|² for small θ); the blade then turns about H as
+/// k_h → ∞. The incisor point (or prosthesis tip) stays a one-sided penalty
+/// obstacle for the sight-side surface, now with a gap that the
+/// translation changes, so the teeth can carry the load where the blade
+/// bears on them.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BladeTranslation {
+    /// Hand restraint stiffness k_h, N/m, in [1, 1e7]. Default 1000 N/m,
+    /// an estimate, not a measurement: the order of the human arm's static
+    /// endpoint stiffness in posture (a few hundred to about a thousand N/m
+    /// in manipulandum studies, e.g. Mussa-Ivaldi, Hogan & Bizzi 1985,
+    /// rising with the force the arm exerts); none is known for a
+    /// laryngoscopist holding a blade against 35–52 N.
+    #[serde(default = "default_hand_stiffness")]
+    pub hand_stiffness_n_per_m: f64,
+    /// The handle point H (x, z), m, where the hand's spring acts (a body
+    /// point of the blade). `None` (default): the pivot [`Blade::pivot_m`],
+    /// so the spring acts on the translation only.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub handle_point_m: Option<[f64; 2]>,
+}
+
+impl BladeTranslation {
+    /// The default hand restraint stiffness, N/m (an estimate, see
+    /// [`BladeTranslation::hand_stiffness_n_per_m`]).
+    pub const DEFAULT_HAND_STIFFNESS_N_PER_M: f64 = 1000.0;
+}
+
+impl Default for BladeTranslation {
+    fn default() -> Self {
+        Self {
+            hand_stiffness_n_per_m: Self::DEFAULT_HAND_STIFFNESS_N_PER_M,
+            handle_point_m: None,
+        }
+    }
+}
+
+fn default_hand_stiffness() -> f64 {
+    BladeTranslation::DEFAULT_HAND_STIFFNESS_N_PER_M
 }
 
 fn is_false(b: &bool) -> bool {
@@ -431,6 +489,7 @@ impl Patient {
                 load_lateral_deg: 0.0,
                 symmetric_edge_springs: false,
                 lateral_damping_n_m_s_per_rad: 0.0,
+                translation: None,
             },
             ligament: Ligament {
                 condyle_m: [0.020, 0.050, -0.030],
@@ -689,6 +748,24 @@ impl Patient {
             100.0,
             (false, false),
         )?;
+        if let Some(tr) = &b.translation {
+            check_range(
+                "blade.translation.hand_stiffness_n_per_m",
+                tr.hand_stiffness_n_per_m,
+                1.0,
+                1e7,
+                (false, false),
+            )?;
+            if let Some(h) = tr.handle_point_m {
+                if !h.iter().all(|v| v.is_finite()) {
+                    return Err(Error::invalid(
+                        "blade.translation.handle_point_m",
+                        format!("{h:?}"),
+                        "finite coordinates (x, z) in m",
+                    ));
+                }
+            }
+        }
         check_range(
             "blade.load_lateral_deg",
             b.load_lateral_deg,

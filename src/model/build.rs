@@ -116,6 +116,18 @@ impl Model {
                 damping: bl.lateral_damping_n_m_s_per_rad,
             });
         }
+        // The hand's restraint of a translating blade (Blade::translation):
+        // ψ = ½ k_h |x_H(q) − H|², a linear spring from the ground point H to
+        // the blade's body point H (at the pivot: ½ k_h |t|²).
+        if let Some(tr) = &bl.translation {
+            let h = p3(tr.handle_point_m.unwrap_or(bl.pivot_m));
+            problem.add(Spring {
+                a: Anchor::Ground(h),
+                b: Anchor::Body { body: 0, point: h },
+                stiffness: tr.hand_stiffness_n_per_m,
+                kind: SpringKind::Linear,
+            });
+        }
         let centre = p3(t.dorsum_centre_m);
         let range = (bl.start_deg.to_radians(), bl.end_deg.to_radians());
         let mut contacts = vec![];
@@ -319,7 +331,8 @@ impl Model {
         let centre = body
             .point(&angles, &p3(self.patient.tongue.dorsum_centre_m))
             .x;
-        let p = p3(bl.pivot_m);
+        // the pivot where it is now (p + t with the translation)
+        let p = body.point(&angles, &p3(bl.pivot_m)).x;
         // the y moment about the pivot of a force f at x
         let moment = |x: Point, f: Vector3<f64>| (x - p).cross(&f).y;
         let mut sum = Vector3::zeros();
@@ -373,6 +386,15 @@ impl Model {
         });
         let (tongue, tooth, contact_moment) = tongue;
         let pivot = -(sum + tongue + tooth);
+        // the hand's spring force on the blade at x_H, −k_h (x_H − H)
+        let mut hand = Vector3::zeros();
+        let mut hand_moment = 0.0;
+        if let Some(tr) = &bl.translation {
+            let h = p3(tr.handle_point_m.unwrap_or(bl.pivot_m));
+            let xh = body.point(&angles, &h).x;
+            hand = -(xh - h) * tr.hand_stiffness_n_per_m;
+            hand_moment = moment(xh, hand);
+        }
         // inward at the pivot: from the pivot towards the rotated centre
         let inward = (centre - p).normalize();
         Ok(BladeReactions {
@@ -381,21 +403,41 @@ impl Model {
             incisor_contact_n: tooth.norm(),
             tongue_n: [tongue.x, tongue.z],
             load_moment_n_m: load_moment,
-            moment_residual_n_m: load_moment + contact_moment,
+            moment_residual_n_m: load_moment + contact_moment + hand_moment,
+            hand_n: [hand.x, hand.z],
         })
     }
 
     /// The blade's rigid body: a hinge about **y** through the pivot, or
     /// with [`crate::model::anatomy::Blade::lateral_freedom`] the axes **y**
     /// then **z**, **R** = **R**(**y**, θ) **R**(**z**, ψ) (θ the sagittal
-    /// `blade_angle`, ψ the yaw `blade_lateral_angle`).
+    /// `blade_angle`, ψ the yaw `blade_lateral_angle`); with
+    /// [`crate::model::anatomy::Blade::translation`] the translations
+    /// t_x, t_z along **x** and **z** after the angles.
     pub(crate) fn blade_body_of(bl: &crate::model::anatomy::Blade) -> Result<RigidBody> {
         let axes = if bl.lateral_freedom {
             vec![Vector3::y(), Vector3::z()]
         } else {
             vec![Vector3::y()]
         };
-        RigidBody::new("blade", p3(bl.pivot_m), axes)
+        let body = RigidBody::new("blade", p3(bl.pivot_m), axes)?;
+        if bl.translation.is_some() {
+            body.with_translations(vec![Vector3::x(), Vector3::z()])
+        } else {
+            Ok(body)
+        }
+    }
+
+    /// The blade's sagittal translation (t_x, t_z), m: zero without
+    /// [`crate::model::anatomy::Blade::translation`].
+    pub fn blade_translation(&self) -> [f64; 2] {
+        let q = self.blade_angles();
+        if self.patient.blade.translation.is_some() {
+            let n = q.len();
+            [q[n - 2], q[n - 1]]
+        } else {
+            [0.0, 0.0]
+        }
     }
 
     pub(super) fn set_load(
@@ -434,10 +476,13 @@ impl Model {
     /// quasi-Newton run re-forms its tangent at the next increment (the
     /// path then differs from an undiagnosed run within the tolerances).
     pub fn blade_diagnostics(&mut self) -> Result<BodyDiagnostics> {
-        let (applied, resisting) = self.blade_moments();
+        let (mut applied, mut resisting) = self.blade_moments();
+        // the angles only (a translating blade's forces follow them)
+        let nb = self.blade_body()?.n_angles();
+        applied.truncate(nb);
+        resisting.truncate(nb);
         let moment_residual: Vec<f64> =
             applied.iter().zip(&resisting).map(|(a, r)| a - r).collect();
-        let nb = applied.len();
         let norms = self.solver.assemble_tangent()?;
         let o = self.solver.body_offsets()[0];
         // C_ij = δθ_i for a unit moment on angle j
@@ -495,7 +540,8 @@ impl Model {
                 d.min_weight = d.min_weight.min(g.weight);
             }
             if let Anchor::Node(n) = ct.point {
-                let xi = body.pivot + rot.tr_mul(&(cfg.node_position(n) - body.pivot));
+                let t = body.translation(cfg.body_angles(0));
+                let xi = body.pivot + rot.tr_mul(&(cfg.node_position(n) - body.pivot - t));
                 d.force_centre_y += g.force * xi.y;
             }
         }
@@ -526,8 +572,15 @@ pub struct BladeReactions {
     pub load_moment_n_m: f64,
     /// The moment of all the forces above about the pivot, N·m: zero at
     /// equilibrium up to the springs' moment and the solver's tolerance (a
-    /// check of the reaction's bookkeeping).
+    /// check of the reaction's bookkeeping; with the translation it includes
+    /// the hand's moment).
     pub moment_residual_n_m: f64,
+    /// The hand's spring force on a translating blade
+    /// ([`crate::model::anatomy::Blade::translation`]), −k_h (**x**_H − **H**);
+    /// zero without it. With the translation the pivot is free, so
+    /// `pivot_n` (what the other forces leave unbalanced) must equal it up to
+    /// the seven springs' force.
+    pub hand_n: [f64; 2],
 }
 
 /// The tongue block at mesh refinement `r`: `tongue.elements` × r bricks,

@@ -309,15 +309,12 @@ declare_outputs! {
 }
 
 impl Model {
-    /// The blade's angles in the current state: [θ] on a hinge, [θ, ψ]
-    /// with the lateral freedom.
+    /// The blade's dofs in the current state: [θ] on a hinge, [θ, ψ]
+    /// with the lateral freedom, then (t_x, t_z) with the translation.
     pub(super) fn blade_angles(&self) -> &[f64] {
         let o = 3 * self.grid_nodes();
-        let n = if self.patient.blade.lateral_freedom {
-            2
-        } else {
-            1
-        };
+        let bl = &self.patient.blade;
+        let n = 1 + usize::from(bl.lateral_freedom) + 2 * usize::from(bl.translation.is_some());
         &self.state.u[o..o + n]
     }
 
@@ -326,7 +323,11 @@ impl Model {
     /// blade's proximal part, in front of the pivot, towards the patient's
     /// left (+y): δy ≈ ψ (x − x_pivot).
     pub fn blade_lateral_angle(&self) -> f64 {
-        self.blade_angles().get(1).copied().unwrap_or(0.0)
+        if self.patient.blade.lateral_freedom {
+            self.blade_angles()[1]
+        } else {
+            0.0
+        }
     }
 
     /// The blade's rigid body (see `blade_body_of`).
@@ -335,7 +336,8 @@ impl Model {
     }
 
     /// Moments about the pivot on the blade's angles (θ, then ψ with the
-    /// lateral freedom), N·m: (applied by the two face loads, Q = Σ
+    /// lateral freedom), N·m, then with the translation the forces on t_x,
+    /// t_z, N: (applied by the two face loads, Q = Σ
     /// (∂x/∂θ_j)·F; resisting, ∂Π/∂θ_j of everything else: contact, the
     /// incisor, springs, the torsional restraint). At equilibrium they are
     /// equal (the blade's rows of the residual).
