@@ -6,7 +6,7 @@ use crate::engine::contact::{ArcContact, FrictionalArcContact, PlaneContact, Sid
 use crate::engine::element::Formulation;
 use crate::engine::mesh::{Mesh, Point, StructuredBlock};
 use crate::engine::problem::{
-    Anchor, BodyForce, Configuration, Curve, Dirichlet, Problem, Spring, SpringKind,
+    Anchor, BodyForce, Configuration, Curve, Dirichlet, Interaction, Problem, Spring, SpringKind,
 };
 use crate::engine::rigid::{BodyDiagnostics, RigidBody, TorsionalDamper, TorsionalSpring};
 use crate::engine::solver::{Solver, SolverSettings};
@@ -364,6 +364,37 @@ impl Model {
                 u_old: &s.u,
                 dt: 0.0,
             };
+            if bl.translation.is_some() {
+                // a translating blade: the exact generalised forces of each
+                // contact on the blade's dofs [θ(, ψ), t_x, t_z], −∂ψ/∂q
+                // (the band terms ½ k g² ∇w included): the force on the
+                // blade from the t rows, its moment about the moving pivot
+                // p + t from the θ row
+                let na = body.n_angles();
+                let on_blade = |c: &ArcContact| -> (Vector3<f64>, f64) {
+                    let dofs = c.dofs(&cfg);
+                    let np = dofs.len() - body.n_dofs();
+                    let mut e = 0.0;
+                    let mut f = vec![0.0; dofs.len()];
+                    c.evaluate(
+                        &cfg,
+                        crate::engine::problem::LocalContribution {
+                            energy: &mut e,
+                            force: &mut f,
+                            tangent: None,
+                        },
+                    );
+                    (-Vector3::new(f[np + na], 0.0, f[np + na + 1]), -f[np])
+                };
+                let (mut tongue, mut m) = (Vector3::zeros(), 0.0);
+                for c in &self.contacts {
+                    let (f, mc) = on_blade(c);
+                    tongue += f;
+                    m += mc;
+                }
+                let (f, mc) = on_blade(&incisor);
+                return (tongue, f, m + mc);
+            }
             let mut tongue = Vector3::zeros();
             let mut m = 0.0;
             for c in &self.contacts {
@@ -397,6 +428,16 @@ impl Model {
         }
         // inward at the pivot: from the pivot towards the rotated centre
         let inward = (centre - p).normalize();
+        // where the incisor point sits on the sight-side arc, in the body
+        // frame: ξ = p₀ + Rᵀ(I − p₀ − t), φ = atan2(d_x, −d_z), d = ξ − c₀
+        let p0 = p3(bl.pivot_m);
+        let xi = p0
+            + body
+                .rotation(&angles)
+                .tr_mul(&(p3(self.incisor) - p0 - body.translation(&angles)));
+        let d = xi - p3(self.patient.tongue.dorsum_centre_m);
+        let incisor_arc_deg = d.x.atan2(-d.z).to_degrees();
+        let incisor_gap_m = (d.x * d.x + d.z * d.z).sqrt() - (bl.radius_m + bl.thickness_m);
         Ok(BladeReactions {
             pivot_n: [pivot.x, pivot.z],
             pivot_pressing_n: pivot.dot(&inward),
@@ -405,6 +446,9 @@ impl Model {
             load_moment_n_m: load_moment,
             moment_residual_n_m: load_moment + contact_moment + hand_moment,
             hand_n: [hand.x, hand.z],
+            incisor_n: [tooth.x, tooth.z],
+            incisor_arc_deg,
+            incisor_gap_m,
         })
     }
 
@@ -581,6 +625,21 @@ pub struct BladeReactions {
     /// `pivot_n` (what the other forces leave unbalanced) must equal it up to
     /// the seven springs' force.
     pub hand_n: [f64; 2],
+    /// The incisor point's contact force on the blade (x, z), N: radial
+    /// through the arc's centre without the translation; with it, the
+    /// exact −∂ψ/∂t of the penalty (the edge band's tangential term
+    /// included). A unilateral contact pushes the blade away from the
+    /// tooth, towards the dorsum centre.
+    pub incisor_n: [f64; 2],
+    /// Where the incisor point in use sits along the blade: its angle on
+    /// the sight-side arc in the blade's frame, degrees (the blade spans
+    /// [`crate::model::anatomy::Blade::start_deg`] to `end_deg`; within the
+    /// edge band of the start the tooth contact fades, and below the start
+    /// the blade has slid off the teeth).
+    pub incisor_arc_deg: f64,
+    /// The incisor point's radial gap to the sight-side surface, m
+    /// (negative: the penalty's penetration).
+    pub incisor_gap_m: f64,
 }
 
 /// The tongue block at mesh refinement `r`: `tongue.elements` × r bricks,
