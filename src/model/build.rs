@@ -6,7 +6,7 @@ use crate::engine::contact::{ArcContact, FrictionalArcContact, PlaneContact, Sid
 use crate::engine::element::Formulation;
 use crate::engine::mesh::{Mesh, Point, StructuredBlock};
 use crate::engine::problem::{
-    Anchor, BodyForce, Configuration, Curve, Dirichlet, Problem, Spring, SpringKind,
+    Anchor, BodyForce, Configuration, Curve, Dirichlet, Interaction, Problem, Spring, SpringKind,
 };
 use crate::engine::rigid::{BodyDiagnostics, RigidBody, TorsionalDamper, TorsionalSpring};
 use crate::engine::solver::{Solver, SolverSettings};
@@ -114,6 +114,18 @@ impl Model {
                 body: 0,
                 axis: 1,
                 damping: bl.lateral_damping_n_m_s_per_rad,
+            });
+        }
+        // The hand's restraint of a translating blade (Blade::translation):
+        // ψ = ½ k_h |x_H(q) − H|², a linear spring from the ground point H to
+        // the blade's body point H (at the pivot: ½ k_h |t|²).
+        if let Some(tr) = &bl.translation {
+            let h = p3(tr.handle_point_m.unwrap_or(bl.pivot_m));
+            problem.add(Spring {
+                a: Anchor::Ground(h),
+                b: Anchor::Body { body: 0, point: h },
+                stiffness: tr.hand_stiffness_n_per_m,
+                kind: SpringKind::Linear,
             });
         }
         let centre = p3(t.dorsum_centre_m);
@@ -319,7 +331,8 @@ impl Model {
         let centre = body
             .point(&angles, &p3(self.patient.tongue.dorsum_centre_m))
             .x;
-        let p = p3(bl.pivot_m);
+        // the pivot where it is now (p + t with the translation)
+        let p = body.point(&angles, &p3(bl.pivot_m)).x;
         // the y moment about the pivot of a force f at x
         let moment = |x: Point, f: Vector3<f64>| (x - p).cross(&f).y;
         let mut sum = Vector3::zeros();
@@ -351,6 +364,37 @@ impl Model {
                 u_old: &s.u,
                 dt: 0.0,
             };
+            if bl.translation.is_some() {
+                // a translating blade: the exact generalised forces of each
+                // contact on the blade's dofs [θ(, ψ), t_x, t_z], −∂ψ/∂q
+                // (the band terms ½ k g² ∇w included): the force on the
+                // blade from the t rows, its moment about the moving pivot
+                // p + t from the θ row
+                let na = body.n_angles();
+                let on_blade = |c: &ArcContact| -> (Vector3<f64>, f64) {
+                    let dofs = c.dofs(&cfg);
+                    let np = dofs.len() - body.n_dofs();
+                    let mut e = 0.0;
+                    let mut f = vec![0.0; dofs.len()];
+                    c.evaluate(
+                        &cfg,
+                        crate::engine::problem::LocalContribution {
+                            energy: &mut e,
+                            force: &mut f,
+                            tangent: None,
+                        },
+                    );
+                    (-Vector3::new(f[np + na], 0.0, f[np + na + 1]), -f[np])
+                };
+                let (mut tongue, mut m) = (Vector3::zeros(), 0.0);
+                for c in &self.contacts {
+                    let (f, mc) = on_blade(c);
+                    tongue += f;
+                    m += mc;
+                }
+                let (f, mc) = on_blade(&incisor);
+                return (tongue, f, m + mc);
+            }
             let mut tongue = Vector3::zeros();
             let mut m = 0.0;
             for c in &self.contacts {
@@ -373,29 +417,71 @@ impl Model {
         });
         let (tongue, tooth, contact_moment) = tongue;
         let pivot = -(sum + tongue + tooth);
+        // the hand's spring force on the blade at x_H, −k_h (x_H − H)
+        let mut hand = Vector3::zeros();
+        let mut hand_moment = 0.0;
+        if let Some(tr) = &bl.translation {
+            let h = p3(tr.handle_point_m.unwrap_or(bl.pivot_m));
+            let xh = body.point(&angles, &h).x;
+            hand = -(xh - h) * tr.hand_stiffness_n_per_m;
+            hand_moment = moment(xh, hand);
+        }
         // inward at the pivot: from the pivot towards the rotated centre
         let inward = (centre - p).normalize();
+        // where the incisor point sits on the sight-side arc, in the body
+        // frame: ξ = p₀ + Rᵀ(I − p₀ − t), φ = atan2(d_x, −d_z), d = ξ − c₀
+        let p0 = p3(bl.pivot_m);
+        let xi = p0
+            + body
+                .rotation(&angles)
+                .tr_mul(&(p3(self.incisor) - p0 - body.translation(&angles)));
+        let d = xi - p3(self.patient.tongue.dorsum_centre_m);
+        let incisor_arc_deg = d.x.atan2(-d.z).to_degrees();
+        let incisor_gap_m = (d.x * d.x + d.z * d.z).sqrt() - (bl.radius_m + bl.thickness_m);
         Ok(BladeReactions {
             pivot_n: [pivot.x, pivot.z],
             pivot_pressing_n: pivot.dot(&inward),
             incisor_contact_n: tooth.norm(),
             tongue_n: [tongue.x, tongue.z],
             load_moment_n_m: load_moment,
-            moment_residual_n_m: load_moment + contact_moment,
+            moment_residual_n_m: load_moment + contact_moment + hand_moment,
+            hand_n: [hand.x, hand.z],
+            incisor_n: [tooth.x, tooth.z],
+            incisor_arc_deg,
+            incisor_gap_m,
         })
     }
 
     /// The blade's rigid body: a hinge about **y** through the pivot, or
     /// with [`crate::model::anatomy::Blade::lateral_freedom`] the axes **y**
     /// then **z**, **R** = **R**(**y**, θ) **R**(**z**, ψ) (θ the sagittal
-    /// `blade_angle`, ψ the yaw `blade_lateral_angle`).
+    /// `blade_angle`, ψ the yaw `blade_lateral_angle`); with
+    /// [`crate::model::anatomy::Blade::translation`] the translations
+    /// t_x, t_z along **x** and **z** after the angles.
     pub(crate) fn blade_body_of(bl: &crate::model::anatomy::Blade) -> Result<RigidBody> {
         let axes = if bl.lateral_freedom {
             vec![Vector3::y(), Vector3::z()]
         } else {
             vec![Vector3::y()]
         };
-        RigidBody::new("blade", p3(bl.pivot_m), axes)
+        let body = RigidBody::new("blade", p3(bl.pivot_m), axes)?;
+        if bl.translation.is_some() {
+            body.with_translations(vec![Vector3::x(), Vector3::z()])
+        } else {
+            Ok(body)
+        }
+    }
+
+    /// The blade's sagittal translation (t_x, t_z), m: zero without
+    /// [`crate::model::anatomy::Blade::translation`].
+    pub fn blade_translation(&self) -> [f64; 2] {
+        let q = self.blade_angles();
+        if self.patient.blade.translation.is_some() {
+            let n = q.len();
+            [q[n - 2], q[n - 1]]
+        } else {
+            [0.0, 0.0]
+        }
     }
 
     pub(super) fn set_load(
@@ -434,10 +520,13 @@ impl Model {
     /// quasi-Newton run re-forms its tangent at the next increment (the
     /// path then differs from an undiagnosed run within the tolerances).
     pub fn blade_diagnostics(&mut self) -> Result<BodyDiagnostics> {
-        let (applied, resisting) = self.blade_moments();
+        let (mut applied, mut resisting) = self.blade_moments();
+        // the angles only (a translating blade's forces follow them)
+        let nb = self.blade_body()?.n_angles();
+        applied.truncate(nb);
+        resisting.truncate(nb);
         let moment_residual: Vec<f64> =
             applied.iter().zip(&resisting).map(|(a, r)| a - r).collect();
-        let nb = applied.len();
         let norms = self.solver.assemble_tangent()?;
         let o = self.solver.body_offsets()[0];
         // C_ij = δθ_i for a unit moment on angle j
@@ -495,7 +584,8 @@ impl Model {
                 d.min_weight = d.min_weight.min(g.weight);
             }
             if let Anchor::Node(n) = ct.point {
-                let xi = body.pivot + rot.tr_mul(&(cfg.node_position(n) - body.pivot));
+                let t = body.translation(cfg.body_angles(0));
+                let xi = body.pivot + rot.tr_mul(&(cfg.node_position(n) - body.pivot - t));
                 d.force_centre_y += g.force * xi.y;
             }
         }
@@ -526,8 +616,30 @@ pub struct BladeReactions {
     pub load_moment_n_m: f64,
     /// The moment of all the forces above about the pivot, N·m: zero at
     /// equilibrium up to the springs' moment and the solver's tolerance (a
-    /// check of the reaction's bookkeeping).
+    /// check of the reaction's bookkeeping; with the translation it includes
+    /// the hand's moment).
     pub moment_residual_n_m: f64,
+    /// The hand's spring force on a translating blade
+    /// ([`crate::model::anatomy::Blade::translation`]), −k_h (**x**_H − **H**);
+    /// zero without it. With the translation the pivot is free, so
+    /// `pivot_n` (what the other forces leave unbalanced) must equal it up to
+    /// the seven springs' force.
+    pub hand_n: [f64; 2],
+    /// The incisor point's contact force on the blade (x, z), N: radial
+    /// through the arc's centre without the translation; with it, the
+    /// exact −∂ψ/∂t of the penalty (the edge band's tangential term
+    /// included). A unilateral contact pushes the blade away from the
+    /// tooth, towards the dorsum centre.
+    pub incisor_n: [f64; 2],
+    /// Where the incisor point in use sits along the blade: its angle on
+    /// the sight-side arc in the blade's frame, degrees (the blade spans
+    /// [`crate::model::anatomy::Blade::start_deg`] to `end_deg`; within the
+    /// edge band of the start the tooth contact fades, and below the start
+    /// the blade has slid off the teeth).
+    pub incisor_arc_deg: f64,
+    /// The incisor point's radial gap to the sight-side surface, m
+    /// (negative: the penalty's penetration).
+    pub incisor_gap_m: f64,
 }
 
 /// The tongue block at mesh refinement `r`: `tongue.elements` × r bricks,
