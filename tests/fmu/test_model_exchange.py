@@ -2,7 +2,7 @@
 (CVode). Build it first: `bash scripts/build-fmu`.
 
 The continuous states are the viscoelastic internal variables Q of a
-reduced, fixed set of zones (src/model_exchange.rs): 6 Voigt components per
+reduced, fixed set of zones (src/model/exchange.rs): 6 Voigt components per
 half brick (7 x 8 x 10 zones = 3360 states). Accuracy norm of the
 comparison with Co-Simulation: the view of the cords is always negative in
 these runs, dominated by its initial value, so the deviation is measured
