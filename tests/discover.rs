@@ -4,14 +4,16 @@
 //! `larynx discover` on them, and its `summary.json`.
 //!
 //! The fast subset here runs in `scripts/test`: one hidden effect
-//! (relaxation), no hidden effect, an effect outside the library, and bad
+//! (relaxation, with the held-out criterion), no hidden effect, an effect outside the library, and bad
 //! input. The full proof (≥ 20 noise seeds per case, every candidate,
 //! two hidden effects, detectability) is `tests/discover_study.rs`, run by
 //! `cargo test --release --test discover_study -- --ignored --nocapture`.
 
 use serde_json::Value;
+use statrs::distribution::{ChiSquared, ContinuousCDF};
 use std::path::Path;
 use std::process::Command;
+use std::sync::OnceLock;
 
 fn larynx() -> Command {
     Command::new(env!("CARGO_BIN_EXE_larynx"))
@@ -82,25 +84,38 @@ fn param(s: &Value, effect: usize, name: &str) -> f64 {
         .unwrap()
 }
 
-/// Hidden stress relaxation (g₁ = 0.3, τ = 5 s) under the ramp-hold
-/// protocol is named, first and alone; its strength is recovered within
-/// 10 % and its time within 20 %; after it the reduced χ² of the fitted
-/// trials is ≤ 1.2 and the held-out trial's χ² has fallen by more than
-/// half; the outputs the issue lists are all there (report, start values
-/// the FMU accepts, a figure). The issue's held-out criterion (reduced χ²
-/// ≤ 1.2 there too) is `hidden_relaxation_held_out_within_the_noise`,
-/// which fails today.
+/// The hidden-relaxation case, synthesised and discovered once for the
+/// tests that read it (g₁ = 0.3, τ = 5 s, seed 3, `--dt 0.25`, protocol
+/// `ramp-hold-wide-holdout`: the three fitted trials of `ramp-hold`, with
+/// the same noise as under it for this seed, and four held-out trials,
+/// 400 held-out residuals). Returns the summary, the printed verdict and
+/// the output folder.
+fn relaxation_case() -> &'static (Value, String, std::path::PathBuf) {
+    static CASE: OnceLock<(Value, String, std::path::PathBuf)> = OnceLock::new();
+    CASE.get_or_init(|| {
+        let root = Path::new(env!("CARGO_TARGET_TMPDIR")).join("discover-hidden-relaxation");
+        let _ = std::fs::remove_dir_all(&root);
+        std::fs::create_dir_all(&root).unwrap();
+        let (s, stdout) = synth_and_discover(
+            &root,
+            &["relaxation_strength=0.3", "relaxation_time=5"],
+            &["--protocol", "ramp-hold-wide-holdout"],
+        );
+        (s, stdout, root.join("out"))
+    })
+}
+
+/// Hidden stress relaxation (g₁ = 0.3, τ = 5 s) is named, first and alone;
+/// its strength is recovered within 10 % and its time within 20 %; after
+/// it the reduced χ² of the fitted trials is ≤ 1.2 and the held-out trials'
+/// χ² has fallen by more than half; the outputs the issue lists are all
+/// there (report, start values the FMU accepts, a figure).
 #[test]
 fn hidden_relaxation_is_named_and_recovered() {
-    let root = tempfile::tempdir().unwrap();
-    let (s, stdout) = synth_and_discover(
-        root.path(),
-        &["relaxation_strength=0.3", "relaxation_time=5"],
-        &[],
-    );
-    assert_eq!(named(&s), vec!["relaxation"], "{stdout}");
-    let g1 = param(&s, 0, "relaxation_strength");
-    let tau = param(&s, 0, "relaxation_time");
+    let (s, stdout, out) = relaxation_case();
+    assert_eq!(named(s), vec!["relaxation"], "{stdout}");
+    let g1 = param(s, 0, "relaxation_strength");
+    let tau = param(s, 0, "relaxation_time");
     assert!((g1 / 0.3 - 1.0).abs() < 0.10, "g1 = {g1}");
     assert!((tau / 5.0 - 1.0).abs() < 0.20, "tau = {tau}");
     let after = &s["named_effects"][0]["gap_after"];
@@ -118,7 +133,6 @@ fn hidden_relaxation_is_named_and_recovered() {
         .last()
         .unwrap()
         .starts_with("verdict: named: relaxation"));
-    let out = root.path().join("out");
     for f in ["report.md", "start_values.json", "iteration-1.png"] {
         assert!(out.join(f).exists(), "{f}");
     }
@@ -130,36 +144,29 @@ fn hidden_relaxation_is_named_and_recovered() {
 }
 
 /// The issue's held-out criterion: after relaxation is named, the held-out
-/// trial (the paper's curve) has a reduced χ² ≤ 1.2. It fails for this
-/// seed: 1.24 (124 over 100 samples; the fitted trials reach 1.08), and the
-/// cause is the noise realisation itself, not the model or the fit.
-/// Measured on this test's data (`larynx synth --dt 0.25 --seed 3 --set
-/// relaxation_strength=0.3 --set relaxation_time=5`, the sidecar's σ of
-/// 1.75e-3 rad and 5e-4 m, the ones the noise was drawn with, so no bias of
-/// an estimated σ) against the same synthesis without noise
-/// (`--noise-angle 0 --noise-view 0`): the noise alone gives the paper
-/// trial χ² = 120.7 over 100 (reduced 1.207; 0.94, 0.82, 0.93 on the three
-/// fitted trials). The model at the true parameters on the fitted
-/// discretisation (refinement 1, 0.5-s steps) is 0.7 in χ² from the
-/// refinement-2, 0.25-s generating curve (at most 0.007 σ per sample), and
-/// its 0.5-s and 0.25-s steps differ by at most 0.007 σ from 0.1-s steps,
-/// so the generating step, the fitting step and the mesh are ruled out;
-/// the true parameters give 123.4, the fit 124. P(χ²₁₀₀ > 120.7) ≈ 0.08:
-/// about one seed in twelve fails the 1.2 bound with a perfect model.
-/// Kept, ignored, so that the criterion is not loosened nor the seed
-/// chosen to pass.
+/// trials have a reduced χ² ≤ 1.2.
+///
+/// The bound is a test of a perfect model against noise, so it needs
+/// enough held-out samples to have a small false-alarm rate. With the one
+/// held-out trial of `ramp-hold` (100 residuals) noise alone exceeds it
+/// with probability P(χ²₁₀₀ > 120) = 8.4 % (seed 3 did: its noise alone
+/// gives that trial 120.7, the fit 124). `ramp-hold-wide-holdout` holds out
+/// four 25-s trials, 400 residuals: P(χ²₄₀₀ > 480) = 0.37 % (computed here
+/// with statrs and required to be below 1 %), so a failure is a misfit,
+/// not bad luck. The bound stays 1.2 and the seed stays 3.
 #[test]
-#[ignore = "fails for seed 3: its noise alone gives the held-out trial reduced chi2 1.207 > 1.2"]
 fn hidden_relaxation_held_out_within_the_noise() {
-    let root = tempfile::tempdir().unwrap();
-    let (s, stdout) = synth_and_discover(
-        root.path(),
-        &["relaxation_strength=0.3", "relaxation_time=5"],
-        &[],
-    );
-    assert_eq!(named(&s), vec!["relaxation"], "{stdout}");
+    let (s, stdout, _) = relaxation_case();
+    assert_eq!(named(s), vec!["relaxation"], "{stdout}");
     let after = &s["named_effects"][0]["gap_after"];
-    let h = after["holdout_chi2"].as_f64().unwrap() / after["holdout_n"].as_f64().unwrap();
+    let n = after["holdout_n"].as_f64().unwrap();
+    assert!(n >= 400.0, "held-out residuals {n}");
+    let false_alarm = ChiSquared::new(n).unwrap().sf(1.2 * n);
+    assert!(false_alarm < 0.01, "P(chi2_{n} > 1.2 n) = {false_alarm}");
+    let h = after["holdout_chi2"].as_f64().unwrap() / n;
+    eprintln!(
+        "held-out reduced chi2 {h:.4} over {n} residuals (false-alarm rate {false_alarm:.4})"
+    );
     assert!(h <= 1.2, "held-out reduced chi2 {h}");
 }
 

@@ -68,6 +68,12 @@ pub struct Score {
     pub seconds: f64,
     /// Model evaluations of the refit.
     pub evaluations: usize,
+    /// Levenberg-Marquardt iterations of the refit.
+    pub lm_iterations: usize,
+    /// The solver's work in the refit's model runs.
+    pub work: super::fit::WorkCount,
+    /// Why the refit was stopped early (it could not change the verdict).
+    pub stopped: Option<String>,
 }
 
 /// Scores the refit `with` of `effect` against the current fit `current`
@@ -121,7 +127,46 @@ pub fn score(effect: &Effect, current: &FitResult, with: &FitResult) -> Score {
             && failures == 0,
         seconds: with.seconds,
         evaluations: with.evaluations,
+        lm_iterations: with.lm_iterations,
+        work: with.work,
+        stopped: with.stopped.clone(),
     }
+}
+
+/// The largest χ² (of the fitted residuals) at which a refit of `effect`
+/// (with `k` parameters in all) can still change the verdict, given the
+/// refits `done` before it in this iteration:
+/// * if one of them passes and is not confounded with `effect` in the
+///   identifiability matrix (|ρ| ≤ [`MAX_CORRELATION`]), the refit matters
+///   only if it comes within [`MIN_LEAD_BIC`] of the best such one:
+///   BIC ≤ BIC_best + MIN_LEAD_BIC;
+/// * otherwise it matters if it can pass: BIC ≤ BIC_current − [`MIN_DELTA_BIC`].
+///
+/// χ²_target = BIC_target − k ln n. (A fit that stays above it is stopped,
+/// [`super::fit`]; its score does not pass.)
+pub fn target_chi2(
+    current: &FitResult,
+    effect: &Effect,
+    k: usize,
+    done: &[(Effect, FitResult, Score)],
+    ident: Option<&Identifiability>,
+) -> f64 {
+    let ln_n = (current.n as f64).ln();
+    let best = done
+        .iter()
+        .filter(|(e, _, s)| {
+            s.passes
+                && ident
+                    .and_then(|i| i.correlation(e.name, effect.name))
+                    .is_some_and(|r| r <= MAX_CORRELATION)
+        })
+        .map(|(_, f, _)| f.bic())
+        .min_by(f64::total_cmp);
+    let bic = match best {
+        Some(b) => b + MIN_LEAD_BIC,
+        None => current.bic() - MIN_DELTA_BIC,
+    };
+    bic - k as f64 * ln_n
 }
 
 /// The outcome of one iteration.
@@ -213,6 +258,8 @@ pub struct Identifiability {
     pub thresholds: Vec<(&'static str, f64, &'static str)>,
     /// Per candidate: the score test (linearised refit) at the current fit.
     pub screening: Vec<Screen>,
+    /// The model runs of the score test.
+    pub work: super::fit::WorkCount,
 }
 
 /// The linearised refit of a candidate (a score test): the current
@@ -328,6 +375,9 @@ mod tests {
             passes,
             seconds: 0.0,
             evaluations: 0,
+            lm_iterations: 0,
+            work: Default::default(),
+            stopped: None,
         }
     }
 

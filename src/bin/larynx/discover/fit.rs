@@ -5,18 +5,140 @@
 //! Jacobian by forward differences in the optimiser's coordinates (every
 //! perturbed run in parallel, rayon), the covariance from a
 //! physical-coordinate Jacobian at the optimum.
+//!
+//! # Cost
+//! A fit costs model runs: every evaluation runs each fitted trial once
+//! (held-out trials are run only once, at the optimum: they are scored, not
+//! fitted), a Levenberg-Marquardt iteration k + 1 evaluations for k
+//! parameters, the covariance k more. [`Work`] counts the runs and the
+//! solver's work in them (Newton iterations, tangent and residual
+//! assemblies, increment cuts), and [`FitResult::work`] reports them.
+//!
+//! # Stopping a candidate that cannot matter
+//! A fit may be given a target: the χ² above which its result cannot change
+//! the verdict ([`fit`]'s `target`). At every Jacobian after the first, the
+//! Gauss-Newton minimum of the linearised residuals r + J δ (unconstrained
+//! in the optimiser's coordinates) is χ²_GN; the fit stops when even twice
+//! the predicted reduction would leave it above the target,
+//! χ²_now − 2 (χ²_now − χ²_GN) > χ²_target. This is a safety factor, not
+//! a bound: a strongly non-linear model could still get below it, and the
+//! report says which fits were stopped (their score then does not pass).
 
 use super::effects::{ParamSpec, Scale};
-use super::simulate::{simulate_observation, simulate_trial};
+use super::simulate::{simulate_observation_counted, simulate_trial_counted};
 use super::trial::{ClinicalObservation, Observable, Role, Trial};
+use laryngoscopy::engine::solver::SolverStats;
 use laryngoscopy::error::Result;
 use laryngoscopy::model::anatomy::Patient;
 use laryngoscopy::model::ModelParameters;
 use levenberg_marquardt::{LeastSquaresProblem, LevenbergMarquardt};
 use nalgebra::{storage::Owned, DMatrix, DVector, Dyn};
 use rayon::prelude::*;
+use serde::Serialize;
 use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Mutex;
 use std::time::Instant;
+
+/// Jacobians a fit computes before it may be stopped for its target.
+pub const MIN_JACOBIANS_BEFORE_STOP: usize = 2;
+
+/// Which runs an evaluation makes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Scope {
+    /// The fitted trials and the observations (the residuals of a fit).
+    Fitted,
+    /// The held-out trials only.
+    Holdout,
+}
+
+impl Scope {
+    fn runs(self, role: Role) -> bool {
+        match self {
+            Scope::Fitted => role == Role::Fit,
+            Scope::Holdout => role == Role::Holdout,
+        }
+    }
+}
+
+/// The solver's work in model runs, summed over threads.
+#[derive(Debug, Default)]
+pub struct Work {
+    evaluations: AtomicUsize,
+    runs: AtomicUsize,
+    failed_runs: AtomicUsize,
+    newton_iterations: AtomicUsize,
+    tangent_assemblies: AtomicUsize,
+    residual_assemblies: AtomicUsize,
+    cuts: AtomicUsize,
+}
+
+/// What [`Work`] counted.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
+pub struct WorkCount {
+    /// Evaluations (each runs every fitted trial and observation).
+    pub evaluations: usize,
+    /// Model runs (one trial or observation each).
+    pub runs: usize,
+    /// Runs that failed.
+    pub failed_runs: usize,
+    /// Newton iterations.
+    pub newton_iterations: usize,
+    /// Tangent assemblies (each followed by a factorisation).
+    pub tangent_assemblies: usize,
+    /// Residual-only assemblies (quasi-Newton iterations, line searches).
+    pub residual_assemblies: usize,
+    /// Increment cuts (halvings of a step that did not converge).
+    pub cuts: usize,
+}
+
+impl Work {
+    /// Adds one run.
+    pub fn add(&self, stats: &SolverStats, failed: bool) {
+        let r = Ordering::Relaxed;
+        self.runs.fetch_add(1, r);
+        self.failed_runs.fetch_add(usize::from(failed), r);
+        self.newton_iterations.fetch_add(stats.iterations, r);
+        self.tangent_assemblies.fetch_add(stats.assemblies, r);
+        self.residual_assemblies
+            .fetch_add(stats.residual_assemblies, r);
+        self.cuts.fetch_add(stats.cuts, r);
+    }
+
+    /// Counts one evaluation.
+    pub fn evaluation(&self) {
+        self.evaluations.fetch_add(1, Ordering::Relaxed);
+    }
+
+    /// The counts so far.
+    pub fn count(&self) -> WorkCount {
+        let r = Ordering::Relaxed;
+        WorkCount {
+            evaluations: self.evaluations.load(r),
+            runs: self.runs.load(r),
+            failed_runs: self.failed_runs.load(r),
+            newton_iterations: self.newton_iterations.load(r),
+            tangent_assemblies: self.tangent_assemblies.load(r),
+            residual_assemblies: self.residual_assemblies.load(r),
+            cuts: self.cuts.load(r),
+        }
+    }
+}
+
+impl WorkCount {
+    /// The counts in words, for progress lines.
+    pub fn words(&self) -> String {
+        format!(
+            "{} evaluations, {} runs ({} failed), {} Newton iterations, {} tangents, {} residual assemblies, {} cuts",
+            self.evaluations,
+            self.runs,
+            self.failed_runs,
+            self.newton_iterations,
+            self.tangent_assemblies,
+            self.residual_assemblies,
+            self.cuts
+        )
+    }
+}
 
 /// Residual given to a sample whose run failed (in σ): large enough that
 /// the optimiser rejects the step that led there.
@@ -68,31 +190,54 @@ pub struct Evaluation {
 }
 
 impl Data {
-    /// Runs every trial and observation at `params`.
-    pub fn evaluate(&self, params: &ModelParameters) -> Evaluation {
+    /// Runs the trials and observations of `scope` at `params`, adding their
+    /// work to `work`. A trial outside the scope gets no residuals (None)
+    /// and NaN predictions; an observation outside it (NaN, NaN).
+    pub fn evaluate_in(
+        &self,
+        params: &ModelParameters,
+        scope: Scope,
+        work: Option<&Work>,
+    ) -> Evaluation {
+        type Run = Option<std::result::Result<Vec<Vec<f64>>, String>>;
         let n = self.trials.len();
-        let runs: Vec<std::result::Result<Vec<Vec<f64>>, String>> =
-            (0..n + self.observations.len())
-                .into_par_iter()
-                .map(|k| {
-                    if k < n {
-                        let t = &self.trials[k];
-                        simulate_trial(params, &t.patient, &t.trial, self.max_dt)
-                            .map(|out| {
-                                t.sigma
-                                    .iter()
-                                    .map(|&(o, _, _)| out.iter().map(|x| o.of(x)).collect())
-                                    .collect()
-                            })
-                            .map_err(|e| format!("{}: {e}", t.trial.name))
-                    } else {
-                        let o = &self.observations[k - n];
-                        simulate_observation(params, &o.patient, &o.obs, self.max_dt)
-                            .map(|v| vec![vec![v]])
-                            .map_err(|e| format!("{}: {e}", o.obs.name))
+        let runs: Vec<Run> = (0..n + self.observations.len())
+            .into_par_iter()
+            .map(|k| {
+                let (run, stats) = if k < n {
+                    let t = &self.trials[k];
+                    if !scope.runs(t.trial.sidecar.role) {
+                        return None;
                     }
-                })
-                .collect();
+                    let (out, stats) =
+                        simulate_trial_counted(params, &t.patient, &t.trial, self.max_dt);
+                    let run = out
+                        .map(|out| {
+                            t.sigma
+                                .iter()
+                                .map(|&(o, _, _)| out.iter().map(|x| o.of(x)).collect())
+                                .collect()
+                        })
+                        .map_err(|e| format!("{}: {e}", t.trial.name));
+                    (run, stats)
+                } else {
+                    if !scope.runs(Role::Fit) {
+                        return None;
+                    }
+                    let o = &self.observations[k - n];
+                    let (v, stats) =
+                        simulate_observation_counted(params, &o.patient, &o.obs, self.max_dt);
+                    let run = v
+                        .map(|v| vec![vec![v]])
+                        .map_err(|e| format!("{}: {e}", o.obs.name));
+                    (run, stats)
+                };
+                if let Some(w) = work {
+                    w.add(&stats, run.is_err());
+                }
+                Some(run)
+            })
+            .collect();
         let mut ev = Evaluation {
             trial_residuals: vec![],
             trial_predictions: vec![],
@@ -100,6 +245,26 @@ impl Data {
             failures: vec![],
         };
         for (k, run) in runs.into_iter().enumerate() {
+            let Some(run) = run else {
+                if k < n {
+                    let t = &self.trials[k];
+                    ev.trial_residuals.push(
+                        t.sigma
+                            .iter()
+                            .map(|&(o, _, _)| vec![None; t.trial.observed[&o].len()])
+                            .collect(),
+                    );
+                    ev.trial_predictions.push(
+                        t.sigma
+                            .iter()
+                            .map(|_| vec![f64::NAN; t.trial.time.len()])
+                            .collect(),
+                    );
+                } else {
+                    ev.observation_residuals.push((f64::NAN, f64::NAN));
+                }
+                continue;
+            };
             if k < n {
                 let t = &self.trials[k];
                 let (res, pred) = match run {
@@ -170,6 +335,20 @@ impl Data {
 }
 
 impl Evaluation {
+    /// This evaluation's fitted trials and observations with the held-out
+    /// trials of `holdout` (an evaluation of [`Scope::Holdout`] at the same
+    /// parameters); the failures of both.
+    pub fn with_holdout(mut self, holdout: Evaluation, data: &Data) -> Evaluation {
+        for (k, t) in data.trials.iter().enumerate() {
+            if t.trial.sidecar.role == Role::Holdout {
+                self.trial_residuals[k] = holdout.trial_residuals[k].clone();
+                self.trial_predictions[k] = holdout.trial_predictions[k].clone();
+            }
+        }
+        self.failures.extend(holdout.failures);
+        self
+    }
+
     /// The fitted residuals as one vector (fitted trials, then observations).
     pub fn fitted_vector(&self, data: &Data) -> Vec<f64> {
         let mut r = vec![];
@@ -230,7 +409,8 @@ pub struct FitResult {
     pub specs: Vec<ParamSpec>,
     /// Their values.
     pub values: Vec<f64>,
-    /// Standard errors (from the covariance; NaN if singular).
+    /// Standard errors (from the covariance; NaN if singular, or when the
+    /// fit was stopped).
     pub std_errors: Vec<f64>,
     /// Correlation matrix of the parameters.
     pub correlation: DMatrix<f64>,
@@ -242,14 +422,24 @@ pub struct FitResult {
     pub chi2: f64,
     /// Number of fitted residuals.
     pub n: usize,
-    /// χ² and count of the held-out residuals.
+    /// χ² and count of the held-out residuals (NaN χ² when the fit was
+    /// stopped: they are not run).
     pub holdout: (f64, usize),
-    /// Model evaluations (each runs every trial) and wall time, s.
+    /// Model evaluations (each runs every fitted trial).
     pub evaluations: usize,
+    /// Levenberg-Marquardt iterations (Jacobians computed).
+    pub lm_iterations: usize,
+    /// The solver's work in every run of the fit.
+    pub work: WorkCount,
     /// Wall time, s.
     pub seconds: f64,
+    /// Wall time of the covariance and the held-out runs at the end, s.
+    pub seconds_final: f64,
     /// The optimiser's termination, in words.
     pub termination: String,
+    /// Why the fit was stopped before convergence (its target could not be
+    /// reached), if it was.
+    pub stopped: Option<String>,
 }
 
 impl FitResult {
@@ -273,7 +463,20 @@ impl FitResult {
     pub fn index(&self, name: &str) -> Option<usize> {
         self.specs.iter().position(|s| s.name == name)
     }
+
+    /// The fit's work in words (progress lines and the report).
+    pub fn work_words(&self) -> String {
+        format!(
+            "{} LM iterations, {}",
+            self.lm_iterations,
+            self.work.words()
+        )
+    }
 }
+
+/// Evaluations kept by a fit, newest last (the optimiser asks again for the
+/// residuals of a point it has seen when it rejects a step or stops).
+const CACHE: usize = 8;
 
 struct Problem<'a> {
     data: &'a Data,
@@ -281,7 +484,11 @@ struct Problem<'a> {
     specs: &'a [ParamSpec],
     u: DVector<f64>,
     residuals: Option<DVector<f64>>,
-    evaluations: &'a AtomicUsize,
+    work: &'a Work,
+    cache: Mutex<Vec<(Vec<f64>, Evaluation)>>,
+    jacobians: AtomicUsize,
+    target: Option<f64>,
+    stopped: Mutex<Option<String>>,
 }
 
 impl Problem<'_> {
@@ -293,12 +500,58 @@ impl Problem<'_> {
         Ok(p)
     }
 
-    fn residuals_at(&self, u: &[f64]) -> Option<DVector<f64>> {
+    /// The fitted trials' evaluation at `u` (from the cache if seen).
+    fn evaluation_at(&self, u: &[f64]) -> Option<Evaluation> {
+        if let Some((_, e)) = self
+            .cache
+            .lock()
+            .expect("cache lock")
+            .iter()
+            .find(|(v, _)| v.as_slice() == u)
+        {
+            return Some(e.clone());
+        }
         let p = self.params_at(u).ok()?;
-        self.evaluations.fetch_add(1, Ordering::Relaxed);
-        Some(DVector::from_vec(
-            self.data.evaluate(&p).fitted_vector(self.data),
-        ))
+        self.work.evaluation();
+        let e = self.data.evaluate_in(&p, Scope::Fitted, Some(self.work));
+        let mut c = self.cache.lock().expect("cache lock");
+        if c.len() >= CACHE {
+            c.remove(0);
+        }
+        c.push((u.to_vec(), e.clone()));
+        Some(e)
+    }
+
+    fn residuals_at(&self, u: &[f64]) -> Option<DVector<f64>> {
+        self.evaluation_at(u)
+            .map(|e| DVector::from_vec(e.fitted_vector(self.data)))
+    }
+
+    /// Whether the fit should stop at residuals `r` with Jacobian `jac`
+    /// (module documentation); records why.
+    fn should_stop(&self, r: &DVector<f64>, jac: &DMatrix<f64>) -> bool {
+        let Some(target) = self.target else {
+            return false;
+        };
+        if self.jacobians.load(Ordering::Relaxed) < MIN_JACOBIANS_BEFORE_STOP {
+            return false;
+        }
+        let now = r.norm_squared();
+        let Ok(delta) = jac.clone().svd(true, true).solve(&(-r), 1e-12) else {
+            return false;
+        };
+        let gn = (r + jac * delta).norm_squared();
+        let reach = now - 2.0 * (now - gn);
+        if reach > target {
+            *self.stopped.lock().expect("stop lock") = Some(format!(
+                "stopped after {} LM iterations: chi2 {now:.1}, Gauss-Newton prediction {gn:.1}, \
+                 twice its reduction reaches {reach:.1} > {target:.1} needed to matter",
+                self.jacobians.load(Ordering::Relaxed)
+            ));
+            true
+        } else {
+            false
+        }
     }
 }
 
@@ -341,19 +594,27 @@ impl LeastSquaresProblem<f64, Dyn, Dyn> for Problem<'_> {
         for (j, c) in cols.into_iter().enumerate() {
             jac.set_column(j, &c?);
         }
+        self.jacobians.fetch_add(1, Ordering::Relaxed);
+        if self.should_stop(r0, &jac) {
+            return None;
+        }
         Some(jac)
     }
 }
 
 /// Fits `specs` (starting from `start`, physical values) on top of `base`.
+/// With a `target` χ² (of the fitted residuals), the fit stops once it
+/// cannot get below it (module documentation): no covariance, no held-out
+/// runs.
 pub fn fit(
     data: &Data,
     base: &ModelParameters,
     specs: &[ParamSpec],
     start: &[f64],
+    target: Option<f64>,
 ) -> Result<FitResult> {
     let t0 = Instant::now();
-    let evaluations = AtomicUsize::new(0);
+    let work = Work::default();
     let u0: Vec<f64> = specs.iter().zip(start).map(|(s, &p)| to_u(s, p)).collect();
     let mut problem = Problem {
         data,
@@ -361,7 +622,11 @@ pub fn fit(
         specs,
         u: DVector::from_vec(u0.clone()),
         residuals: None,
-        evaluations: &evaluations,
+        work: &work,
+        cache: Mutex::new(vec![]),
+        jacobians: AtomicUsize::new(0),
+        target,
+        stopped: Mutex::new(None),
     };
     problem.params_at(&u0)?; // a parameter the model does not have is an error here
     problem.set_params(&DVector::from_vec(u0));
@@ -379,12 +644,41 @@ pub fn fit(
     for (s, &v) in specs.iter().zip(&values) {
         s.apply(&mut params, v)?;
     }
-    let evaluation = data.evaluate(&params);
-    evaluations.fetch_add(1, Ordering::Relaxed);
-    let (std_errors, correlation) =
-        covariance(data, base, specs, &values, &evaluation, &evaluations)?;
+    let fitted = problem
+        .evaluation_at(problem.u.as_slice())
+        .unwrap_or_else(|| data.evaluate_in(&params, Scope::Fitted, Some(&work)));
+    let stopped = problem.stopped.lock().expect("stop lock").clone();
+    let lm_iterations = problem.jacobians.load(Ordering::Relaxed);
+    let t_final = Instant::now();
+    let k = specs.len();
+    let (evaluation, std_errors, correlation) = if stopped.is_some() {
+        (
+            fitted,
+            vec![f64::NAN; k],
+            DMatrix::from_element(k, k, f64::NAN),
+        )
+    } else {
+        let (evaluation, cov) = rayon::join(
+            || {
+                let holdout = data.evaluate_in(&params, Scope::Holdout, Some(&work));
+                fitted.clone().with_holdout(holdout, data)
+            },
+            || covariance(data, base, specs, &values, &fitted, &work),
+        );
+        let (se, corr) = cov?;
+        (evaluation, se, corr)
+    };
     let chi2 = evaluation.chi2(data);
-    let holdout = evaluation.holdout_chi2(data);
+    let mut holdout = evaluation.holdout_chi2(data);
+    if stopped.is_some() {
+        holdout.0 = f64::NAN;
+        holdout.1 = data
+            .trials
+            .iter()
+            .filter(|t| t.trial.sidecar.role == Role::Holdout)
+            .map(|t| t.trial.samples())
+            .sum();
+    }
     Ok(FitResult {
         specs: specs.to_vec(),
         values,
@@ -395,12 +689,16 @@ pub fn fit(
         n: data.fitted_count(),
         chi2,
         evaluation,
-        evaluations: evaluations.load(Ordering::Relaxed),
+        evaluations: work.count().evaluations,
+        lm_iterations,
+        work: work.count(),
         seconds: t0.elapsed().as_secs_f64(),
+        seconds_final: t_final.elapsed().as_secs_f64(),
         termination: format!(
             "{:?} after {} evaluations",
             report.termination, report.number_of_evaluations
         ),
+        stopped,
     })
 }
 
@@ -413,7 +711,7 @@ pub fn physical_jacobian(
     values: &[f64],
     at: &Evaluation,
     steps: &[f64],
-    evaluations: &AtomicUsize,
+    work: &Work,
 ) -> Result<DMatrix<f64>> {
     let r0 = DVector::from_vec(at.fitted_vector(data));
     let cols: Vec<Result<DVector<f64>>> = (0..specs.len())
@@ -428,8 +726,11 @@ pub fn physical_jacobian(
             for (k, (sk, &v)) in specs.iter().zip(values).enumerate() {
                 sk.apply(&mut p, if k == j { v + h } else { v })?;
             }
-            evaluations.fetch_add(1, Ordering::Relaxed);
-            let r = DVector::from_vec(data.evaluate(&p).fitted_vector(data));
+            work.evaluation();
+            let r = DVector::from_vec(
+                data.evaluate_in(&p, Scope::Fitted, Some(work))
+                    .fitted_vector(data),
+            );
             Ok((r - &r0) / h)
         })
         .collect();
@@ -449,14 +750,14 @@ fn covariance(
     specs: &[ParamSpec],
     values: &[f64],
     at: &Evaluation,
-    evaluations: &AtomicUsize,
+    work: &Work,
 ) -> Result<(Vec<f64>, DMatrix<f64>)> {
     let steps: Vec<f64> = specs
         .iter()
         .zip(values)
         .map(|(s, &v)| 1e-3 * v.abs().max(s.typical))
         .collect();
-    let jac = physical_jacobian(data, base, specs, values, at, &steps, evaluations)?;
+    let jac = physical_jacobian(data, base, specs, values, at, &steps, work)?;
     let chi2 = at.chi2(data);
     let dof = (data.fitted_count() as f64 - specs.len() as f64).max(1.0);
     Ok(covariance_of(&jac, (chi2 / dof).max(1.0)))

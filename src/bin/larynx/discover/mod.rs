@@ -44,7 +44,6 @@ use laryngoscopy::model::anatomy::Patient;
 use laryngoscopy::model::{MaterialKind, ModelParameters};
 use nalgebra::{DMatrix, DVector};
 use std::path::{Path, PathBuf};
-use std::sync::atomic::AtomicUsize;
 use std::time::Instant;
 use trial::DataSet;
 
@@ -195,7 +194,7 @@ pub fn identifiability(
     current: &FitResult,
     candidates: &[Effect],
 ) -> laryngoscopy::error::Result<Identifiability> {
-    let evaluations = AtomicUsize::new(0);
+    let work = fit::Work::default();
     let base_steps: Vec<f64> = current
         .specs
         .iter()
@@ -209,7 +208,7 @@ pub fn identifiability(
         &current.values,
         &current.evaluation,
         &base_steps,
-        &evaluations,
+        &work,
     )?;
     let r0 = DVector::from_vec(current.evaluation.fitted_vector(data));
     let cols: Vec<laryngoscopy::error::Result<DVector<f64>>> = {
@@ -223,7 +222,10 @@ pub fn identifiability(
                     s.apply(&mut p, s.start)?;
                 }
                 sw.apply(&mut p, sw.typical)?;
-                let r = DVector::from_vec(data.evaluate(&p).fitted_vector(data));
+                let r = DVector::from_vec(
+                    data.evaluate_in(&p, fit::Scope::Fitted, Some(&work))
+                        .fitted_vector(data),
+                );
                 Ok((r - &r0) / sw.typical)
             })
             .collect()
@@ -295,6 +297,7 @@ pub fn identifiability(
         correlation,
         thresholds,
         screening,
+        work: work.count(),
     })
 }
 
@@ -315,20 +318,26 @@ pub fn discover(
         ..ModelParameters::default()
     };
     let mut specs: Vec<ParamSpec> = vec![STIFFNESS];
-    let base = fit(&data, &base_params, &specs, &[start_stiffness])?;
+    let base = fit(&data, &base_params, &specs, &[start_stiffness], None)?;
     progress(&format!(
-        "base fit ({}): stiffness {:.4e} Pa, reduced chi2 {:.3}, {} evaluations, {:.1} s",
+        "base fit ({}): stiffness {:.4e} Pa, reduced chi2 {:.3}, {:.1} s ({})",
         report::material_name(material),
         base.values[0],
         base.reduced_chi2(),
-        base.evaluations,
-        base.seconds
+        base.seconds,
+        base.work_words()
     ));
     let mut current = base.clone();
     let mut remaining: Vec<Effect> = library.to_vec();
     let mut iterations = vec![];
     loop {
+        let t_score = Instant::now();
         let ident = identifiability(&data, &current, &remaining)?;
+        progress(&format!(
+            "  score test: {:.1} s ({})",
+            t_score.elapsed().as_secs_f64(),
+            ident.work.words()
+        ));
         for sc in &ident.screening {
             progress(&format!(
                 "  score test {:<15} linearised dBIC {:>10.1}  {}",
@@ -337,32 +346,31 @@ pub fn discover(
                 if sc.refit { "refit" } else { "screened out" }
             ));
         }
-        let mut candidates = vec![];
-        for e in remaining.iter().filter(|e| {
-            ident
-                .screening
-                .iter()
-                .any(|s| s.effect == e.name && s.refit)
-        }) {
+        // the refits in the score test's order (most promising first), so
+        // that a later one can be stopped once it cannot change the verdict
+        let mut order: Vec<&decide::Screen> = ident.screening.iter().filter(|s| s.refit).collect();
+        order.sort_by(|a, b| b.delta_bic.total_cmp(&a.delta_bic));
+        let mut candidates: Vec<(Effect, FitResult, Score)> = vec![];
+        for screen in order {
+            let Some(e) = remaining.iter().find(|e| e.name == screen.effect) else {
+                continue;
+            };
             let mut s = specs.clone();
             let mut start = current.values.clone();
             // the switch starts at the score test's linearised step when
             // it lies inside the bounds (fewer iterations), else at its start
-            let step = ident
-                .screening
-                .iter()
-                .find(|sc| sc.effect == e.name)
-                .map_or(0.0, |sc| sc.step);
+            let step = screen.step;
             for (k, p) in e.params.iter().enumerate() {
                 s.push(*p);
                 let from_step = p.null.unwrap_or(0.0) + step;
                 let inside = from_step > p.bounds.0 && from_step < p.bounds.1 && step != 0.0;
                 start.push(if k == 0 && inside { from_step } else { p.start });
             }
-            let f = fit(&data, &base_params, &s, &start)?;
+            let target = decide::target_chi2(&current, e, s.len(), &candidates, Some(&ident));
+            let f = fit(&data, &base_params, &s, &start, Some(target))?;
             let sc = score(e, &current, &f);
             progress(&format!(
-                "  candidate {:<15} dBIC {:>10.1}  {} = {:.4e} [{:.3e}, {:.3e}]  reduced chi2 {:.3}  {}  ({} evaluations, {:.1} s)",
+                "  candidate {:<15} dBIC {:>10.1}  {} = {:.4e} [{:.3e}, {:.3e}]  reduced chi2 {:.3}  {}  ({:.1} s, {:.1} s of it covariance and held-out runs; {}){}",
                 e.name,
                 sc.delta_bic,
                 e.switch().name,
@@ -371,8 +379,10 @@ pub fn discover(
                 sc.switch.1 .1,
                 sc.reduced_chi2,
                 if sc.passes { "passes" } else { "-" },
-                sc.evaluations,
-                sc.seconds
+                f.seconds,
+                f.seconds_final,
+                f.work_words(),
+                f.stopped.as_ref().map(|w| format!("; {w}")).unwrap_or_default()
             ));
             candidates.push((*e, f, sc));
         }

@@ -311,7 +311,13 @@ pub fn markdown(d: &Discovery) -> String {
                 );
             }
         }
-        let _ = writeln!(s, "\nOptimiser: {}.", f.termination);
+        let _ = writeln!(
+            s,
+            "\nOptimiser: {}; {:.1} s, {}.",
+            f.termination,
+            f.seconds,
+            f.work_words()
+        );
         if let Some(id) = &it.identifiability {
             let _ = writeln!(s, "\n### Score test (linearised refit of every candidate at the current fit)\n\n| effect | linearised step of its parameter | linearised dchi2 | linearised dBIC | refitted in full |\n|---|---|---|---|---|");
             for sc in &id.screening {
@@ -326,12 +332,47 @@ pub fn markdown(d: &Discovery) -> String {
                 );
             }
         }
-        let _ = writeln!(s, "\n### Candidates (full refits)\n\n| effect | dchi2 | dBIC | share of the excess chi2 | switch value | 95 % interval | excludes null | held-out chi2 before -> after | max abs corr. with base | reduced chi2 after | passes | evaluations | s |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+        let _ = writeln!(s, "\n### Candidates (full refits, in the score test's order)\n\n| effect | dchi2 | dBIC | share of the excess chi2 | switch value | 95 % interval | excludes null | held-out chi2 before -> after | max abs corr. with base | reduced chi2 after | passes | evaluations | s |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|");
         for (e, _, sc) in &it.candidates {
             let _ = writeln!(s, "| {} | {:.1} | {:.1} | {:.2} | {} {} | [{}, {}] | {} | {} | {:.3} ({}) | {:.3} | {} | {} | {:.1} |",
                 e.name, sc.delta_chi2, sc.delta_bic, sc.explained_share, g(sc.switch.0), e.switch().unit, g(sc.switch.1 .0), g(sc.switch.1 .1),
                 sc.excludes_null, sc.holdout.map(|(b, a)| format!("{} -> {}", g(b), g(a))).unwrap_or("-".into()),
                 sc.base_correlation.0, sc.base_correlation.1, sc.reduced_chi2, if sc.passes { "yes" } else { "no" }, sc.evaluations, sc.seconds);
+        }
+        let _ = writeln!(s, "\nCost of each fit: Levenberg-Marquardt iterations (Jacobians), evaluations (each runs every fitted trial once; the held-out trials run once, at the end), model runs, and the solver's work summed over the runs (Newton iterations, tangent assemblies, each with a factorisation, residual-only assemblies, increment cuts). A refit is stopped once it cannot change the verdict (module `discover::fit`).\n\n| fit | s | LM iterations | evaluations | runs (failed) | Newton iterations | tangents | residual assemblies | cuts | stopped |\n|---|---|---|---|---|---|---|---|---|---|");
+        let row =
+            |name: &str, secs: f64, lm: usize, w: &super::fit::WorkCount, stopped: Option<&str>| {
+                format!(
+                    "| {name} | {secs:.1} | {lm} | {} | {} ({}) | {} | {} | {} | {} | {} |",
+                    w.evaluations,
+                    w.runs,
+                    w.failed_runs,
+                    w.newton_iterations,
+                    w.tangent_assemblies,
+                    w.residual_assemblies,
+                    w.cuts,
+                    stopped.unwrap_or("no")
+                )
+            };
+        if let Some(id) = &it.identifiability {
+            let _ = writeln!(
+                s,
+                "{}",
+                row("score test", f64::NAN, 0, &id.work, None).replace("| NaN |", "| - |")
+            );
+        }
+        for (e, f, _) in &it.candidates {
+            let _ = writeln!(
+                s,
+                "{}",
+                row(
+                    e.name,
+                    f.seconds,
+                    f.lm_iterations,
+                    &f.work,
+                    f.stopped.as_deref()
+                )
+            );
         }
         if let Some(id) = &it.identifiability {
             let _ = writeln!(s, "\n### Identifiability under this protocol\n\nCorrelations of the parameters' estimates from the Fisher information of secant sensitivities (each effect switched on at its typical size at the current fit); |rho| > {} is confounded.\n", super::decide::MAX_CORRELATION);

@@ -5,6 +5,7 @@
 //! interpolate it), read at the sample times.
 
 use super::trial::{ClinicalObservation, Observable, Trial};
+use laryngoscopy::engine::solver::SolverStats;
 use laryngoscopy::error::Result;
 use laryngoscopy::model::anatomy::Patient;
 use laryngoscopy::model::loading::{paper_curve, PEAK_TIME};
@@ -20,9 +21,28 @@ pub fn simulate_trial(
     trial: &Trial,
     max_dt: f64,
 ) -> Result<Vec<Outputs>> {
+    simulate_trial_counted(params, patient, trial, max_dt).0
+}
+
+/// [`simulate_trial`] with the solver's work of the run (also of a run
+/// that failed: up to its failure).
+pub fn simulate_trial_counted(
+    params: &ModelParameters,
+    patient: &Patient,
+    trial: &Trial,
+    max_dt: f64,
+) -> (Result<Vec<Outputs>>, SolverStats) {
     let mut p = params.clone();
     p.prosthesis_thickness_m = trial.sidecar.prosthesis_thickness;
-    let mut model = Model::new(patient.clone(), p)?;
+    let mut model = match Model::new(patient.clone(), p) {
+        Ok(m) => m,
+        Err(e) => return (Err(e), SolverStats::default()),
+    };
+    let out = run_trial(&mut model, trial, max_dt);
+    (out, model.solver_stats())
+}
+
+fn run_trial(model: &mut Model, trial: &Trial, max_dt: f64) -> Result<Vec<Outputs>> {
     let mut out = Vec::with_capacity(trial.time.len());
     let (mut t0, mut f0) = (0.0, 0.0);
     for (&t, &f) in trial.time.iter().zip(&trial.force) {
@@ -43,16 +63,25 @@ pub fn simulate_trial(
 }
 
 /// The view at the peak (11 s) of the paper's 17-s curve scaled to the
-/// observation's force, in steps of `max_dt` s.
-pub fn simulate_observation(
+/// observation's force, in steps of `max_dt` s, with the solver's work of
+/// the run.
+pub fn simulate_observation_counted(
     params: &ModelParameters,
     patient: &Patient,
     obs: &ClinicalObservation,
     max_dt: f64,
-) -> Result<f64> {
+) -> (Result<f64>, SolverStats) {
     let mut p = params.clone();
     p.prosthesis_thickness_m = obs.prosthesis_thickness;
-    let mut model = Model::new(patient.clone(), p)?;
+    let mut model = match Model::new(patient.clone(), p) {
+        Ok(m) => m,
+        Err(e) => return (Err(e), SolverStats::default()),
+    };
+    let v = run_observation(&mut model, obs, max_dt);
+    (v, model.solver_stats())
+}
+
+fn run_observation(model: &mut Model, obs: &ClinicalObservation, max_dt: f64) -> Result<f64> {
     let curve = paper_curve(obs.force, 100)?;
     let n = (PEAK_TIME / max_dt).ceil().max(1.0) as usize;
     for k in 1..=n {

@@ -15,6 +15,16 @@
 //!   paper's 17-s curve (peak at 11 s) to the same peak force, then 8 s of
 //!   rest, and is held out (scored, not fitted): a different load history
 //!   within the fitted range of forces.
+//! * `ramp-hold-wide-holdout`: the three fitted trials of `ramp-hold` and
+//!   four held-out trials of 25 s (400 held-out residuals with the two
+//!   observed columns sampled every 0.5 s): `paper`, the paper's curve at
+//!   half the force (`paper-half`), a ramp-hold at three quarters of the
+//!   force with 5-s ramps and a 7-s hold (`medium`), and `slow` to half the
+//!   force (`slow-half`). With 100 held-out residuals (`ramp-hold`) a
+//!   perfect model exceeds a held-out reduced χ² of 1.2 by noise alone with
+//!   probability P(χ²₁₀₀ > 120) = 8.4 %; with 400, P(χ²₄₀₀ > 480) = 0.37 %.
+//!   The held-out trials come after the fitted ones, so for the same seed
+//!   the fitted trials and `paper` carry the same noise as under `ramp-hold`.
 //! * `paper`: the paper's curve only, at the peak force.
 //!
 //! # An effect outside the library
@@ -40,6 +50,8 @@ use std::path::PathBuf;
 pub enum Protocol {
     /// Two rates with holds, half force, and the paper's curve held out.
     RampHold,
+    /// `ramp-hold` with four held-out trials (400 held-out residuals).
+    RampHoldWideHoldout,
     /// The paper's 17-s curve only.
     Paper,
 }
@@ -133,25 +145,43 @@ pub fn protocol_trials(p: Protocol, peak: f64, dt: f64) -> CliResult<Vec<(String
         let force = t.iter().map(|&t| c.eval(t)).collect();
         Ok((t, force))
     };
+    let ramp_hold_trials = vec![
+        (
+            "fast".into(),
+            ramp_hold(peak, 3.0, 10.0, 25.0, dt),
+            Role::Fit,
+        ),
+        (
+            "slow".into(),
+            ramp_hold(peak, 8.0, 5.0, 25.0, dt),
+            Role::Fit,
+        ),
+        (
+            "fast-half".into(),
+            ramp_hold(0.5 * peak, 3.0, 10.0, 25.0, dt),
+            Role::Fit,
+        ),
+        ("paper".into(), paper(peak, 25.0)?, Role::Holdout),
+    ];
     Ok(match p {
-        Protocol::RampHold => vec![
-            (
-                "fast".into(),
-                ramp_hold(peak, 3.0, 10.0, 25.0, dt),
-                Role::Fit,
-            ),
-            (
-                "slow".into(),
-                ramp_hold(peak, 8.0, 5.0, 25.0, dt),
-                Role::Fit,
-            ),
-            (
-                "fast-half".into(),
-                ramp_hold(0.5 * peak, 3.0, 10.0, 25.0, dt),
-                Role::Fit,
-            ),
-            ("paper".into(), paper(peak, 25.0)?, Role::Holdout),
-        ],
+        Protocol::RampHold => ramp_hold_trials,
+        Protocol::RampHoldWideHoldout => {
+            let mut v = ramp_hold_trials;
+            v.extend([
+                ("paper-half".into(), paper(0.5 * peak, 25.0)?, Role::Holdout),
+                (
+                    "medium".into(),
+                    ramp_hold(0.75 * peak, 5.0, 7.0, 25.0, dt),
+                    Role::Holdout,
+                ),
+                (
+                    "slow-half".into(),
+                    ramp_hold(0.5 * peak, 8.0, 5.0, 25.0, dt),
+                    Role::Holdout,
+                ),
+            ]);
+            v
+        }
         Protocol::Paper => vec![("paper".into(), paper(peak, 17.0)?, Role::Fit)],
     })
 }
