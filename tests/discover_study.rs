@@ -137,10 +137,14 @@ fn value(o: &Outcome, name: &str) -> Option<f64> {
 }
 
 /// One hidden effect: named (alone) in ≥ 95 % of seeds, its parameter
-/// within 10 %, reduced χ² ≤ 1.2 after, on the held-out trial too.
+/// within 10 %, reduced χ² ≤ 1.2 after, on the held-out trials too. The
+/// protocol is `ramp-hold-wide-holdout` (400 held-out residuals): with the
+/// 100 of `ramp-hold` a perfect model fails the held-out bound by noise
+/// alone in P(χ²₁₀₀ > 120) = 8.4 % of seeds, which a 95 % rate over 20
+/// seeds cannot absorb; with 400, P(χ²₄₀₀ > 480) = 0.37 %.
 fn single(name: &str, sets: &[&str], param: &str, truth: f64) {
     let root = tempfile::tempdir().unwrap();
-    let o = outcomes(root.path(), sets, &[]);
+    let o = outcomes(root.path(), sets, &["--protocol", "ramp-hold-wide-holdout"]);
     let named = rate(&o, |x| x.named == [name.to_string()]);
     let recovered = rate(&o, |x| {
         value(x, param).is_some_and(|v| (v / truth - 1.0).abs() <= 0.10)
