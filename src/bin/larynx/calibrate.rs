@@ -28,6 +28,23 @@
 //!   (the `levenberg-marquardt` crate) in unbounded coordinates u with
 //!   p = lo + (hi − lo)(1 + sin u)/2, Jacobians by central differences
 //!   (runs in parallel threads).
+//! * **Minimax objective** (`--objective minimax`, [`Objective::Minimax`]):
+//!   instead, minimise F(p) = maxᵢ |viewᵢ(p) − targetᵢ| (cm) over the same
+//!   bounds, with the priors **off** (they would trade a worse worst point
+//!   for plausibility; the bounds alone state what is plausible). It answers
+//!   "can the model meet all three points at all within the bounds". Method:
+//!   sequential linear programming with a trust region (Madsen's minimax
+//!   algorithm, 1975): in the box coordinates s = (p − lo)/(hi − lo) ∈ [0,1]⁵,
+//!   with a forward-difference Jacobian J (step [`MINIMAX_H`]), each step
+//!   solves the linear program
+//!   min t  s.t.  −t ≤ rᵢ + Jᵢ·δ ≤ t,  0 ≤ s + δ ≤ 1,  |δⱼ| ≤ Δ
+//!   exactly (its optimum is a vertex: every 6-subset of the 16 constraints
+//!   is solved and the feasible one with the least t, then the least |δ|,
+//!   kept), accepts s + δ when the actual decrease F(s) − F(s + δ) is more
+//!   than 1 % of the predicted F(s) − t, and doubles Δ when it is more than
+//!   75 %, quarters it below 25 %. Stops when Δ < [`MINIMAX_MIN_RADIUS`], the
+//!   predicted decrease is below 1e-4 cm, or after [`MINIMAX_ITERATIONS`]
+//!   steps. The least-squares default is unchanged.
 //! * Three points cannot fix five fields: every start that ends within the
 //!   data's tolerance (all three views within 0.2 cm) is an equally good fit.
 //!   Their spread is reported, and the predictions of other runs (the
@@ -91,6 +108,29 @@ pub const SIGMA_VIEW_CM: f64 = 0.05;
 pub const GOOD_FIT_CM: f64 = 0.2;
 /// Edge width of the elastic attachment regions, m (about one element).
 pub const TRANSITION_M: f64 = 0.008;
+
+/// Forward-difference step of the minimax Jacobian, in the box coordinates
+/// s ∈ [0, 1] (1 % of a field's range, as the least-squares Jacobian).
+pub const MINIMAX_H: f64 = 0.01;
+/// Initial trust radius of the minimax steps, in s (10 % of each range).
+pub const MINIMAX_RADIUS: f64 = 0.1;
+/// The minimax fit stops when the trust radius falls below this, in s
+/// (a fifth of the Jacobian step: finer moves are below its resolution).
+pub const MINIMAX_MIN_RADIUS: f64 = 0.002;
+/// Most minimax steps (Jacobians) per start.
+pub const MINIMAX_ITERATIONS: usize = 20;
+
+/// The calibration objective.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
+pub enum Objective {
+    /// Σ ((view − target)/σ)² plus the Gaussian priors, by Levenberg-Marquardt
+    /// (the default).
+    #[default]
+    LeastSquares,
+    /// The largest |view − target| within the bounds, priors off, by
+    /// sequential linear programming with a trust region.
+    Minimax,
+}
 
 /// A fitted patient field with its bounds and prior, declared before fitting.
 #[derive(Debug, Clone, Copy)]
@@ -367,6 +407,313 @@ impl LeastSquaresProblem<f64, Dyn, Dyn> for Fit<'_> {
     }
 }
 
+/// Views (cm) of the three targets for each of `points` (fields), every
+/// (point, target) run in parallel; `None` for a point where a run failed.
+fn views_batch(
+    base: &Patient,
+    points: &[Vec<f64>],
+    refinement: usize,
+    threads: usize,
+) -> Vec<Option<Vec<f64>>> {
+    let runs = parallel(points.len() * TARGETS.len(), threads, |i| {
+        let (k, t) = (i / TARGETS.len(), TARGETS[i % TARGETS.len()]);
+        let patient = patient_with(base, &points[k]);
+        peak_view(
+            &patient,
+            MaterialKind::MooneyRivlin,
+            t.stiffness_dyn_cm2,
+            t.peak_force_n,
+            0.0,
+            refinement,
+        )
+        .map(|v| v.0)
+        .ok()
+    });
+    runs.chunks(TARGETS.len())
+        .map(|c| c.iter().copied().collect::<Option<Vec<f64>>>())
+        .collect()
+}
+
+/// The linear program of one minimax step: the δ within `lo ≤ δ ≤ hi` and
+/// the t that minimise t subject to −t ≤ rᵢ + Jᵢ·δ ≤ t (J is m × n).
+///
+/// Exact by vertex enumeration: the feasible set is a pointed polyhedron
+/// in (δ, t) ∈ ℝⁿ⁺¹ (δ is boxed, t ≥ 0), so a minimum lies at a vertex,
+/// where n + 1 of the 2m + 2n constraints are active. Every (n + 1)-subset
+/// is solved (C(16, 6) = 8008 6 × 6 systems for m = 3, n = 5: microseconds
+/// against one model run); of the feasible solutions the least t, then the
+/// least |δ|, is returned. `None` only if no subset gives a feasible vertex
+/// (lo > hi somewhere).
+pub fn minimax_lp(r: &[f64], j: &DMatrix<f64>, lo: &[f64], hi: &[f64]) -> Option<(Vec<f64>, f64)> {
+    let (m, n) = (r.len(), lo.len());
+    assert_eq!((j.nrows(), j.ncols(), hi.len()), (m, n, n), "dimensions");
+    // rows a·x ≤ b, x = (δ, t)
+    let mut a: Vec<Vec<f64>> = vec![];
+    let mut b: Vec<f64> = vec![];
+    for i in 0..m {
+        for sign in [1.0, -1.0] {
+            let mut row: Vec<f64> = (0..n).map(|c| sign * j[(i, c)]).collect();
+            row.push(-1.0);
+            a.push(row);
+            b.push(-sign * r[i]);
+        }
+    }
+    for c in 0..n {
+        let mut up = vec![0.0; n + 1];
+        up[c] = 1.0;
+        a.push(up);
+        b.push(hi[c]);
+        let mut down = vec![0.0; n + 1];
+        down[c] = -1.0;
+        a.push(down);
+        b.push(-lo[c]);
+    }
+    let k = n + 1;
+    let mc = a.len();
+    let scale = 1.0 + r.iter().fold(0.0_f64, |x, v| x.max(v.abs()));
+    let tol = 1e-9 * scale;
+    let mut best: Option<(Vec<f64>, f64, f64)> = None;
+    let mut idx: Vec<usize> = (0..k).collect();
+    loop {
+        let mat = DMatrix::from_fn(k, k, |row, col| a[idx[row]][col]);
+        let rhs = DVector::from_fn(k, |row, _| b[idx[row]]);
+        if let Some(x) = mat.lu().solve(&rhs) {
+            let feasible = x.iter().all(|v| v.is_finite())
+                && (0..mc).all(|q| {
+                    let lhs: f64 = a[q].iter().zip(x.iter()).map(|(u, v)| u * v).sum();
+                    lhs <= b[q] + tol
+                });
+            if feasible {
+                let t = x[n];
+                let d2: f64 = x.iter().take(n).map(|v| v * v).sum();
+                let better = match &best {
+                    None => true,
+                    Some((_, bt, bd)) => t < bt - tol || (t <= bt + tol && d2 < *bd),
+                };
+                if better {
+                    best = Some((x.iter().take(n).copied().collect(), t, d2));
+                }
+            }
+        }
+        // next k-subset of 0..mc in lexicographic order
+        let mut p = k;
+        while p > 0 && idx[p - 1] == mc - k + p - 1 {
+            p -= 1;
+        }
+        if p == 0 {
+            break;
+        }
+        idx[p - 1] += 1;
+        for q in p..k {
+            idx[q] = idx[q - 1] + 1;
+        }
+    }
+    best.map(|(d, t, _)| (d, t.max(0.0)))
+}
+
+/// The outcome of [`minimax`].
+#[derive(Debug, Clone)]
+pub struct MinimaxOutcome {
+    /// The final point, box coordinates s ∈ [0, 1]ⁿ.
+    pub s: Vec<f64>,
+    /// Its residuals.
+    pub r: Vec<f64>,
+    /// Its largest |residual|.
+    pub max_abs: f64,
+    /// Points evaluated (each one evaluation of every residual).
+    pub evaluations: usize,
+    /// Why it stopped.
+    pub termination: String,
+}
+
+fn max_abs(r: &[f64]) -> f64 {
+    r.iter().fold(0.0_f64, |a, v| a.max(v.abs()))
+}
+
+/// Minimises maxᵢ |rᵢ(s)| over the box s ∈ [0, 1]ⁿ by sequential linear
+/// programming with a trust region (see the module documentation).
+/// `eval` evaluates the residuals at a batch of points (`None` where the
+/// model fails); `log` is told every step (iteration, s, r, trust radius).
+pub fn minimax<E, L>(
+    s0: &[f64],
+    mut eval: E,
+    mut log: L,
+) -> std::result::Result<MinimaxOutcome, String>
+where
+    E: FnMut(&[Vec<f64>]) -> Vec<Option<Vec<f64>>>,
+    L: FnMut(usize, &[f64], &[f64], f64),
+{
+    let n = s0.len();
+    let mut s: Vec<f64> = s0.iter().map(|v| v.clamp(0.0, 1.0)).collect();
+    let mut r = eval(std::slice::from_ref(&s))
+        .pop()
+        .flatten()
+        .ok_or("the model fails at the start")?;
+    let mut evaluations = 1;
+    let mut f = max_abs(&r);
+    let mut radius = MINIMAX_RADIUS;
+    let mut jac = DMatrix::zeros(r.len(), n);
+    let mut need_jacobian = true;
+    let mut termination = format!("{MINIMAX_ITERATIONS} steps");
+    log(0, &s, &r, radius);
+    for it in 1..=MINIMAX_ITERATIONS {
+        if need_jacobian {
+            let steps: Vec<f64> = s
+                .iter()
+                .map(|&v| {
+                    if v + MINIMAX_H <= 1.0 {
+                        MINIMAX_H
+                    } else {
+                        -MINIMAX_H
+                    }
+                })
+                .collect();
+            let points: Vec<Vec<f64>> = (0..n)
+                .map(|c| {
+                    let mut q = s.clone();
+                    q[c] += steps[c];
+                    q
+                })
+                .collect();
+            let rs = eval(&points);
+            evaluations += n;
+            for (c, rc) in rs.into_iter().enumerate() {
+                // a failed run leaves the column zero: that field is not moved
+                let col = match rc {
+                    Some(rc) => DVector::from_iterator(
+                        r.len(),
+                        rc.iter().zip(&r).map(|(a, b)| (a - b) / steps[c]),
+                    ),
+                    None => DVector::zeros(r.len()),
+                };
+                jac.set_column(c, &col);
+            }
+            need_jacobian = false;
+        }
+        let lo: Vec<f64> = s.iter().map(|v| (-radius).max(-v)).collect();
+        let hi: Vec<f64> = s.iter().map(|v| radius.min(1.0 - v)).collect();
+        let (delta, t) = minimax_lp(&r, &jac, &lo, &hi).ok_or("no feasible step")?;
+        let predicted = f - t;
+        if predicted < 1e-4 {
+            termination = format!("predicted decrease {predicted:.1e} < 1e-4 after {it} steps");
+            break;
+        }
+        let trial: Vec<f64> = s
+            .iter()
+            .zip(&delta)
+            .map(|(a, d)| (a + d).clamp(0.0, 1.0))
+            .collect();
+        let rt = eval(std::slice::from_ref(&trial)).pop().flatten();
+        evaluations += 1;
+        let rho = match &rt {
+            Some(rt) => (f - max_abs(rt)) / predicted,
+            None => f64::NEG_INFINITY,
+        };
+        if rho > 0.01 {
+            s = trial;
+            r = rt.expect("accepted runs");
+            f = max_abs(&r);
+            need_jacobian = true;
+        }
+        if rho >= 0.75 {
+            radius = (2.0 * radius).min(0.5);
+        } else if rho < 0.25 {
+            radius /= 4.0;
+        }
+        log(it, &s, &r, radius);
+        if radius < MINIMAX_MIN_RADIUS {
+            termination =
+                format!("trust radius {radius:.1e} < {MINIMAX_MIN_RADIUS} after {it} steps");
+            break;
+        }
+    }
+    Ok(MinimaxOutcome {
+        s,
+        r,
+        max_abs: f,
+        evaluations,
+        termination,
+    })
+}
+
+/// Minimax fit from one start (priors off): the [`FitResult`]'s
+/// `objective` is the largest |view − target| in cm; no covariance is
+/// reported (three residuals, five fields, no priors: JᵀJ is singular).
+pub fn minimax_from(
+    base: &Patient,
+    start: usize,
+    from: &[f64],
+    refinement: usize,
+    threads: usize,
+) -> FitResult {
+    let to_s = |p: &[f64]| -> Vec<f64> {
+        FIELDS
+            .iter()
+            .zip(p)
+            .map(|(f, &v)| (v - f.bounds.0) / (f.bounds.1 - f.bounds.0))
+            .collect()
+    };
+    let from_s = |s: &[f64]| -> Vec<f64> {
+        FIELDS
+            .iter()
+            .zip(s)
+            .map(|(f, &v)| f.bounds.0 + v * (f.bounds.1 - f.bounds.0))
+            .collect()
+    };
+    let eval = |points: &[Vec<f64>]| -> Vec<Option<Vec<f64>>> {
+        let ps: Vec<Vec<f64>> = points.iter().map(|s| from_s(s)).collect();
+        views_batch(base, &ps, refinement, threads)
+            .into_iter()
+            .map(|v| v.map(|v| v.iter().zip(&TARGETS).map(|(v, t)| v - t.view_cm).collect()))
+            .collect()
+    };
+    let log = |it: usize, s: &[f64], r: &[f64], radius: f64| {
+        eprintln!(
+            "start {start} minimax step {it}: fields {:?}, residuals {:?} cm, max {:.3}, radius {radius:.3}",
+            from_s(s)
+                .iter()
+                .map(|v| format!("{v:.4}"))
+                .collect::<Vec<_>>(),
+            r.iter().map(|v| format!("{v:+.3}")).collect::<Vec<_>>(),
+            max_abs(r)
+        );
+    };
+    match minimax(&to_s(from), eval, log) {
+        Ok(o) => {
+            let views: Vec<f64> =
+                o.r.iter()
+                    .zip(&TARGETS)
+                    .map(|(r, t)| r + t.view_cm)
+                    .collect();
+            let chi2 = o.r.iter().map(|r| (r / SIGMA_VIEW_CM).powi(2)).sum();
+            FitResult {
+                start,
+                from: from.to_vec(),
+                fields: from_s(&o.s),
+                views,
+                objective: o.max_abs,
+                chi2,
+                evaluations: o.evaluations,
+                termination: o.termination,
+                correlation: None,
+                std: None,
+            }
+        }
+        Err(e) => FitResult {
+            start,
+            from: from.to_vec(),
+            fields: from.to_vec(),
+            views: vec![f64::NAN; TARGETS.len()],
+            objective: f64::NAN,
+            chi2: f64::NAN,
+            evaluations: 1,
+            termination: e,
+            correlation: None,
+            std: None,
+        },
+    }
+}
+
 /// One start's result.
 #[derive(Debug, Clone)]
 pub struct FitResult {
@@ -552,6 +899,8 @@ pub struct CalibrateSettings {
     /// A patient whose fitted fields replace the first start (the prior
     /// centres), e.g. an earlier fit to refit on a finer mesh.
     pub start_from: Option<Patient>,
+    /// The objective (least squares with priors, or minimax).
+    pub objective: Objective,
 }
 
 /// Runs the calibration; writes fits.csv, calibration.md and
@@ -572,7 +921,10 @@ pub fn calibrate(out: &Path, s: &CalibrateSettings) -> CliResult<Vec<FitResult>>
             .collect();
     }
     for (k, from) in from_points.iter().enumerate() {
-        let f = fit_from(&base, k, from, s.refinement, s.threads);
+        let f = match s.objective {
+            Objective::LeastSquares => fit_from(&base, k, from, s.refinement, s.threads),
+            Objective::Minimax => minimax_from(&base, k, from, s.refinement, s.threads),
+        };
         eprintln!(
             "start {k}: views {:?} cm, chi2 {:.3}, objective {:.3}, {} evaluations, {}",
             f.views
@@ -637,10 +989,16 @@ pub fn calibrate(out: &Path, s: &CalibrateSettings) -> CliResult<Vec<FitResult>>
         );
     }
     let mut patient = patient_with(&base, &best.fields);
-    patient.name = format!(
-        "calibrated (larynx calibrate, refinement {}, pivot {:?}): plausible-v1 with elastic attachments fitted to the paper's Mooney-Rivlin easy points",
-        s.refinement, s.pivot
-    );
+    patient.name = match s.objective {
+        Objective::LeastSquares => format!(
+            "calibrated (larynx calibrate, refinement {}, pivot {:?}): plausible-v1 with elastic attachments fitted to the paper's Mooney-Rivlin easy points",
+            s.refinement, s.pivot
+        ),
+        Objective::Minimax => format!(
+            "minimax fit (larynx calibrate --objective minimax, start {}, refinement {}, pivot {:?}): plausible-v1 with elastic attachments, the largest |view - paper| over the Mooney-Rivlin easy points {:.3} cm",
+            best.start, s.refinement, s.pivot, best.objective
+        ),
+    };
     std::fs::create_dir_all(out).map_err(|e| Error::Io {
         path: out.to_path_buf(),
         source: e,
@@ -676,10 +1034,15 @@ fn report(
     );
     let _ = writeln!(
         m,
-        "Command: `larynx calibrate --starts {} --refine {} --pivot {:?}{} --out DIR` ({:.0} s on {} threads).\n",
+        "Command: `larynx calibrate --starts {} --refine {} --pivot {:?}{}{} --out DIR` ({:.0} s on {} threads).\n",
         s.starts,
         s.refinement,
         s.pivot,
+        if s.objective == Objective::Minimax {
+            " --objective minimax"
+        } else {
+            ""
+        },
         if s.start_from.is_some() {
             " --start-from PATIENT (its fields are start 0)"
         } else {
@@ -688,14 +1051,25 @@ fn report(
         wall,
         s.threads
     );
-    m.push_str(
-        "Inputs (never agreement): the paper's Mooney-Rivlin easy-case views at the peak of \
-         its load curve. Stiffness = Young's modulus E = 6(C10 + C01) (see the module \
-         documentation of src/bin/larynx/calibrate.rs). Objective: sum of ((view - \
-         target)/0.05 cm)^2 plus the Gaussian priors below; Levenberg-Marquardt from every \
-         start, bounds by a sine map, central-difference Jacobians. Attachments elastic with \
-         an 8 mm edge.\n\n",
-    );
+    match s.objective {
+        Objective::LeastSquares => m.push_str(
+            "Inputs (never agreement): the paper's Mooney-Rivlin easy-case views at the peak of \
+             its load curve. Stiffness = Young's modulus E = 6(C10 + C01) (see the module \
+             documentation of src/bin/larynx/calibrate.rs). Objective: sum of ((view - \
+             target)/0.05 cm)^2 plus the Gaussian priors below; Levenberg-Marquardt from every \
+             start, bounds by a sine map, central-difference Jacobians. Attachments elastic with \
+             an 8 mm edge.\n\n",
+        ),
+        Objective::Minimax => m.push_str(
+            "Inputs (never agreement): the paper's Mooney-Rivlin easy-case views at the peak of \
+             its load curve. Stiffness = Young's modulus E = 6(C10 + C01) (see the module \
+             documentation of src/bin/larynx/calibrate.rs). Objective (minimax): the largest \
+             |view - target| in cm, within the bounds below, priors off (listed for reference \
+             only); sequential linear programming with a trust region from every start, \
+             forward-difference Jacobians (1 % of each range). The 'objective' column is that \
+             largest |residual| in cm. Attachments elastic with an 8 mm edge.\n\n",
+        ),
+    }
     m.push_str("| field | bounds | prior (centre, width) | why |\n|---|---|---|---|\n");
     for f in FIELDS {
         let _ = writeln!(
@@ -740,6 +1114,32 @@ fn report(
             .collect::<Vec<_>>()
             .join(", ")
     );
+    if s.objective == Objective::Minimax {
+        let on: Vec<String> = FIELDS
+            .iter()
+            .zip(&best.fields)
+            .filter_map(|(f, &v)| {
+                let w = 0.01 * (f.bounds.1 - f.bounds.0);
+                if v <= f.bounds.0 + w {
+                    Some(format!("`{}` at its lower bound {}", f.name, f.bounds.0))
+                } else if v >= f.bounds.1 - w {
+                    Some(format!("`{}` at its upper bound {}", f.name, f.bounds.1))
+                } else {
+                    None
+                }
+            })
+            .collect();
+        let _ = writeln!(
+            m,
+            "Fields of the best fit within 1 % of a bound: {}. Termination: {}.\n",
+            if on.is_empty() {
+                "none".to_string()
+            } else {
+                on.join("; ")
+            },
+            best.termination
+        );
+    }
     if let (Some(c), Some(sd)) = (&best.correlation, &best.std) {
         m.push_str("Standard deviations (from (JᵀJ)⁻¹ of data and priors) and correlations of the best fit:\n\n| field | sd |");
         for k in 0..FIELDS.len() {
@@ -846,6 +1246,99 @@ mod tests {
             let b = FIELDS[d].bounds;
             assert!(hi - lo > 0.4 * (b.1 - b.0), "field {d} spread {lo}..{hi}");
         }
+    }
+
+    #[test]
+    fn the_minimax_lp_finds_the_chebyshev_fit_of_a_line_to_three_points() {
+        // residuals r_i + J_i·δ = (a + b x_i) − y_i with δ = (a, b) from 0:
+        // the best line through (0,0), (1,1), (2,0) in the max norm is
+        // y = 0.5 with error 0.5 (equioscillation −, +, −)
+        let x = [0.0, 1.0, 2.0];
+        let y = [0.0, 1.0, 0.0];
+        let r: Vec<f64> = y.iter().map(|v| -v).collect();
+        let j = DMatrix::from_fn(3, 2, |i, c| if c == 0 { 1.0 } else { x[i] });
+        let (d, t) = minimax_lp(&r, &j, &[-10.0, -10.0], &[10.0, 10.0]).expect("feasible");
+        assert!((t - 0.5).abs() < 1e-12, "t {t}");
+        assert!((d[0] - 0.5).abs() < 1e-12 && d[1].abs() < 1e-12, "{d:?}");
+        // a box that excludes the intercept 0.5: with a ≤ 0.2,
+        // b ≤ 2t − 1 (rows 2, 3) and a ≥ 1 − t − b give t ≥ 0.6, at a = b = 0.2
+        let (d, t) = minimax_lp(&r, &j, &[-10.0, -10.0], &[0.2, 10.0]).expect("feasible");
+        assert!((t - 0.6).abs() < 1e-12, "t {t}");
+        assert!(
+            (d[0] - 0.2).abs() < 1e-12 && (d[1] - 0.2).abs() < 1e-12,
+            "{d:?}"
+        );
+    }
+
+    #[test]
+    fn the_minimax_lp_is_never_beaten_by_a_feasible_grid_point() {
+        // three residuals, five unknowns, a box: no point of a grid over the
+        // box has a smaller largest |r + Jδ| than the LP's t
+        let r = [0.3, -0.7, 0.2];
+        let j = DMatrix::from_fn(3, 5, |i, c| ((i * 5 + c) as f64 * 1.7).sin());
+        let (lo, hi) = ([-0.1; 5], [0.05, 0.1, 0.02, 0.1, 0.1]);
+        let (d, t) = minimax_lp(&r, &j, &lo, &hi).expect("feasible");
+        let f = |d: &[f64]| {
+            (0..3)
+                .map(|i| (r[i] + (0..5).map(|c| j[(i, c)] * d[c]).sum::<f64>()).abs())
+                .fold(0.0_f64, f64::max)
+        };
+        assert!((f(&d) - t).abs() < 1e-9, "{} {t}", f(&d));
+        for (c, v) in d.iter().enumerate() {
+            assert!(*v >= lo[c] - 1e-12 && *v <= hi[c] + 1e-12);
+        }
+        let n = 7;
+        let mut idx = [0usize; 5];
+        loop {
+            let q: Vec<f64> = (0..5)
+                .map(|c| lo[c] + (hi[c] - lo[c]) * idx[c] as f64 / (n - 1) as f64)
+                .collect();
+            assert!(f(&q) >= t - 1e-9, "{q:?} {} < {t}", f(&q));
+            let mut c = 0;
+            while c < 5 && idx[c] == n - 1 {
+                idx[c] = 0;
+                c += 1;
+            }
+            if c == 5 {
+                break;
+            }
+            idx[c] += 1;
+        }
+    }
+
+    #[test]
+    fn minimax_matches_a_fine_scan_on_a_nonlinear_problem() {
+        // r(s) = (s0² − 0.5, 0.3 − s0·s1, s1 − 0.9) on the unit box: the
+        // largest |r| can not be 0; the result must match a fine scan
+        let res = |s: &[f64]| vec![s[0] * s[0] - 0.5, 0.3 - s[0] * s[1], s[1] - 0.9];
+        let out = minimax(
+            &[0.2, 0.2],
+            |pts: &[Vec<f64>]| pts.iter().map(|s| Some(res(s))).collect(),
+            |_, _, _, _| {},
+        )
+        .expect("runs");
+        let mut best = f64::MAX;
+        for a in 0..=400 {
+            for b in 0..=400 {
+                let s = [a as f64 / 400.0, b as f64 / 400.0];
+                best = best.min(max_abs(&res(&s)));
+            }
+        }
+        assert!(out.max_abs <= best + 2e-3, "{} against {best}", out.max_abs);
+        assert!(out.max_abs >= best - 2e-3, "{} against {best}", out.max_abs);
+        assert!(out.s.iter().all(|v| (0.0..=1.0).contains(v)), "{:?}", out.s);
+    }
+
+    #[test]
+    fn minimax_reaches_zero_when_the_targets_can_be_met() {
+        let res = |s: &[f64]| vec![s[0] + s[1] - 0.7, s[0] - s[1] * s[1] - 0.1];
+        let out = minimax(
+            &[0.9, 0.9],
+            |pts: &[Vec<f64>]| pts.iter().map(|s| Some(res(s))).collect(),
+            |_, _, _, _| {},
+        )
+        .expect("runs");
+        assert!(out.max_abs < 1e-3, "{out:?}");
     }
 
     #[test]

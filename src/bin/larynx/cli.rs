@@ -304,6 +304,10 @@ pub struct CalibrateArgs {
     /// instead of the prior centres.
     #[arg(long)]
     pub start_from: Option<String>,
+    /// The objective: least squares with the priors (the default), or
+    /// minimax (the largest |view - target| within the bounds, priors off).
+    #[arg(long, value_enum, default_value_t = crate::calibrate::Objective::LeastSquares)]
+    pub objective: crate::calibrate::Objective,
     /// Output directory.
     #[arg(long)]
     pub out: PathBuf,
@@ -734,6 +738,7 @@ pub fn run(cli: Cli) -> CliResult<()> {
                             )
                         })
                         .transpose()?,
+                    objective: a.objective,
                 },
             )?;
             Ok(())
