@@ -42,7 +42,7 @@
 //!   is solved and the feasible one with the least t, then the least |δ|,
 //!   kept), accepts s + δ when the actual decrease F(s) − F(s + δ) is more
 //!   than 1 % of the predicted F(s) − t, and doubles Δ when it is more than
-//!   75 %, quarters it below 25 %. Stops when Δ < [`MINIMAX_MIN_RADIUS`], the
+//!   75 %, halves it below 25 %. Stops when Δ < [`MINIMAX_MIN_RADIUS`], the
 //!   predicted decrease is below 1e-4 cm, or after [`MINIMAX_ITERATIONS`]
 //!   steps. The least-squares default is unchanged.
 //! * Three points cannot fix five fields: every start that ends within the
@@ -115,10 +115,10 @@ pub const MINIMAX_H: f64 = 0.01;
 /// Initial trust radius of the minimax steps, in s (10 % of each range).
 pub const MINIMAX_RADIUS: f64 = 0.1;
 /// The minimax fit stops when the trust radius falls below this, in s
-/// (a fifth of the Jacobian step: finer moves are below its resolution).
-pub const MINIMAX_MIN_RADIUS: f64 = 0.002;
+/// (a fortieth of the Jacobian step; rejected steps cost one evaluation).
+pub const MINIMAX_MIN_RADIUS: f64 = 2.5e-4;
 /// Most minimax steps (Jacobians) per start.
-pub const MINIMAX_ITERATIONS: usize = 20;
+pub const MINIMAX_ITERATIONS: usize = 30;
 
 /// The calibration objective.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
@@ -524,6 +524,14 @@ pub struct MinimaxOutcome {
     pub evaluations: usize,
     /// Why it stopped.
     pub termination: String,
+    /// ∂rᵢ/∂sⱼ at the final point (forward differences).
+    pub jacobian: DMatrix<f64>,
+    /// The linearised model's least largest |r| within ±[`MINIMAX_RADIUS`]
+    /// of the final point (the first-order certificate: near `max_abs` at a
+    /// local minimax).
+    pub linearised_best: f64,
+    /// The fields that linearised step puts on a bound (the binding bounds).
+    pub linearised_on_bound: Vec<usize>,
 }
 
 fn max_abs(r: &[f64]) -> f64 {
@@ -552,46 +560,18 @@ where
     let mut evaluations = 1;
     let mut f = max_abs(&r);
     let mut radius = MINIMAX_RADIUS;
-    let mut jac = DMatrix::zeros(r.len(), n);
-    let mut need_jacobian = true;
+    let mut jac = forward_jacobian(&mut eval, &s, &r);
+    evaluations += n;
+    let mut need_jacobian = false;
     let mut termination = format!("{MINIMAX_ITERATIONS} steps");
     log(0, &s, &r, radius);
     for it in 1..=MINIMAX_ITERATIONS {
         if need_jacobian {
-            let steps: Vec<f64> = s
-                .iter()
-                .map(|&v| {
-                    if v + MINIMAX_H <= 1.0 {
-                        MINIMAX_H
-                    } else {
-                        -MINIMAX_H
-                    }
-                })
-                .collect();
-            let points: Vec<Vec<f64>> = (0..n)
-                .map(|c| {
-                    let mut q = s.clone();
-                    q[c] += steps[c];
-                    q
-                })
-                .collect();
-            let rs = eval(&points);
+            jac = forward_jacobian(&mut eval, &s, &r);
             evaluations += n;
-            for (c, rc) in rs.into_iter().enumerate() {
-                // a failed run leaves the column zero: that field is not moved
-                let col = match rc {
-                    Some(rc) => DVector::from_iterator(
-                        r.len(),
-                        rc.iter().zip(&r).map(|(a, b)| (a - b) / steps[c]),
-                    ),
-                    None => DVector::zeros(r.len()),
-                };
-                jac.set_column(c, &col);
-            }
             need_jacobian = false;
         }
-        let lo: Vec<f64> = s.iter().map(|v| (-radius).max(-v)).collect();
-        let hi: Vec<f64> = s.iter().map(|v| radius.min(1.0 - v)).collect();
+        let (lo, hi) = step_box(&s, radius, &jac);
         let (delta, t) = minimax_lp(&r, &jac, &lo, &hi).ok_or("no feasible step")?;
         let predicted = f - t;
         if predicted < 1e-4 {
@@ -618,7 +598,7 @@ where
         if rho >= 0.75 {
             radius = (2.0 * radius).min(0.5);
         } else if rho < 0.25 {
-            radius /= 4.0;
+            radius /= 2.0;
         }
         log(it, &s, &r, radius);
         if radius < MINIMAX_MIN_RADIUS {
@@ -627,13 +607,82 @@ where
             break;
         }
     }
+    if need_jacobian {
+        jac = forward_jacobian(&mut eval, &s, &r);
+        evaluations += n;
+    }
+    // the first-order certificate: the linearised model's best within
+    // ±MINIMAX_RADIUS, and the fields it pushes onto a bound
+    let (lo, hi) = step_box(&s, MINIMAX_RADIUS, &jac);
+    let (delta, t) = minimax_lp(&r, &jac, &lo, &hi).ok_or("no feasible step")?;
+    let on_bound: Vec<usize> = (0..n)
+        .filter(|&c| (s[c] + delta[c] <= 1e-9) || (s[c] + delta[c] >= 1.0 - 1e-9))
+        .collect();
     Ok(MinimaxOutcome {
         s,
         r,
         max_abs: f,
         evaluations,
         termination,
+        jacobian: jac,
+        linearised_best: t,
+        linearised_on_bound: on_bound,
     })
+}
+
+/// The step box of [`minimax`]: |δⱼ| ≤ radius and 0 ≤ s + δ ≤ 1, and
+/// δⱼ = 0 for an inert field (a Jacobian column of exact zeros, e.g. the
+/// mandible clearance when the tongue never reaches the mandible): the
+/// linear program cannot tell where to put it, and its vertices would
+/// otherwise move it to an edge of the box.
+fn step_box(s: &[f64], radius: f64, jac: &DMatrix<f64>) -> (Vec<f64>, Vec<f64>) {
+    let inert = |c: usize| jac.column(c).iter().all(|v| *v == 0.0);
+    (
+        s.iter()
+            .enumerate()
+            .map(|(c, v)| if inert(c) { 0.0 } else { (-radius).max(-v) })
+            .collect(),
+        s.iter()
+            .enumerate()
+            .map(|(c, v)| if inert(c) { 0.0 } else { radius.min(1.0 - v) })
+            .collect(),
+    )
+}
+
+/// Forward-difference Jacobian of the residuals `r` at `s` (step
+/// [`MINIMAX_H`], inwards at an upper bound); a column whose run fails is
+/// left zero (that field is then not moved).
+fn forward_jacobian<E>(eval: &mut E, s: &[f64], r: &[f64]) -> DMatrix<f64>
+where
+    E: FnMut(&[Vec<f64>]) -> Vec<Option<Vec<f64>>>,
+{
+    let n = s.len();
+    let steps: Vec<f64> = s
+        .iter()
+        .map(|&v| {
+            if v + MINIMAX_H <= 1.0 {
+                MINIMAX_H
+            } else {
+                -MINIMAX_H
+            }
+        })
+        .collect();
+    let points: Vec<Vec<f64>> = (0..n)
+        .map(|c| {
+            let mut q = s.to_vec();
+            q[c] += steps[c];
+            q
+        })
+        .collect();
+    let mut jac = DMatrix::zeros(r.len(), n);
+    for (c, rc) in eval(&points).into_iter().enumerate() {
+        if let Some(rc) = rc {
+            let col =
+                DVector::from_iterator(r.len(), rc.iter().zip(r).map(|(a, b)| (a - b) / steps[c]));
+            jac.set_column(c, &col);
+        }
+    }
+    jac
 }
 
 /// Minimax fit from one start (priors off): the [`FitResult`]'s
@@ -697,6 +746,7 @@ pub fn minimax_from(
                 termination: o.termination,
                 correlation: None,
                 std: None,
+                minimax: Some((o.jacobian, o.linearised_best, o.linearised_on_bound)),
             }
         }
         Err(e) => FitResult {
@@ -710,6 +760,7 @@ pub fn minimax_from(
             termination: e,
             correlation: None,
             std: None,
+            minimax: None,
         },
     }
 }
@@ -737,6 +788,10 @@ pub struct FitResult {
     pub correlation: Option<DMatrix<f64>>,
     /// Standard deviations of the fields from (JᵀJ)⁻¹ (in field units).
     pub std: Option<Vec<f64>>,
+    /// Minimax only: ∂(view − target)/∂sⱼ at the fit (cm per whole bound
+    /// range), the linearised best within ±[`MINIMAX_RADIUS`] and the
+    /// fields that step puts on a bound.
+    pub minimax: Option<(DMatrix<f64>, f64, Vec<usize>)>,
 }
 
 impl FitResult {
@@ -850,6 +905,7 @@ pub fn fit_from(
         termination: format!("{:?}", report.termination),
         correlation,
         std,
+        minimax: None,
     }
 }
 
@@ -1139,6 +1195,53 @@ fn report(
             },
             best.termination
         );
+        if let Some((jac, t, on)) = &best.minimax {
+            let _ = writeln!(
+                m,
+                "First-order certificate: the linearised model's least largest |residual| within \
+                 ±{} of each range of the best fit is {:.3} cm (the fit: {:.3} cm); that step \
+                 puts {} on a bound.\n",
+                MINIMAX_RADIUS,
+                t,
+                best.objective,
+                if on.is_empty() {
+                    "no field".to_string()
+                } else {
+                    on.iter()
+                        .map(|&c| format!("`{}`", FIELDS[c].name))
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                }
+            );
+            m.push_str(
+                "Jacobian at the best fit: change of each residual (cm) per whole bound range \
+                 of each field (forward differences over 1 % of the range):\n\n| residual |",
+            );
+            for f in FIELDS {
+                let _ = write!(m, " `{}` |", f.name);
+            }
+            m.push_str("\n|---|");
+            for _ in FIELDS {
+                m.push_str("---|");
+            }
+            m.push('\n');
+            for (i, t) in TARGETS.iter().enumerate() {
+                let _ = write!(m, "| {} |", t.source);
+                for c in 0..FIELDS.len() {
+                    let _ = write!(m, " {:+.3} |", jac[(i, c)]);
+                }
+                m.push('\n');
+            }
+            let sv = jac.clone().svd(false, false).singular_values;
+            let _ = writeln!(
+                m,
+                "\nSingular values: {} cm.\n",
+                sv.iter()
+                    .map(|v| format!("{v:.3}"))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            );
+        }
     }
     if let (Some(c), Some(sd)) = (&best.correlation, &best.std) {
         m.push_str("Standard deviations (from (JᵀJ)⁻¹ of data and priors) and correlations of the best fit:\n\n| field | sd |");
@@ -1327,6 +1430,20 @@ mod tests {
         assert!(out.max_abs <= best + 2e-3, "{} against {best}", out.max_abs);
         assert!(out.max_abs >= best - 2e-3, "{} against {best}", out.max_abs);
         assert!(out.s.iter().all(|v| (0.0..=1.0).contains(v)), "{:?}", out.s);
+    }
+
+    #[test]
+    fn minimax_leaves_an_inert_field_where_it_was() {
+        // s[2] has no effect on the residuals: it must not move
+        let res = |s: &[f64]| vec![s[0] - 0.3, s[1] + s[0] - 0.9, s[0] * s[1] - 0.5];
+        let out = minimax(
+            &[0.5, 0.5, 0.37],
+            |pts: &[Vec<f64>]| pts.iter().map(|s| Some(res(s))).collect(),
+            |_, _, _, _| {},
+        )
+        .expect("runs");
+        assert_eq!(out.s[2], 0.37, "{out:?}");
+        assert!(out.linearised_on_bound.iter().all(|&c| c != 2), "{out:?}");
     }
 
     #[test]
