@@ -44,7 +44,14 @@
 //!   than 1 % of the predicted F(s) − t, and doubles Δ when it is more than
 //!   75 %, halves it below 25 %. Stops when Δ < [`MINIMAX_MIN_RADIUS`], the
 //!   predicted decrease is below 1e-4 cm, or after [`MINIMAX_ITERATIONS`]
-//!   steps. The least-squares default is unchanged.
+//!   steps. A field whose Jacobian column is exactly zero (inert, e.g. the
+//!   mandible clearance when the tongue never reaches the mandible) is not
+//!   moved. The report adds the Jacobian at the best fit, its singular
+//!   values and a first-order certificate: the linearised least largest
+//!   |residual| within ±[`MINIMAX_RADIUS`] of the fit. No covariance is
+//!   reported (three residuals, five fields, no priors). The least-squares
+//!   default is unchanged. Result at refinement 1: no fit within the bounds
+//!   meets 0.2 cm (best 0.223 cm, hyoid pivot; docs/calibration/minimax).
 //! * Three points cannot fix five fields: every start that ends within the
 //!   data's tolerance (all three views within 0.2 cm) is an equally good fit.
 //!   Their spread is reported, and the predictions of other runs (the
