@@ -964,6 +964,67 @@ pub struct CalibrateSettings {
     pub start_from: Option<Patient>,
     /// The objective (least squares with priors, or minimax).
     pub objective: Objective,
+    /// Fraction f ∈ [0, 1] of the way from the hyoid reading's pivot to the
+    /// top reading's, on the straight segment between them (0: the reading
+    /// of `pivot` unchanged). A diagnostic of "pivot position within the
+    /// paper's two readings"; only with `pivot` = hyoid.
+    pub pivot_toward_top: f64,
+    /// Fraction f ∈ [0, 1] of the way from the hyoid reading's pivot to the
+    /// top reading's along the blade: angle and radius about the blade's arc
+    /// centre (the dorsum centre) interpolated linearly, so the pivot stays
+    /// on the blade's sight-side surface (the chord of `pivot_toward_top`
+    /// runs inside the tongue). A diagnostic; only with `pivot` = hyoid.
+    pub pivot_along_blade: f64,
+}
+
+/// Places the pivot of `base` for `s`: the reading `s.pivot`, then the
+/// diagnostic moves `s.pivot_toward_top` (chord) or `s.pivot_along_blade`
+/// (on the blade's surface) from the hyoid reading towards the top one.
+pub fn place_pivot(base: &mut Patient, s: &CalibrateSettings) -> CliResult<()> {
+    s.pivot.apply(base);
+    if s.pivot_toward_top != 0.0 {
+        if s.pivot != PivotReading::Hyoid || !(0.0..=1.0).contains(&s.pivot_toward_top) {
+            return Err(Error::invalid(
+                "--pivot-toward-top",
+                s.pivot_toward_top,
+                "a fraction in [0, 1], with --pivot hyoid",
+            )
+            .into());
+        }
+        let mut top = base.clone();
+        PivotReading::Top.apply(&mut top);
+        let (h, t) = (base.blade.pivot_m, top.blade.pivot_m);
+        let f = s.pivot_toward_top;
+        base.blade.pivot_m = [h[0] + f * (t[0] - h[0]), h[1] + f * (t[1] - h[1])];
+    }
+    if s.pivot_along_blade != 0.0 {
+        if s.pivot != PivotReading::Hyoid
+            || s.pivot_toward_top != 0.0
+            || !(0.0..=1.0).contains(&s.pivot_along_blade)
+        {
+            return Err(Error::invalid(
+                "--pivot-along-blade",
+                s.pivot_along_blade,
+                "a fraction in [0, 1], with --pivot hyoid and no --pivot-toward-top",
+            )
+            .into());
+        }
+        // polar coordinates about the arc centre, as Patient::arc_point:
+        // p = c + r (sin a, −cos a)
+        let c = base.tongue.dorsum_centre_m;
+        let h = base.blade.pivot_m;
+        let (rh, ah) = (
+            (h[0] - c[0]).hypot(h[1] - c[1]),
+            (h[0] - c[0]).atan2(c[1] - h[1]).to_degrees(),
+        );
+        let (rt, at) = (
+            base.blade.radius_m + base.blade.thickness_m,
+            base.blade.start_deg,
+        );
+        let f = s.pivot_along_blade;
+        base.blade.pivot_m = base.arc_point(ah + f * (at - ah), rh + f * (rt - rh));
+    }
+    Ok(())
 }
 
 /// Runs the calibration; writes fits.csv, calibration.md and
@@ -973,7 +1034,7 @@ pub fn calibrate(out: &Path, s: &CalibrateSettings) -> CliResult<Vec<FitResult>>
         return Err(Error::invalid("--starts", 0, "an integer ≥ 1").into());
     }
     let mut base = Patient::builtin("plausible-v1").expect("built-in patient");
-    s.pivot.apply(&mut base);
+    place_pivot(&mut base, s)?;
     let t0 = std::time::Instant::now();
     let mut fits = vec![];
     let mut from_points = starts(s.starts);
@@ -1058,8 +1119,8 @@ pub fn calibrate(out: &Path, s: &CalibrateSettings) -> CliResult<Vec<FitResult>>
             s.refinement, s.pivot
         ),
         Objective::Minimax => format!(
-            "minimax fit (larynx calibrate --objective minimax, start {}, refinement {}, pivot {:?}): plausible-v1 with elastic attachments, the largest |view - paper| over the Mooney-Rivlin easy points {:.3} cm",
-            best.start, s.refinement, s.pivot, best.objective
+            "minimax fit (larynx calibrate --objective minimax, start {}, refinement {}, pivot {:?}, {} of the way to the top reading on the chord, {} along the blade): plausible-v1 with elastic attachments, the largest |view - paper| over the Mooney-Rivlin easy points {:.3} cm",
+            best.start, s.refinement, s.pivot, s.pivot_toward_top, s.pivot_along_blade, best.objective
         ),
     };
     std::fs::create_dir_all(out).map_err(|e| Error::Io {
@@ -1097,10 +1158,17 @@ fn report(
     );
     let _ = writeln!(
         m,
-        "Command: `larynx calibrate --starts {} --refine {} --pivot {:?}{}{} --out DIR` ({:.0} s on {} threads).\n",
+        "Command: `larynx calibrate --starts {} --refine {} --pivot {:?}{}{}{} --out DIR` ({:.0} s on {} threads).\n",
         s.starts,
         s.refinement,
         s.pivot,
+        if s.pivot_toward_top != 0.0 {
+            format!(" --pivot-toward-top {}", s.pivot_toward_top)
+        } else if s.pivot_along_blade != 0.0 {
+            format!(" --pivot-along-blade {}", s.pivot_along_blade)
+        } else {
+            String::new()
+        },
         if s.objective == Objective::Minimax {
             " --objective minimax"
         } else {
@@ -1463,6 +1531,46 @@ mod tests {
         )
         .expect("runs");
         assert!(out.max_abs < 1e-3, "{out:?}");
+    }
+
+    #[test]
+    fn the_pivot_moves_from_the_hyoid_reading_to_the_top_one() {
+        let settings = |chord: f64, blade: f64| CalibrateSettings {
+            starts: 1,
+            refinement: 1,
+            threads: 1,
+            pivot: PivotReading::Hyoid,
+            start_from: None,
+            objective: Objective::Minimax,
+            pivot_toward_top: chord,
+            pivot_along_blade: blade,
+        };
+        let plain = Patient::builtin("plausible-v1").expect("built-in");
+        let mut top = plain.clone();
+        PivotReading::Top.apply(&mut top);
+        let at = |chord: f64, blade: f64| {
+            let mut p = plain.clone();
+            place_pivot(&mut p, &settings(chord, blade)).expect("valid");
+            p.blade.pivot_m
+        };
+        let close = |a: [f64; 2], b: [f64; 2]| (a[0] - b[0]).hypot(a[1] - b[1]) < 1e-12;
+        assert!(close(at(0.0, 0.0), plain.blade.pivot_m));
+        assert!(close(at(1.0, 0.0), top.blade.pivot_m));
+        assert!(close(at(0.0, 1.0), top.blade.pivot_m));
+        // on the blade the radius about the arc centre stays between the two
+        let c = plain.tongue.dorsum_centre_m;
+        let r = |p: [f64; 2]| (p[0] - c[0]).hypot(p[1] - c[1]);
+        let (rh, rt) = (r(plain.blade.pivot_m), r(top.blade.pivot_m));
+        let rm = r(at(0.0, 0.5));
+        assert!(rm >= rh.min(rt) - 1e-12 && rm <= rh.max(rt) + 1e-12, "{rm}");
+        // the chord's midpoint is well inside the blade's surface
+        assert!(r(at(0.5, 0.0)) < rt - 0.01);
+        // both at once, or with the top reading, is an error
+        let mut p = plain.clone();
+        assert!(place_pivot(&mut p, &settings(0.2, 0.2)).is_err());
+        let mut s = settings(0.2, 0.0);
+        s.pivot = PivotReading::Top;
+        assert!(place_pivot(&mut p, &s).is_err());
     }
 
     #[test]

@@ -308,6 +308,16 @@ pub struct CalibrateArgs {
     /// minimax (the largest |view - target| within the bounds, priors off).
     #[arg(long, value_enum, default_value_t = crate::calibrate::Objective::LeastSquares)]
     pub objective: crate::calibrate::Objective,
+    /// Move the pivot this fraction of the way from the hyoid reading's
+    /// pivot to the top reading's (straight segment; 0: unchanged; only
+    /// with --pivot hyoid). A diagnostic.
+    #[arg(long, default_value_t = 0.0, value_parser = real(Closed(0.0), Closed(1.0)))]
+    pub pivot_toward_top: f64,
+    /// Move the pivot this fraction of the way from the hyoid reading's
+    /// pivot to the top reading's along the blade (angle and radius about
+    /// its arc centre; 0: unchanged; only with --pivot hyoid). A diagnostic.
+    #[arg(long, default_value_t = 0.0, value_parser = real(Closed(0.0), Closed(1.0)))]
+    pub pivot_along_blade: f64,
     /// Output directory.
     #[arg(long)]
     pub out: PathBuf,
@@ -739,6 +749,8 @@ pub fn run(cli: Cli) -> CliResult<()> {
                         })
                         .transpose()?,
                     objective: a.objective,
+                    pivot_toward_top: a.pivot_toward_top,
+                    pivot_along_blade: a.pivot_along_blade,
                 },
             )?;
             Ok(())
