@@ -50,8 +50,11 @@
 //!   values and a first-order certificate: the linearised least largest
 //!   |residual| within ±[`MINIMAX_RADIUS`] of the fit. No covariance is
 //!   reported (three residuals, five fields, no priors). The least-squares
-//!   default is unchanged. Result at refinement 1: no fit within the bounds
-//!   meets 0.2 cm (best 0.223 cm, hyoid pivot; docs/calibration/minimax).
+//!   default is unchanged. Result at refinement 1: at either pivot reading
+//!   no fit within the bounds meets 0.2 cm (best 0.223 cm, hyoid); with the
+//!   pivot moved between the readings (`pivot_along_blade`,
+//!   `pivot_toward_top`, diagnostics) it does, e.g. 0.170 cm at 0.1 along
+//!   the blade (docs/calibration/minimax).
 //! * Three points cannot fix five fields: every start that ends within the
 //!   data's tolerance (all three views within 0.2 cm) is an equally good fit.
 //!   Their spread is reported, and the predictions of other runs (the
