@@ -28,6 +28,33 @@
 //!   (the `levenberg-marquardt` crate) in unbounded coordinates u with
 //!   p = lo + (hi − lo)(1 + sin u)/2, Jacobians by central differences
 //!   (runs in parallel threads).
+//! * **Minimax objective** (`--objective minimax`, [`Objective::Minimax`]):
+//!   instead, minimise F(p) = maxᵢ |viewᵢ(p) − targetᵢ| (cm) over the same
+//!   bounds, with the priors **off** (they would trade a worse worst point
+//!   for plausibility; the bounds alone state what is plausible). It answers
+//!   "can the model meet all three points at all within the bounds". Method:
+//!   sequential linear programming with a trust region (Madsen's minimax
+//!   algorithm, 1975): in the box coordinates s = (p − lo)/(hi − lo) ∈ [0,1]⁵,
+//!   with a forward-difference Jacobian J (step [`MINIMAX_H`]), each step
+//!   solves the linear program
+//!   min t  s.t.  −t ≤ rᵢ + Jᵢ·δ ≤ t,  0 ≤ s + δ ≤ 1,  |δⱼ| ≤ Δ
+//!   exactly (its optimum is a vertex: every 6-subset of the 16 constraints
+//!   is solved and the feasible one with the least t, then the least |δ|,
+//!   kept), accepts s + δ when the actual decrease F(s) − F(s + δ) is more
+//!   than 1 % of the predicted F(s) − t, and doubles Δ when it is more than
+//!   75 %, halves it below 25 %. Stops when Δ < [`MINIMAX_MIN_RADIUS`], the
+//!   predicted decrease is below 1e-4 cm, or after [`MINIMAX_ITERATIONS`]
+//!   steps. A field whose Jacobian column is exactly zero (inert, e.g. the
+//!   mandible clearance when the tongue never reaches the mandible) is not
+//!   moved. The report adds the Jacobian at the best fit, its singular
+//!   values and a first-order certificate: the linearised least largest
+//!   |residual| within ±[`MINIMAX_RADIUS`] of the fit. No covariance is
+//!   reported (three residuals, five fields, no priors). The least-squares
+//!   default is unchanged. Result at refinement 1: at either pivot reading
+//!   no fit within the bounds meets 0.2 cm (best 0.223 cm, hyoid); with the
+//!   pivot moved between the readings (`pivot_along_blade`,
+//!   `pivot_toward_top`, diagnostics) it does, e.g. 0.170 cm at 0.1 along
+//!   the blade (docs/calibration/minimax).
 //! * Three points cannot fix five fields: every start that ends within the
 //!   data's tolerance (all three views within 0.2 cm) is an equally good fit.
 //!   Their spread is reported, and the predictions of other runs (the
@@ -91,6 +118,29 @@ pub const SIGMA_VIEW_CM: f64 = 0.05;
 pub const GOOD_FIT_CM: f64 = 0.2;
 /// Edge width of the elastic attachment regions, m (about one element).
 pub const TRANSITION_M: f64 = 0.008;
+
+/// Forward-difference step of the minimax Jacobian, in the box coordinates
+/// s ∈ [0, 1] (1 % of a field's range, as the least-squares Jacobian).
+pub const MINIMAX_H: f64 = 0.01;
+/// Initial trust radius of the minimax steps, in s (10 % of each range).
+pub const MINIMAX_RADIUS: f64 = 0.1;
+/// The minimax fit stops when the trust radius falls below this, in s
+/// (a fortieth of the Jacobian step; rejected steps cost one evaluation).
+pub const MINIMAX_MIN_RADIUS: f64 = 2.5e-4;
+/// Most minimax steps (Jacobians) per start.
+pub const MINIMAX_ITERATIONS: usize = 30;
+
+/// The calibration objective.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
+pub enum Objective {
+    /// Σ ((view − target)/σ)² plus the Gaussian priors, by Levenberg-Marquardt
+    /// (the default).
+    #[default]
+    LeastSquares,
+    /// The largest |view − target| within the bounds, priors off, by
+    /// sequential linear programming with a trust region.
+    Minimax,
+}
 
 /// A fitted patient field with its bounds and prior, declared before fitting.
 #[derive(Debug, Clone, Copy)]
@@ -367,6 +417,364 @@ impl LeastSquaresProblem<f64, Dyn, Dyn> for Fit<'_> {
     }
 }
 
+/// Views (cm) of the three targets for each of `points` (fields), every
+/// (point, target) run in parallel; `None` for a point where a run failed.
+fn views_batch(
+    base: &Patient,
+    points: &[Vec<f64>],
+    refinement: usize,
+    threads: usize,
+) -> Vec<Option<Vec<f64>>> {
+    let runs = parallel(points.len() * TARGETS.len(), threads, |i| {
+        let (k, t) = (i / TARGETS.len(), TARGETS[i % TARGETS.len()]);
+        let patient = patient_with(base, &points[k]);
+        peak_view(
+            &patient,
+            MaterialKind::MooneyRivlin,
+            t.stiffness_dyn_cm2,
+            t.peak_force_n,
+            0.0,
+            refinement,
+        )
+        .map(|v| v.0)
+        .ok()
+    });
+    runs.chunks(TARGETS.len())
+        .map(|c| c.iter().copied().collect::<Option<Vec<f64>>>())
+        .collect()
+}
+
+/// The linear program of one minimax step: the δ within `lo ≤ δ ≤ hi` and
+/// the t that minimise t subject to −t ≤ rᵢ + Jᵢ·δ ≤ t (J is m × n).
+///
+/// Exact by vertex enumeration: the feasible set is a pointed polyhedron
+/// in (δ, t) ∈ ℝⁿ⁺¹ (δ is boxed, t ≥ 0), so a minimum lies at a vertex,
+/// where n + 1 of the 2m + 2n constraints are active. Every (n + 1)-subset
+/// is solved (C(16, 6) = 8008 6 × 6 systems for m = 3, n = 5: microseconds
+/// against one model run); of the feasible solutions the least t, then the
+/// least |δ|, is returned. `None` only if no subset gives a feasible vertex
+/// (lo > hi somewhere).
+pub fn minimax_lp(r: &[f64], j: &DMatrix<f64>, lo: &[f64], hi: &[f64]) -> Option<(Vec<f64>, f64)> {
+    let (m, n) = (r.len(), lo.len());
+    assert_eq!((j.nrows(), j.ncols(), hi.len()), (m, n, n), "dimensions");
+    // rows a·x ≤ b, x = (δ, t)
+    let mut a: Vec<Vec<f64>> = vec![];
+    let mut b: Vec<f64> = vec![];
+    for i in 0..m {
+        for sign in [1.0, -1.0] {
+            let mut row: Vec<f64> = (0..n).map(|c| sign * j[(i, c)]).collect();
+            row.push(-1.0);
+            a.push(row);
+            b.push(-sign * r[i]);
+        }
+    }
+    for c in 0..n {
+        let mut up = vec![0.0; n + 1];
+        up[c] = 1.0;
+        a.push(up);
+        b.push(hi[c]);
+        let mut down = vec![0.0; n + 1];
+        down[c] = -1.0;
+        a.push(down);
+        b.push(-lo[c]);
+    }
+    let k = n + 1;
+    let mc = a.len();
+    let scale = 1.0 + r.iter().fold(0.0_f64, |x, v| x.max(v.abs()));
+    let tol = 1e-9 * scale;
+    let mut best: Option<(Vec<f64>, f64, f64)> = None;
+    let mut idx: Vec<usize> = (0..k).collect();
+    loop {
+        let mat = DMatrix::from_fn(k, k, |row, col| a[idx[row]][col]);
+        let rhs = DVector::from_fn(k, |row, _| b[idx[row]]);
+        if let Some(x) = mat.lu().solve(&rhs) {
+            let feasible = x.iter().all(|v| v.is_finite())
+                && (0..mc).all(|q| {
+                    let lhs: f64 = a[q].iter().zip(x.iter()).map(|(u, v)| u * v).sum();
+                    lhs <= b[q] + tol
+                });
+            if feasible {
+                let t = x[n];
+                let d2: f64 = x.iter().take(n).map(|v| v * v).sum();
+                let better = match &best {
+                    None => true,
+                    Some((_, bt, bd)) => t < bt - tol || (t <= bt + tol && d2 < *bd),
+                };
+                if better {
+                    best = Some((x.iter().take(n).copied().collect(), t, d2));
+                }
+            }
+        }
+        // next k-subset of 0..mc in lexicographic order
+        let mut p = k;
+        while p > 0 && idx[p - 1] == mc - k + p - 1 {
+            p -= 1;
+        }
+        if p == 0 {
+            break;
+        }
+        idx[p - 1] += 1;
+        for q in p..k {
+            idx[q] = idx[q - 1] + 1;
+        }
+    }
+    best.map(|(d, t, _)| (d, t.max(0.0)))
+}
+
+/// The outcome of [`minimax`].
+#[derive(Debug, Clone)]
+pub struct MinimaxOutcome {
+    /// The final point, box coordinates s ∈ [0, 1]ⁿ.
+    pub s: Vec<f64>,
+    /// Its residuals.
+    pub r: Vec<f64>,
+    /// Its largest |residual|.
+    pub max_abs: f64,
+    /// Points evaluated (each one evaluation of every residual).
+    pub evaluations: usize,
+    /// Why it stopped.
+    pub termination: String,
+    /// ∂rᵢ/∂sⱼ at the final point (forward differences).
+    pub jacobian: DMatrix<f64>,
+    /// The linearised model's least largest |r| within ±[`MINIMAX_RADIUS`]
+    /// of the final point (the first-order certificate: near `max_abs` at a
+    /// local minimax).
+    pub linearised_best: f64,
+    /// The fields that linearised step puts on a bound (the binding bounds).
+    pub linearised_on_bound: Vec<usize>,
+}
+
+fn max_abs(r: &[f64]) -> f64 {
+    r.iter().fold(0.0_f64, |a, v| a.max(v.abs()))
+}
+
+/// Minimises maxᵢ |rᵢ(s)| over the box s ∈ [0, 1]ⁿ by sequential linear
+/// programming with a trust region (see the module documentation).
+/// `eval` evaluates the residuals at a batch of points (`None` where the
+/// model fails); `log` is told every step (iteration, s, r, trust radius).
+pub fn minimax<E, L>(
+    s0: &[f64],
+    mut eval: E,
+    mut log: L,
+) -> std::result::Result<MinimaxOutcome, String>
+where
+    E: FnMut(&[Vec<f64>]) -> Vec<Option<Vec<f64>>>,
+    L: FnMut(usize, &[f64], &[f64], f64),
+{
+    let n = s0.len();
+    let mut s: Vec<f64> = s0.iter().map(|v| v.clamp(0.0, 1.0)).collect();
+    let mut r = eval(std::slice::from_ref(&s))
+        .pop()
+        .flatten()
+        .ok_or("the model fails at the start")?;
+    let mut evaluations = 1;
+    let mut f = max_abs(&r);
+    let mut radius = MINIMAX_RADIUS;
+    let mut jac = forward_jacobian(&mut eval, &s, &r);
+    evaluations += n;
+    let mut need_jacobian = false;
+    let mut termination = format!("{MINIMAX_ITERATIONS} steps");
+    log(0, &s, &r, radius);
+    for it in 1..=MINIMAX_ITERATIONS {
+        if need_jacobian {
+            jac = forward_jacobian(&mut eval, &s, &r);
+            evaluations += n;
+            need_jacobian = false;
+        }
+        let (lo, hi) = step_box(&s, radius, &jac);
+        let (delta, t) = minimax_lp(&r, &jac, &lo, &hi).ok_or("no feasible step")?;
+        let predicted = f - t;
+        if predicted < 1e-4 {
+            termination = format!("predicted decrease {predicted:.1e} < 1e-4 after {it} steps");
+            break;
+        }
+        let trial: Vec<f64> = s
+            .iter()
+            .zip(&delta)
+            .map(|(a, d)| (a + d).clamp(0.0, 1.0))
+            .collect();
+        let rt = eval(std::slice::from_ref(&trial)).pop().flatten();
+        evaluations += 1;
+        let rho = match &rt {
+            Some(rt) => (f - max_abs(rt)) / predicted,
+            None => f64::NEG_INFINITY,
+        };
+        if rho > 0.01 {
+            s = trial;
+            r = rt.expect("accepted runs");
+            f = max_abs(&r);
+            need_jacobian = true;
+        }
+        if rho >= 0.75 {
+            radius = (2.0 * radius).min(0.5);
+        } else if rho < 0.25 {
+            radius /= 2.0;
+        }
+        log(it, &s, &r, radius);
+        if radius < MINIMAX_MIN_RADIUS {
+            termination =
+                format!("trust radius {radius:.1e} < {MINIMAX_MIN_RADIUS} after {it} steps");
+            break;
+        }
+    }
+    if need_jacobian {
+        jac = forward_jacobian(&mut eval, &s, &r);
+        evaluations += n;
+    }
+    // the first-order certificate: the linearised model's best within
+    // ±MINIMAX_RADIUS, and the fields it pushes onto a bound
+    let (lo, hi) = step_box(&s, MINIMAX_RADIUS, &jac);
+    let (delta, t) = minimax_lp(&r, &jac, &lo, &hi).ok_or("no feasible step")?;
+    let on_bound: Vec<usize> = (0..n)
+        .filter(|&c| (s[c] + delta[c] <= 1e-9) || (s[c] + delta[c] >= 1.0 - 1e-9))
+        .collect();
+    Ok(MinimaxOutcome {
+        s,
+        r,
+        max_abs: f,
+        evaluations,
+        termination,
+        jacobian: jac,
+        linearised_best: t,
+        linearised_on_bound: on_bound,
+    })
+}
+
+/// The step box of [`minimax`]: |δⱼ| ≤ radius and 0 ≤ s + δ ≤ 1, and
+/// δⱼ = 0 for an inert field (a Jacobian column of exact zeros, e.g. the
+/// mandible clearance when the tongue never reaches the mandible): the
+/// linear program cannot tell where to put it, and its vertices would
+/// otherwise move it to an edge of the box.
+fn step_box(s: &[f64], radius: f64, jac: &DMatrix<f64>) -> (Vec<f64>, Vec<f64>) {
+    let inert = |c: usize| jac.column(c).iter().all(|v| *v == 0.0);
+    (
+        s.iter()
+            .enumerate()
+            .map(|(c, v)| if inert(c) { 0.0 } else { (-radius).max(-v) })
+            .collect(),
+        s.iter()
+            .enumerate()
+            .map(|(c, v)| if inert(c) { 0.0 } else { radius.min(1.0 - v) })
+            .collect(),
+    )
+}
+
+/// Forward-difference Jacobian of the residuals `r` at `s` (step
+/// [`MINIMAX_H`], inwards at an upper bound); a column whose run fails is
+/// left zero (that field is then not moved).
+fn forward_jacobian<E>(eval: &mut E, s: &[f64], r: &[f64]) -> DMatrix<f64>
+where
+    E: FnMut(&[Vec<f64>]) -> Vec<Option<Vec<f64>>>,
+{
+    let n = s.len();
+    let steps: Vec<f64> = s
+        .iter()
+        .map(|&v| {
+            if v + MINIMAX_H <= 1.0 {
+                MINIMAX_H
+            } else {
+                -MINIMAX_H
+            }
+        })
+        .collect();
+    let points: Vec<Vec<f64>> = (0..n)
+        .map(|c| {
+            let mut q = s.to_vec();
+            q[c] += steps[c];
+            q
+        })
+        .collect();
+    let mut jac = DMatrix::zeros(r.len(), n);
+    for (c, rc) in eval(&points).into_iter().enumerate() {
+        if let Some(rc) = rc {
+            let col =
+                DVector::from_iterator(r.len(), rc.iter().zip(r).map(|(a, b)| (a - b) / steps[c]));
+            jac.set_column(c, &col);
+        }
+    }
+    jac
+}
+
+/// Minimax fit from one start (priors off): the [`FitResult`]'s
+/// `objective` is the largest |view − target| in cm; no covariance is
+/// reported (three residuals, five fields, no priors: JᵀJ is singular).
+pub fn minimax_from(
+    base: &Patient,
+    start: usize,
+    from: &[f64],
+    refinement: usize,
+    threads: usize,
+) -> FitResult {
+    let to_s = |p: &[f64]| -> Vec<f64> {
+        FIELDS
+            .iter()
+            .zip(p)
+            .map(|(f, &v)| (v - f.bounds.0) / (f.bounds.1 - f.bounds.0))
+            .collect()
+    };
+    let from_s = |s: &[f64]| -> Vec<f64> {
+        FIELDS
+            .iter()
+            .zip(s)
+            .map(|(f, &v)| f.bounds.0 + v * (f.bounds.1 - f.bounds.0))
+            .collect()
+    };
+    let eval = |points: &[Vec<f64>]| -> Vec<Option<Vec<f64>>> {
+        let ps: Vec<Vec<f64>> = points.iter().map(|s| from_s(s)).collect();
+        views_batch(base, &ps, refinement, threads)
+            .into_iter()
+            .map(|v| v.map(|v| v.iter().zip(&TARGETS).map(|(v, t)| v - t.view_cm).collect()))
+            .collect()
+    };
+    let log = |it: usize, s: &[f64], r: &[f64], radius: f64| {
+        eprintln!(
+            "start {start} minimax step {it}: fields {:?}, residuals {:?} cm, max {:.3}, radius {radius:.3}",
+            from_s(s)
+                .iter()
+                .map(|v| format!("{v:.4}"))
+                .collect::<Vec<_>>(),
+            r.iter().map(|v| format!("{v:+.3}")).collect::<Vec<_>>(),
+            max_abs(r)
+        );
+    };
+    match minimax(&to_s(from), eval, log) {
+        Ok(o) => {
+            let views: Vec<f64> =
+                o.r.iter()
+                    .zip(&TARGETS)
+                    .map(|(r, t)| r + t.view_cm)
+                    .collect();
+            let chi2 = o.r.iter().map(|r| (r / SIGMA_VIEW_CM).powi(2)).sum();
+            FitResult {
+                start,
+                from: from.to_vec(),
+                fields: from_s(&o.s),
+                views,
+                objective: o.max_abs,
+                chi2,
+                evaluations: o.evaluations,
+                termination: o.termination,
+                correlation: None,
+                std: None,
+                minimax: Some((o.jacobian, o.linearised_best, o.linearised_on_bound)),
+            }
+        }
+        Err(e) => FitResult {
+            start,
+            from: from.to_vec(),
+            fields: from.to_vec(),
+            views: vec![f64::NAN; TARGETS.len()],
+            objective: f64::NAN,
+            chi2: f64::NAN,
+            evaluations: 1,
+            termination: e,
+            correlation: None,
+            std: None,
+            minimax: None,
+        },
+    }
+}
+
 /// One start's result.
 #[derive(Debug, Clone)]
 pub struct FitResult {
@@ -390,6 +798,10 @@ pub struct FitResult {
     pub correlation: Option<DMatrix<f64>>,
     /// Standard deviations of the fields from (JᵀJ)⁻¹ (in field units).
     pub std: Option<Vec<f64>>,
+    /// Minimax only: ∂(view − target)/∂sⱼ at the fit (cm per whole bound
+    /// range), the linearised best within ±[`MINIMAX_RADIUS`] and the
+    /// fields that step puts on a bound.
+    pub minimax: Option<(DMatrix<f64>, f64, Vec<usize>)>,
 }
 
 impl FitResult {
@@ -503,6 +915,7 @@ pub fn fit_from(
         termination: format!("{:?}", report.termination),
         correlation,
         std,
+        minimax: None,
     }
 }
 
@@ -552,6 +965,69 @@ pub struct CalibrateSettings {
     /// A patient whose fitted fields replace the first start (the prior
     /// centres), e.g. an earlier fit to refit on a finer mesh.
     pub start_from: Option<Patient>,
+    /// The objective (least squares with priors, or minimax).
+    pub objective: Objective,
+    /// Fraction f ∈ [0, 1] of the way from the hyoid reading's pivot to the
+    /// top reading's, on the straight segment between them (0: the reading
+    /// of `pivot` unchanged). A diagnostic of "pivot position within the
+    /// paper's two readings"; only with `pivot` = hyoid.
+    pub pivot_toward_top: f64,
+    /// Fraction f ∈ [0, 1] of the way from the hyoid reading's pivot to the
+    /// top reading's along the blade: angle and radius about the blade's arc
+    /// centre (the dorsum centre) interpolated linearly, so the pivot stays
+    /// on the blade's sight-side surface (the chord of `pivot_toward_top`
+    /// runs inside the tongue). A diagnostic; only with `pivot` = hyoid.
+    pub pivot_along_blade: f64,
+}
+
+/// Places the pivot of `base` for `s`: the reading `s.pivot`, then the
+/// diagnostic moves `s.pivot_toward_top` (chord) or `s.pivot_along_blade`
+/// (on the blade's surface) from the hyoid reading towards the top one.
+pub fn place_pivot(base: &mut Patient, s: &CalibrateSettings) -> CliResult<()> {
+    s.pivot.apply(base);
+    if s.pivot_toward_top != 0.0 {
+        if s.pivot != PivotReading::Hyoid || !(0.0..=1.0).contains(&s.pivot_toward_top) {
+            return Err(Error::invalid(
+                "--pivot-toward-top",
+                s.pivot_toward_top,
+                "a fraction in [0, 1], with --pivot hyoid",
+            )
+            .into());
+        }
+        let mut top = base.clone();
+        PivotReading::Top.apply(&mut top);
+        let (h, t) = (base.blade.pivot_m, top.blade.pivot_m);
+        let f = s.pivot_toward_top;
+        base.blade.pivot_m = [h[0] + f * (t[0] - h[0]), h[1] + f * (t[1] - h[1])];
+    }
+    if s.pivot_along_blade != 0.0 {
+        if s.pivot != PivotReading::Hyoid
+            || s.pivot_toward_top != 0.0
+            || !(0.0..=1.0).contains(&s.pivot_along_blade)
+        {
+            return Err(Error::invalid(
+                "--pivot-along-blade",
+                s.pivot_along_blade,
+                "a fraction in [0, 1], with --pivot hyoid and no --pivot-toward-top",
+            )
+            .into());
+        }
+        // polar coordinates about the arc centre, as Patient::arc_point:
+        // p = c + r (sin a, −cos a)
+        let c = base.tongue.dorsum_centre_m;
+        let h = base.blade.pivot_m;
+        let (rh, ah) = (
+            (h[0] - c[0]).hypot(h[1] - c[1]),
+            (h[0] - c[0]).atan2(c[1] - h[1]).to_degrees(),
+        );
+        let (rt, at) = (
+            base.blade.radius_m + base.blade.thickness_m,
+            base.blade.start_deg,
+        );
+        let f = s.pivot_along_blade;
+        base.blade.pivot_m = base.arc_point(ah + f * (at - ah), rh + f * (rt - rh));
+    }
+    Ok(())
 }
 
 /// Runs the calibration; writes fits.csv, calibration.md and
@@ -561,7 +1037,7 @@ pub fn calibrate(out: &Path, s: &CalibrateSettings) -> CliResult<Vec<FitResult>>
         return Err(Error::invalid("--starts", 0, "an integer ≥ 1").into());
     }
     let mut base = Patient::builtin("plausible-v1").expect("built-in patient");
-    s.pivot.apply(&mut base);
+    place_pivot(&mut base, s)?;
     let t0 = std::time::Instant::now();
     let mut fits = vec![];
     let mut from_points = starts(s.starts);
@@ -572,7 +1048,10 @@ pub fn calibrate(out: &Path, s: &CalibrateSettings) -> CliResult<Vec<FitResult>>
             .collect();
     }
     for (k, from) in from_points.iter().enumerate() {
-        let f = fit_from(&base, k, from, s.refinement, s.threads);
+        let f = match s.objective {
+            Objective::LeastSquares => fit_from(&base, k, from, s.refinement, s.threads),
+            Objective::Minimax => minimax_from(&base, k, from, s.refinement, s.threads),
+        };
         eprintln!(
             "start {k}: views {:?} cm, chi2 {:.3}, objective {:.3}, {} evaluations, {}",
             f.views
@@ -637,10 +1116,16 @@ pub fn calibrate(out: &Path, s: &CalibrateSettings) -> CliResult<Vec<FitResult>>
         );
     }
     let mut patient = patient_with(&base, &best.fields);
-    patient.name = format!(
-        "calibrated (larynx calibrate, refinement {}, pivot {:?}): plausible-v1 with elastic attachments fitted to the paper's Mooney-Rivlin easy points",
-        s.refinement, s.pivot
-    );
+    patient.name = match s.objective {
+        Objective::LeastSquares => format!(
+            "calibrated (larynx calibrate, refinement {}, pivot {:?}): plausible-v1 with elastic attachments fitted to the paper's Mooney-Rivlin easy points",
+            s.refinement, s.pivot
+        ),
+        Objective::Minimax => format!(
+            "minimax fit (larynx calibrate --objective minimax, start {}, refinement {}, pivot {:?}, {} of the way to the top reading on the chord, {} along the blade): plausible-v1 with elastic attachments, the largest |view - paper| over the Mooney-Rivlin easy points {:.3} cm",
+            best.start, s.refinement, s.pivot, s.pivot_toward_top, s.pivot_along_blade, best.objective
+        ),
+    };
     std::fs::create_dir_all(out).map_err(|e| Error::Io {
         path: out.to_path_buf(),
         source: e,
@@ -676,10 +1161,22 @@ fn report(
     );
     let _ = writeln!(
         m,
-        "Command: `larynx calibrate --starts {} --refine {} --pivot {:?}{} --out DIR` ({:.0} s on {} threads).\n",
+        "Command: `larynx calibrate --starts {} --refine {} --pivot {:?}{}{}{} --out DIR` ({:.0} s on {} threads).\n",
         s.starts,
         s.refinement,
         s.pivot,
+        if s.pivot_toward_top != 0.0 {
+            format!(" --pivot-toward-top {}", s.pivot_toward_top)
+        } else if s.pivot_along_blade != 0.0 {
+            format!(" --pivot-along-blade {}", s.pivot_along_blade)
+        } else {
+            String::new()
+        },
+        if s.objective == Objective::Minimax {
+            " --objective minimax"
+        } else {
+            ""
+        },
         if s.start_from.is_some() {
             " --start-from PATIENT (its fields are start 0)"
         } else {
@@ -688,14 +1185,25 @@ fn report(
         wall,
         s.threads
     );
-    m.push_str(
-        "Inputs (never agreement): the paper's Mooney-Rivlin easy-case views at the peak of \
-         its load curve. Stiffness = Young's modulus E = 6(C10 + C01) (see the module \
-         documentation of src/bin/larynx/calibrate.rs). Objective: sum of ((view - \
-         target)/0.05 cm)^2 plus the Gaussian priors below; Levenberg-Marquardt from every \
-         start, bounds by a sine map, central-difference Jacobians. Attachments elastic with \
-         an 8 mm edge.\n\n",
-    );
+    match s.objective {
+        Objective::LeastSquares => m.push_str(
+            "Inputs (never agreement): the paper's Mooney-Rivlin easy-case views at the peak of \
+             its load curve. Stiffness = Young's modulus E = 6(C10 + C01) (see the module \
+             documentation of src/bin/larynx/calibrate.rs). Objective: sum of ((view - \
+             target)/0.05 cm)^2 plus the Gaussian priors below; Levenberg-Marquardt from every \
+             start, bounds by a sine map, central-difference Jacobians. Attachments elastic with \
+             an 8 mm edge.\n\n",
+        ),
+        Objective::Minimax => m.push_str(
+            "Inputs (never agreement): the paper's Mooney-Rivlin easy-case views at the peak of \
+             its load curve. Stiffness = Young's modulus E = 6(C10 + C01) (see the module \
+             documentation of src/bin/larynx/calibrate.rs). Objective (minimax): the largest \
+             |view - target| in cm, within the bounds below, priors off (listed for reference \
+             only); sequential linear programming with a trust region from every start, \
+             forward-difference Jacobians (1 % of each range). The 'objective' column is that \
+             largest |residual| in cm. Attachments elastic with an 8 mm edge.\n\n",
+        ),
+    }
     m.push_str("| field | bounds | prior (centre, width) | why |\n|---|---|---|---|\n");
     for f in FIELDS {
         let _ = writeln!(
@@ -740,6 +1248,79 @@ fn report(
             .collect::<Vec<_>>()
             .join(", ")
     );
+    if s.objective == Objective::Minimax {
+        let on: Vec<String> = FIELDS
+            .iter()
+            .zip(&best.fields)
+            .filter_map(|(f, &v)| {
+                let w = 0.01 * (f.bounds.1 - f.bounds.0);
+                if v <= f.bounds.0 + w {
+                    Some(format!("`{}` at its lower bound {}", f.name, f.bounds.0))
+                } else if v >= f.bounds.1 - w {
+                    Some(format!("`{}` at its upper bound {}", f.name, f.bounds.1))
+                } else {
+                    None
+                }
+            })
+            .collect();
+        let _ = writeln!(
+            m,
+            "Fields of the best fit within 1 % of a bound: {}. Termination: {}.\n",
+            if on.is_empty() {
+                "none".to_string()
+            } else {
+                on.join("; ")
+            },
+            best.termination
+        );
+        if let Some((jac, t, on)) = &best.minimax {
+            let _ = writeln!(
+                m,
+                "First-order certificate: the linearised model's least largest |residual| within \
+                 ±{} of each range of the best fit is {:.3} cm (the fit: {:.3} cm); that step \
+                 puts {} on a bound.\n",
+                MINIMAX_RADIUS,
+                t,
+                best.objective,
+                if on.is_empty() {
+                    "no field".to_string()
+                } else {
+                    on.iter()
+                        .map(|&c| format!("`{}`", FIELDS[c].name))
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                }
+            );
+            m.push_str(
+                "Jacobian at the best fit: change of each residual (cm) per whole bound range \
+                 of each field (forward differences over 1 % of the range):\n\n| residual |",
+            );
+            for f in FIELDS {
+                let _ = write!(m, " `{}` |", f.name);
+            }
+            m.push_str("\n|---|");
+            for _ in FIELDS {
+                m.push_str("---|");
+            }
+            m.push('\n');
+            for (i, t) in TARGETS.iter().enumerate() {
+                let _ = write!(m, "| {} |", t.source);
+                for c in 0..FIELDS.len() {
+                    let _ = write!(m, " {:+.3} |", jac[(i, c)]);
+                }
+                m.push('\n');
+            }
+            let sv = jac.clone().svd(false, false).singular_values;
+            let _ = writeln!(
+                m,
+                "\nSingular values: {} cm.\n",
+                sv.iter()
+                    .map(|v| format!("{v:.3}"))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            );
+        }
+    }
     if let (Some(c), Some(sd)) = (&best.correlation, &best.std) {
         m.push_str("Standard deviations (from (JᵀJ)⁻¹ of data and priors) and correlations of the best fit:\n\n| field | sd |");
         for k in 0..FIELDS.len() {
@@ -846,6 +1427,153 @@ mod tests {
             let b = FIELDS[d].bounds;
             assert!(hi - lo > 0.4 * (b.1 - b.0), "field {d} spread {lo}..{hi}");
         }
+    }
+
+    #[test]
+    fn the_minimax_lp_finds_the_chebyshev_fit_of_a_line_to_three_points() {
+        // residuals r_i + J_i·δ = (a + b x_i) − y_i with δ = (a, b) from 0:
+        // the best line through (0,0), (1,1), (2,0) in the max norm is
+        // y = 0.5 with error 0.5 (equioscillation −, +, −)
+        let x = [0.0, 1.0, 2.0];
+        let y = [0.0, 1.0, 0.0];
+        let r: Vec<f64> = y.iter().map(|v| -v).collect();
+        let j = DMatrix::from_fn(3, 2, |i, c| if c == 0 { 1.0 } else { x[i] });
+        let (d, t) = minimax_lp(&r, &j, &[-10.0, -10.0], &[10.0, 10.0]).expect("feasible");
+        assert!((t - 0.5).abs() < 1e-12, "t {t}");
+        assert!((d[0] - 0.5).abs() < 1e-12 && d[1].abs() < 1e-12, "{d:?}");
+        // a box that excludes the intercept 0.5: with a ≤ 0.2,
+        // b ≤ 2t − 1 (rows 2, 3) and a ≥ 1 − t − b give t ≥ 0.6, at a = b = 0.2
+        let (d, t) = minimax_lp(&r, &j, &[-10.0, -10.0], &[0.2, 10.0]).expect("feasible");
+        assert!((t - 0.6).abs() < 1e-12, "t {t}");
+        assert!(
+            (d[0] - 0.2).abs() < 1e-12 && (d[1] - 0.2).abs() < 1e-12,
+            "{d:?}"
+        );
+    }
+
+    #[test]
+    fn the_minimax_lp_is_never_beaten_by_a_feasible_grid_point() {
+        // three residuals, five unknowns, a box: no point of a grid over the
+        // box has a smaller largest |r + Jδ| than the LP's t
+        let r = [0.3, -0.7, 0.2];
+        let j = DMatrix::from_fn(3, 5, |i, c| ((i * 5 + c) as f64 * 1.7).sin());
+        let (lo, hi) = ([-0.1; 5], [0.05, 0.1, 0.02, 0.1, 0.1]);
+        let (d, t) = minimax_lp(&r, &j, &lo, &hi).expect("feasible");
+        let f = |d: &[f64]| {
+            (0..3)
+                .map(|i| (r[i] + (0..5).map(|c| j[(i, c)] * d[c]).sum::<f64>()).abs())
+                .fold(0.0_f64, f64::max)
+        };
+        assert!((f(&d) - t).abs() < 1e-9, "{} {t}", f(&d));
+        for (c, v) in d.iter().enumerate() {
+            assert!(*v >= lo[c] - 1e-12 && *v <= hi[c] + 1e-12);
+        }
+        let n = 7;
+        let mut idx = [0usize; 5];
+        loop {
+            let q: Vec<f64> = (0..5)
+                .map(|c| lo[c] + (hi[c] - lo[c]) * idx[c] as f64 / (n - 1) as f64)
+                .collect();
+            assert!(f(&q) >= t - 1e-9, "{q:?} {} < {t}", f(&q));
+            let mut c = 0;
+            while c < 5 && idx[c] == n - 1 {
+                idx[c] = 0;
+                c += 1;
+            }
+            if c == 5 {
+                break;
+            }
+            idx[c] += 1;
+        }
+    }
+
+    #[test]
+    fn minimax_matches_a_fine_scan_on_a_nonlinear_problem() {
+        // r(s) = (s0² − 0.5, 0.3 − s0·s1, s1 − 0.9) on the unit box: the
+        // largest |r| can not be 0; the result must match a fine scan
+        let res = |s: &[f64]| vec![s[0] * s[0] - 0.5, 0.3 - s[0] * s[1], s[1] - 0.9];
+        let out = minimax(
+            &[0.2, 0.2],
+            |pts: &[Vec<f64>]| pts.iter().map(|s| Some(res(s))).collect(),
+            |_, _, _, _| {},
+        )
+        .expect("runs");
+        let mut best = f64::MAX;
+        for a in 0..=400 {
+            for b in 0..=400 {
+                let s = [a as f64 / 400.0, b as f64 / 400.0];
+                best = best.min(max_abs(&res(&s)));
+            }
+        }
+        assert!(out.max_abs <= best + 2e-3, "{} against {best}", out.max_abs);
+        assert!(out.max_abs >= best - 2e-3, "{} against {best}", out.max_abs);
+        assert!(out.s.iter().all(|v| (0.0..=1.0).contains(v)), "{:?}", out.s);
+    }
+
+    #[test]
+    fn minimax_leaves_an_inert_field_where_it_was() {
+        // s[2] has no effect on the residuals: it must not move
+        let res = |s: &[f64]| vec![s[0] - 0.3, s[1] + s[0] - 0.9, s[0] * s[1] - 0.5];
+        let out = minimax(
+            &[0.5, 0.5, 0.37],
+            |pts: &[Vec<f64>]| pts.iter().map(|s| Some(res(s))).collect(),
+            |_, _, _, _| {},
+        )
+        .expect("runs");
+        assert_eq!(out.s[2], 0.37, "{out:?}");
+        assert!(out.linearised_on_bound.iter().all(|&c| c != 2), "{out:?}");
+    }
+
+    #[test]
+    fn minimax_reaches_zero_when_the_targets_can_be_met() {
+        let res = |s: &[f64]| vec![s[0] + s[1] - 0.7, s[0] - s[1] * s[1] - 0.1];
+        let out = minimax(
+            &[0.9, 0.9],
+            |pts: &[Vec<f64>]| pts.iter().map(|s| Some(res(s))).collect(),
+            |_, _, _, _| {},
+        )
+        .expect("runs");
+        assert!(out.max_abs < 1e-3, "{out:?}");
+    }
+
+    #[test]
+    fn the_pivot_moves_from_the_hyoid_reading_to_the_top_one() {
+        let settings = |chord: f64, blade: f64| CalibrateSettings {
+            starts: 1,
+            refinement: 1,
+            threads: 1,
+            pivot: PivotReading::Hyoid,
+            start_from: None,
+            objective: Objective::Minimax,
+            pivot_toward_top: chord,
+            pivot_along_blade: blade,
+        };
+        let plain = Patient::builtin("plausible-v1").expect("built-in");
+        let mut top = plain.clone();
+        PivotReading::Top.apply(&mut top);
+        let at = |chord: f64, blade: f64| {
+            let mut p = plain.clone();
+            place_pivot(&mut p, &settings(chord, blade)).expect("valid");
+            p.blade.pivot_m
+        };
+        let close = |a: [f64; 2], b: [f64; 2]| (a[0] - b[0]).hypot(a[1] - b[1]) < 1e-12;
+        assert!(close(at(0.0, 0.0), plain.blade.pivot_m));
+        assert!(close(at(1.0, 0.0), top.blade.pivot_m));
+        assert!(close(at(0.0, 1.0), top.blade.pivot_m));
+        // on the blade the radius about the arc centre stays between the two
+        let c = plain.tongue.dorsum_centre_m;
+        let r = |p: [f64; 2]| (p[0] - c[0]).hypot(p[1] - c[1]);
+        let (rh, rt) = (r(plain.blade.pivot_m), r(top.blade.pivot_m));
+        let rm = r(at(0.0, 0.5));
+        assert!(rm >= rh.min(rt) - 1e-12 && rm <= rh.max(rt) + 1e-12, "{rm}");
+        // the chord's midpoint is well inside the blade's surface
+        assert!(r(at(0.5, 0.0)) < rt - 0.01);
+        // both at once, or with the top reading, is an error
+        let mut p = plain.clone();
+        assert!(place_pivot(&mut p, &settings(0.2, 0.2)).is_err());
+        let mut s = settings(0.2, 0.0);
+        s.pivot = PivotReading::Top;
+        assert!(place_pivot(&mut p, &s).is_err());
     }
 
     #[test]
