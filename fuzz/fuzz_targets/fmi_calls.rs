@@ -57,6 +57,61 @@ static UNITS: LazyLock<[UnitInfo; 2]> = LazyLock::new(|| {
 
 const MAX_STEPS: usize = 3;
 
+/// Of 256, the instances that are the snapshot's (the rest go through
+/// fmi2Instantiate and, mostly, the usual start).
+const SNAPSHOT_SHARE: u8 = 192;
+
+/// The fuzzer's `resources/` folder (fuzz/resources): patient files that a
+/// tongue instance reads through its `patient_file` parameter, a relative
+/// path resolved against the resource URI of fmi2Instantiate, as an
+/// importer's FMU would read a patient shipped in its resources.
+const RESOURCES: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/resources");
+
+/// The tongue mesh a tongue instance will build at the end of
+/// initialisation, as far as the fuzzer knows it (it bounds the
+/// `mesh_refinement` values tried inside the range).
+#[derive(Clone, Copy, PartialEq, Debug)]
+enum Mesh {
+    /// fuzz/resources/tiny.json: the default subject on 2 × 2 × 2 bricks.
+    Tiny,
+    /// fuzz/resources/small.json: 3 × 4 × 2 bricks.
+    Small,
+    /// The embedded default subject or a built-in patient: 7 × 8 × 5 = 280
+    /// bricks, hundreds of times slower per input under ASan.
+    Default,
+    /// A patient file that cannot be read: exitInitialization fails.
+    Unreadable,
+}
+
+/// A `patient_file` value, as a user sets it (the fuzzer's own patients,
+/// mostly the tiny one, so an input solves real steps in milliseconds),
+/// and the mesh it gives. The 280-brick default (the empty string, or a
+/// built-in name) only in about 1 of 4,096 choices: its initialisation
+/// alone costs seconds under ASan (docs/fuzzing.md).
+fn patient_choice(b: &mut Bytes) -> (CString, Mesh) {
+    let tiny = || (c"tiny.json".to_owned(), Mesh::Tiny);
+    match b.u8() {
+        0..=199 => tiny(),
+        200..=219 => (c"small.json".to_owned(), Mesh::Small),
+        220..=229 => (
+            CString::new(format!("{RESOURCES}/tiny.json")).unwrap(),
+            Mesh::Tiny,
+        ),
+        230..=235 => (c"invalid.json".to_owned(), Mesh::Unreadable),
+        236..=240 => (c"truncated.json".to_owned(), Mesh::Unreadable),
+        241..=245 => (c"no-such-patient.json".to_owned(), Mesh::Unreadable),
+        246..=250 => (c"../resources/tiny.json/".to_owned(), Mesh::Unreadable),
+        _ => {
+            if b.chance(16) {
+                let name = ["", "default", "calibrated", "plausible-v1"][b.below(4)];
+                (CString::new(name).unwrap(), Mesh::Default)
+            } else {
+                tiny()
+            }
+        }
+    }
+}
+
 /// With FUZZ_STATS set, how many inputs reached what (printed after each
 /// input; replay a corpus with `-runs=0` to measure its shares).
 mod stats {
@@ -155,9 +210,10 @@ fn as_i32(v: Value) -> Option<i32> {
     }
 }
 
-/// An Integer for `v`: mostly in range; `mesh_refinement` stays 1 inside
-/// its range (a refined mesh makes an execution hundreds of times slower).
-fn integer(b: &mut Bytes, v: Option<&Variable>) -> i32 {
+/// An Integer for `v`: mostly in range; `mesh_refinement` inside its range
+/// is 1, or 2 on the tiny mesh (8 → 64 bricks; a refined 280-brick mesh
+/// makes an execution hundreds of times slower).
+fn integer(b: &mut Bytes, v: Option<&Variable>, mesh: Mesh) -> i32 {
     let (min, max) = v.map_or((None, None), |v| {
         (v.min.and_then(as_i32), v.max.and_then(as_i32))
     });
@@ -165,7 +221,11 @@ fn integer(b: &mut Bytes, v: Option<&Variable>) -> i32 {
     match b.u8() {
         0..=179 => {
             if coarse {
-                1
+                if mesh == Mesh::Tiny && b.chance(32) {
+                    2
+                } else {
+                    1
+                }
             } else {
                 let (lo, hi) = (min.unwrap_or(-3), max.unwrap_or(100));
                 lo + (b.u32() % ((hi as i64 - lo as i64 + 1).max(1) as u32)) as i32
@@ -250,17 +310,192 @@ struct Instance {
     _cb: Box<fmi2CallbackFunctions>,
     unit: Option<&'static UnitInfo>,
     states: [fmi2FMUstate; 2],
-    blobs: Vec<Vec<u8>>,
+    /// The mesh of the parameters in each state slot.
+    state_mesh: [Mesh; 2],
+    /// Serialised states and the mesh of their parameters.
+    blobs: Vec<(Vec<u8>, Mesh)>,
     time: f64,
+    /// The tongue's mesh at the next initialisation (Tiny for the
+    /// controller, which has none).
+    mesh: Mesh,
+    /// The process's initialised tongue ([`Snapshot`]), lent to this input.
+    persistent: bool,
+    /// A call succeeded that changed what fmi2SetFMUstate does not restore
+    /// (experiment, mode, logging, parameters, the input's `set` flag): a
+    /// persistent instance is then freed, not kept for the next input.
+    dirty: bool,
+}
+
+/// Calls after which a persistent instance is no longer the one the
+/// snapshot restores (when they succeed).
+const DIRTYING: [&str; 12] = [
+    "fmi2SetupExperiment",
+    "fmi2EnterInitializationMode",
+    "fmi2ExitInitializationMode",
+    "fmi2Reset",
+    "fmi2SetDebugLogging",
+    "fmi2SetReal",
+    "fmi2SetInteger",
+    "fmi2SetBoolean",
+    "fmi2SetString",
+    "fmi2SetTime",
+    "fmi2EnterEventMode",
+    "fmi2GetDirectionalDerivative",
+];
+
+/// One initialised tongue instance per process (the tiny patient, the
+/// usual start), and two of its states, in memory and serialised: at t = 0
+/// and after one 1-s step. An input in snapshot mode borrows the instance
+/// and first restores one of the states, by fmi2SetFMUstate or by
+/// fmi2DeSerializeFMUstate and fmi2SetFMUstate, instead of instantiating
+/// and initialising (a model build costs ≈ 30 ms under ASan even on 8
+/// bricks). After an input that made it [`Instance::dirty`] it is freed and
+/// built again on the next use, so that every input starts from the same
+/// instance (libFuzzer needs a reproducible execution).
+struct Snapshot {
+    inst: Instance,
+    states: [fmi2FMUstate; 2],
+    blobs: [Vec<u8>; 2],
+    times: [f64; 2],
+}
+
+thread_local! {
+    static SNAPSHOT: std::cell::RefCell<Option<Snapshot>> = const { std::cell::RefCell::new(None) };
+}
+
+impl Snapshot {
+    fn build() -> Snapshot {
+        let unit = &UNITS[0];
+        let rec = Box::<Recorder>::default();
+        let cb = callbacks(&rec);
+        let guid = CString::new(unit.guid).unwrap();
+        let uri = CString::new(format!("file://{RESOURCES}")).unwrap();
+        let c = fmi2Instantiate(
+            c"snapshot".as_ptr(),
+            fmi2CoSimulation,
+            guid.as_ptr(),
+            uri.as_ptr(),
+            &*cb,
+            fmi2False,
+            fmi2False,
+        );
+        assert!(!c.is_null(), "the snapshot instance");
+        let inst = Instance {
+            c,
+            rec,
+            _cb: cb,
+            unit: Some(unit),
+            states: [std::ptr::null_mut(); 2],
+            state_mesh: [Mesh::Tiny; 2],
+            blobs: Vec::new(),
+            time: 0.0,
+            mesh: Mesh::Tiny,
+            persistent: true,
+            dirty: false,
+        };
+        let vr = patient_vr(unit);
+        let name = c"tiny.json";
+        let p: fmi2String = name.as_ptr();
+        let ok = |s: fmi2Status, what: &str| assert_eq!(s, fmi2OK, "snapshot: {what}");
+        ok(fmi2SetString(c, &vr, 1, &p), "patient_file");
+        ok(
+            fmi2SetupExperiment(c, fmi2False, 0.0, 0.0, fmi2True, unit.stop),
+            "setup",
+        );
+        ok(fmi2EnterInitializationMode(c), "enter initialisation");
+        ok(fmi2ExitInitializationMode(c), "exit initialisation");
+        let mut states = [std::ptr::null_mut(); 2];
+        let mut blobs = [Vec::new(), Vec::new()];
+        for k in 0..2 {
+            if k == 1 {
+                ok(fmi2DoStep(c, 0.0, unit.step, fmi2True), "doStep");
+            }
+            ok(fmi2GetFMUstate(c, &mut states[k]), "getFMUstate");
+            let mut n = 0;
+            ok(fmi2SerializedFMUstateSize(c, states[k], &mut n), "size");
+            let mut blob = vec![0u8; n];
+            ok(
+                fmi2SerializeFMUstate(c, states[k], blob.as_mut_ptr() as *mut fmi2Byte, n),
+                "serialize",
+            );
+            blobs[k] = blob;
+        }
+        inst.rec.messages.borrow_mut().clear();
+        Snapshot {
+            inst,
+            states,
+            blobs,
+            times: [0.0, unit.step],
+        }
+    }
+}
+
+/// The persistent tongue instance, restored to one of the snapshot's
+/// states (chosen by `b`); an intact restore must succeed.
+fn borrow_snapshot(b: &mut Bytes) -> Instance {
+    let snap = SNAPSHOT
+        .with(|s| s.borrow_mut().take())
+        .unwrap_or_else(Snapshot::build);
+    let k = b.below(2);
+    let c = snap.inst.c;
+    if b.chance(192) {
+        assert_eq!(
+            fmi2SetFMUstate(c, snap.states[k]),
+            fmi2OK,
+            "snapshot restore"
+        );
+    } else {
+        let blob = &snap.blobs[k];
+        let mut st: fmi2FMUstate = std::ptr::null_mut();
+        let s = fmi2DeSerializeFMUstate(c, blob.as_ptr() as *const fmi2Byte, blob.len(), &mut st);
+        assert_eq!(s, fmi2OK, "snapshot deserialise");
+        assert_eq!(
+            fmi2SetFMUstate(c, st),
+            fmi2OK,
+            "snapshot restore (deserialised)"
+        );
+        assert_eq!(fmi2FreeFMUstate(c, &mut st), fmi2OK);
+    }
+    let Snapshot {
+        mut inst,
+        states,
+        blobs,
+        times,
+    } = snap;
+    inst.rec.messages.borrow_mut().clear();
+    inst.time = times[k];
+    inst.mesh = Mesh::Tiny;
+    inst.dirty = false;
+    // The instance goes back into SNAPSHOT in Instance::free.
+    SPARE.with(|s| *s.borrow_mut() = Some((states, blobs, times)));
+    inst
+}
+
+type Spare = ([fmi2FMUstate; 2], [Vec<u8>; 2], [f64; 2]);
+
+thread_local! {
+    /// The snapshot's states while its instance is lent to an input.
+    static SPARE: std::cell::RefCell<Option<Spare>> = const { std::cell::RefCell::new(None) };
+}
+
+fn patient_vr(unit: &UnitInfo) -> u32 {
+    unit.variables
+        .iter()
+        .find(|v| v.name == "patient_file")
+        .expect("the tongue's patient_file")
+        .value_reference
 }
 
 impl Instance {
     /// Runs `f` on the instance and checks the invariant.
-    fn run(&self, what: &str, f: impl FnOnce(fmi2Component) -> fmi2Status) -> fmi2Status {
+    fn run(&mut self, what: &str, f: impl FnOnce(fmi2Component) -> fmi2Status) -> fmi2Status {
         let before = self.rec.count();
         let s = f(self.c);
         check(&self.rec, before, s, what);
         let ok = s == fmi2OK || s == fmi2Warning;
+        if ok && DIRTYING.contains(&what) {
+            self.dirty = true;
+        }
         let bit = match what {
             "fmi2DoStep" if ok => 1,
             "fmi2GetFMUstate" if ok => 2,
@@ -281,6 +516,24 @@ impl Instance {
             // Freeing is allowed in every state but Fatal (never reached).
             assert_eq!(st, fmi2OK, "fmi2FreeFMUstate");
             self.states[k] = std::ptr::null_mut();
+        }
+        if self.persistent {
+            let (states, blobs, times) = SPARE
+                .with(|s| s.borrow_mut().take())
+                .expect("the snapshot's states");
+            if !self.dirty {
+                self.blobs.clear();
+                SNAPSHOT.with(|s| {
+                    *s.borrow_mut() = Some(Snapshot {
+                        inst: self,
+                        states,
+                        blobs,
+                        times,
+                    })
+                });
+                return;
+            }
+            // Its states are freed with it; a new one is built when needed.
         }
         fmi2FreeInstance(self.c);
     }
@@ -310,7 +563,8 @@ fn instantiate(b: &mut Bytes) -> Option<Instance> {
         _ => None,
     };
     let resource: Option<CString> = match b.u8() {
-        0..=239 => None,
+        0..=223 => Some(CString::new(format!("file://{RESOURCES}")).unwrap()),
+        224..=239 => None,
         240..=247 => Some(c"file:///nonexistent/resources".to_owned()),
         _ => Some(c"http://example.invalid/x".to_owned()),
     };
@@ -342,9 +596,37 @@ fn instantiate(b: &mut Bytes) -> Option<Instance> {
         _cb: cb,
         unit: Some(unit),
         states: [std::ptr::null_mut(); 2],
+        state_mesh: [Mesh::Tiny; 2],
         blobs: Vec::new(),
         time: 0.0,
+        mesh: Mesh::Tiny,
+        persistent: false,
+        dirty: false,
     })
+}
+
+/// A tongue instance's patient (`patient_file`, from [`patient_choice`]),
+/// set right after fmi2Instantiate and fmi2Reset; the empty name leaves
+/// the start value (the embedded default subject).
+fn set_patient(inst: &mut Instance, b: &mut Bytes) {
+    let unit = inst.unit.expect("unit");
+    if unit.guid != tongue::GUID {
+        return;
+    }
+    let (name, mesh) = patient_choice(b);
+    inst.mesh = mesh;
+    if name.is_empty() {
+        return;
+    }
+    let vr = patient_vr(unit);
+    let p: fmi2String = name.as_ptr();
+    let s = inst.run("fmi2SetString(patient_file)", |c| {
+        fmi2SetString(c, &vr, 1, &p)
+    });
+    assert_eq!(
+        s, fmi2OK,
+        "patient_file {name:?} refused before initialisation"
+    );
 }
 
 fn setup(inst: &mut Instance, b: &mut Bytes) {
@@ -439,7 +721,7 @@ fn op(inst: &mut Instance, b: &mut Bytes, steps: &mut usize) {
             for _ in 0..n {
                 let (vr, v) = pick_vr(b, unit, Some(BaseKind::Integer));
                 vrs.push(vr);
-                vals.push(integer(b, v));
+                vals.push(integer(b, v, inst.mesh));
             }
             inst.run("fmi2SetInteger", |c| {
                 fmi2SetInteger(c, vrs.as_ptr(), n, vals.as_ptr())
@@ -458,11 +740,24 @@ fn op(inst: &mut Instance, b: &mut Bytes, steps: &mut usize) {
             });
         }
         7 => {
-            let (vr, _) = pick_vr(b, unit, Some(BaseKind::String));
-            let s = string_value(b);
+            let (vr, v) = pick_vr(b, unit, Some(BaseKind::String));
+            let patient = v.is_some_and(|v| v.name == "patient_file");
+            let (s, mesh) = if patient && b.chance(224) {
+                patient_choice(b)
+            } else {
+                // Never empty: "" names the 280-brick default subject.
+                let mut s = string_value(b);
+                if s.is_empty() {
+                    s = c"?".to_owned();
+                }
+                (s, Mesh::Unreadable)
+            };
             let null = b.chance(16);
             let p: fmi2String = if null { std::ptr::null() } else { s.as_ptr() };
-            inst.run("fmi2SetString", |c| fmi2SetString(c, &vr, 1, &p));
+            let st = inst.run("fmi2SetString", |c| fmi2SetString(c, &vr, 1, &p));
+            if st == fmi2OK && patient {
+                inst.mesh = mesh;
+            }
         }
         8 => {
             // Getters of every type on a few value references.
@@ -514,13 +809,18 @@ fn op(inst: &mut Instance, b: &mut Bytes, steps: &mut usize) {
         12 | 13 => {
             let k = b.below(2);
             let mut st = inst.states[k];
-            inst.run("fmi2GetFMUstate", |c| fmi2GetFMUstate(c, &mut st));
+            let s = inst.run("fmi2GetFMUstate", |c| fmi2GetFMUstate(c, &mut st));
             inst.states[k] = st;
+            if s == fmi2OK {
+                inst.state_mesh[k] = inst.mesh;
+            }
         }
         14 => {
             let k = b.below(2);
             let st = inst.states[k];
-            inst.run("fmi2SetFMUstate", |c| fmi2SetFMUstate(c, st));
+            if inst.run("fmi2SetFMUstate", |c| fmi2SetFMUstate(c, st)) == fmi2OK {
+                inst.mesh = inst.state_mesh[k];
+            }
         }
         15 => {
             let k = b.below(2);
@@ -529,7 +829,8 @@ fn op(inst: &mut Instance, b: &mut Bytes, steps: &mut usize) {
             inst.states[k] = st;
         }
         16 => {
-            let st = inst.states[b.below(2)];
+            let k = b.below(2);
+            let st = inst.states[k];
             let mut size = 0usize;
             let s = inst.run("fmi2SerializedFMUstateSize", |c| {
                 fmi2SerializedFMUstateSize(c, st, &mut size)
@@ -547,18 +848,21 @@ fn op(inst: &mut Instance, b: &mut Bytes, steps: &mut usize) {
                 });
                 assert!(!short || s == fmi2Error, "a too small buffer was accepted");
                 if s == fmi2OK && inst.blobs.len() < 3 {
-                    inst.blobs.push(blob);
+                    inst.blobs.push((blob, inst.state_mesh[k]));
                 }
             }
         }
         17 => {
             // Deserialise an intact, a mutated, or an arbitrary blob.
-            let mut blob = match (inst.blobs.len(), b.u8() % 4) {
-                (0, _) | (_, 3) => b.bytes(64).to_vec(),
+            let (mut blob, mut mesh) = match (inst.blobs.len(), b.u8() % 4) {
+                (0, _) | (_, 3) => (b.bytes(64).to_vec(), Mesh::Default),
                 (n, _) => inst.blobs[b.below(n)].clone(),
             };
             let intact = !blob.is_empty() && b.chance(128);
             if !intact && !blob.is_empty() {
+                // An edit that is accepted may have changed a parameter:
+                // refinement 1 from then on.
+                mesh = Mesh::Default;
                 match b.u8() % 4 {
                     0 => {
                         let i = b.below(blob.len());
@@ -579,14 +883,19 @@ fn op(inst: &mut Instance, b: &mut Bytes, steps: &mut usize) {
                 fmi2DeSerializeFMUstate(c, blob.as_ptr() as *const fmi2Byte, blob.len(), &mut st)
             });
             inst.states[k] = st;
-            if intact && inst.blobs.iter().any(|x| *x == blob) {
+            if s == fmi2OK {
+                inst.state_mesh[k] = mesh;
+            }
+            if intact && inst.blobs.iter().any(|(x, _)| *x == blob) {
                 assert_eq!(s, fmi2OK, "an intact blob of this instance was refused");
             }
         }
         18 => {
             let s = inst.run("fmi2Reset", |c| fmi2Reset(c));
             if s == fmi2OK {
+                // The start values again: the importer sets its patient again.
                 inst.time = 0.0;
+                set_patient(inst, b);
             }
         }
         19 => {
@@ -724,11 +1033,20 @@ fuzz_target!(|data: &[u8]| {
     let mut instances = 0;
     while !b.done() && instances < 2 {
         instances += 1;
-        let Some(mut inst) = instantiate(&mut b) else {
-            continue;
+        // Mostly the process's initialised tongue, restored from a snapshot;
+        // otherwise a new instance of any unit from fmi2Instantiate on.
+        let snapshot = b.chance(SNAPSHOT_SHARE);
+        let mut inst = if snapshot {
+            borrow_snapshot(&mut b)
+        } else {
+            let Some(mut inst) = instantiate(&mut b) else {
+                continue;
+            };
+            set_patient(&mut inst, &mut b);
+            inst
         };
         // The usual start, so most inputs get to step mode.
-        if b.chance(200) {
+        if !snapshot && b.chance(200) {
             setup(&mut inst, &mut b);
             inst.run("fmi2EnterInitializationMode", |c| {
                 fmi2EnterInitializationMode(c)
