@@ -2,16 +2,24 @@
 //! library (the same `extern "C"` functions the shared object exports),
 //! with a recording logger per instance.
 //!
-//! The input is decoded by hand ([`common::Bytes`]): a unit (the tongue
-//! `Laryngoscopy`, the `HandForceController`, or a wrong or NULL GUID), an
-//! interface, logging on or off, whether the usual set-up (setupExperiment,
-//! enter and exit initialisation) runs first, then up to 40 operations from
-//! a menu. Value references are mostly valid ones of the unit's variable
-//! table, values mostly inside the declared range (sometimes at or just
-//! beyond a bound, NaN, ±Inf, huge, raw bits); step sizes mostly sane.
-//! The tongue's `mesh_refinement` is kept at its coarsest legal value 1
-//! (values outside the range are still tried), and at most 3 doSteps run
-//! per input, so an execution stays cheap.
+//! The input is decoded by hand ([`common::Bytes`]), up to two instances
+//! per input. Three of four are the process's initialised tongue (the
+//! [`Snapshot`]), restored by fmi2SetFMUstate or fmi2DeSerializeFMUstate to
+//! t = 0 or to after its first step; the others come from fmi2Instantiate:
+//! a unit (the tongue `Laryngoscopy`, the `HandForceController`, or a wrong
+//! or NULL GUID), an interface, logging on or off, the resource URI of
+//! fuzz/resources, a patient (`patient_file`: mostly the 8-brick
+//! fuzz/resources/tiny.json, sometimes the 24-brick small.json, unreadable
+//! files, about 1 in 4,096 the 280-brick default subject), whether the usual
+//! set-up (setupExperiment, enter and exit initialisation) runs first. Then
+//! up to 40 operations from a menu. Value references are mostly valid ones
+//! of the unit's variable table, values mostly inside the declared range
+//! (sometimes at or just beyond a bound, NaN, ±Inf, huge, raw bits); step
+//! sizes mostly sane. The tongue's `mesh_refinement` inside its range is 1,
+//! or 2 on the tiny mesh (values outside the range are still tried), and at
+//! most 3 doSteps run per input, so an execution stays cheap: the FMI layer
+//! does not depend on the mesh size, which only sets vector lengths in the
+//! engine (docs/fuzzing.md compares the coverage with the 280-brick runs).
 //!
 //! Invariants: no crash, no hang, no panic (libFuzzer's panic hook aborts
 //! on any panic, even one the shell's catch_unwind would have caught), every
