@@ -798,7 +798,7 @@ fn op(inst: &mut Instance, b: &mut Bytes, steps: &mut usize) {
                 }
             }
         }
-        9 | 10 | 11 => {
+        9..=11 => {
             if *steps >= MAX_STEPS {
                 return;
             }
