@@ -58,6 +58,14 @@ use serde::{Deserialize, Serialize};
 /// The longest internal substep, s.
 pub const MAX_SUBSTEP: f64 = 1.0e-3;
 
+/// The most internal substeps of one step, so that a step returns in
+/// bounded time: h ≤ `MAX_SUBSTEPS` · [`MAX_SUBSTEP`] = 1,000 s (50 times
+/// the default experiment's 20 s) takes at most 10⁶ substeps, about 50 ms.
+/// A longer step is refused: with h = 1e300 (found by the `fmi_calls`
+/// fuzzer) the count n = ⌈h/δ⌉ saturated to 2⁶⁴ and the step never
+/// returned.
+pub const MAX_SUBSTEPS: f64 = 1.0e6;
+
 /// The parameters of the law (module documentation), SI units. The field
 /// names are the FMU's variable names.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -262,6 +270,16 @@ impl HandForceController {
         }
         // n = ceil(h / MAX_SUBSTEP), not one more for a rounding error of h
         let n = ((h / MAX_SUBSTEP) * (1.0 - 1e-12)).ceil().max(1.0);
+        if n > MAX_SUBSTEPS {
+            return Err(Error::invalid(
+                "communicationStepSize",
+                h,
+                format!(
+                    "a finite step ≥ 0 and ≤ {} s (at most {MAX_SUBSTEPS:e} substeps of {MAX_SUBSTEP} s)",
+                    MAX_SUBSTEPS * MAX_SUBSTEP
+                ),
+            ));
+        }
         let dt = h / n;
         for _ in 0..n as u64 {
             self.substep(e, dt);
