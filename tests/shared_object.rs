@@ -36,6 +36,15 @@ const HAND_FORCE_CONTROLLER_BUDGET: u64 = 48 * 1024;
 /// dependency linked in by accident), so a feature that needs more gets
 /// its own measured line here.
 const PHYSICS_GROWTH_BUDGET: u64 = 48 * 1024;
+/// What session 8's blade mechanics may add, bytes: from 4,739,944 the
+/// library grew to 4,771,904 (+31,960), all of it physics the FMU runs
+/// behind default-off patient switches: the blade's diagnostics, symmetric
+/// edge springs and yaw damper (`model::build`, `engine::rigid`), the pivot
+/// under the teeth and the blade's reactions (`model::anatomy`,
+/// `model::build`), the translating blade with the hand's spring
+/// (`engine::rigid`, `engine::contact`), and the controller's cap on
+/// substeps (`controller`). Budgeted at 40 KiB.
+const BLADE_MECHANICS_BUDGET: u64 = 40 * 1024;
 
 fn shared_object() -> PathBuf {
     let lib = PathBuf::from(env!("CARGO_BIN_EXE_larynx")).with_file_name("liblaryngoscopy.so");
@@ -107,7 +116,10 @@ fn the_fmu_library_holds_no_tool_code() {
 fn the_fmu_library_is_no_larger_than_before_the_tools_moved_out() {
     let size = std::fs::metadata(shared_object()).unwrap().len();
     eprintln!("liblaryngoscopy.so: {size} bytes");
-    let limit = SIZE_BEFORE_RESTRUCTURING + HAND_FORCE_CONTROLLER_BUDGET + PHYSICS_GROWTH_BUDGET;
+    let limit = SIZE_BEFORE_RESTRUCTURING
+        + HAND_FORCE_CONTROLLER_BUDGET
+        + PHYSICS_GROWTH_BUDGET
+        + BLADE_MECHANICS_BUDGET;
     assert!(
         size <= limit,
         "{size} bytes > {limit} (the size before the restructuring plus the second unit's and \
