@@ -15,42 +15,11 @@
 use laryngoscopy::fmi2::hand_force_controller::model_description::GUID as CONTROLLER_GUID;
 use laryngoscopy::fmi2::model_description::GUID as LARYNGOSCOPY_GUID;
 use laryngoscopy::fmi2::shell::*;
-use std::ffi::{c_void, CString};
+use std::ffi::CString;
 use std::time::Instant;
 
-unsafe extern "C" fn quiet_logger(
-    _env: fmi2ComponentEnvironment,
-    _name: fmi2String,
-    _status: fmi2Status,
-    _category: fmi2String,
-    _message: fmi2String,
-) {
-}
-
-type Fixed =
-    unsafe extern "C" fn(fmi2ComponentEnvironment, fmi2String, fmi2Status, fmi2String, fmi2String);
-type Variadic = unsafe extern "C" fn(
-    fmi2ComponentEnvironment,
-    fmi2String,
-    fmi2Status,
-    fmi2String,
-    fmi2String,
-    ...
-);
-
-fn callbacks() -> fmi2CallbackFunctions {
-    // SAFETY: on the System V x86-64 and AAPCS64 ABIs the fixed arguments of
-    // a variadic call are passed as for a non-variadic one, and the callee
-    // never reads the variadic ones (as in tests/reference_outputs.rs).
-    let logger = unsafe { std::mem::transmute::<Fixed, Variadic>(quiet_logger as Fixed) };
-    fmi2CallbackFunctions {
-        logger: Some(logger),
-        allocateMemory: None,
-        freeMemory: None,
-        stepFinished: None,
-        componentEnvironment: std::ptr::null_mut::<c_void>(),
-    }
-}
+mod common;
+use common::quiet_callbacks as callbacks;
 
 const THREADS: usize = 16;
 /// 1-s communication steps before the state is taken, and after it.

@@ -5,42 +5,11 @@
 use laryngoscopy::controller::{HandForceController, Parameters, MAX_SUBSTEP, MAX_SUBSTEPS};
 use laryngoscopy::fmi2::hand_force_controller::model_description::GUID as CONTROLLER_GUID;
 use laryngoscopy::fmi2::shell::*;
-use std::ffi::{c_void, CString};
+use std::ffi::CString;
 use std::time::{Duration, Instant};
 
-unsafe extern "C" fn quiet_logger(
-    _env: fmi2ComponentEnvironment,
-    _name: fmi2String,
-    _status: fmi2Status,
-    _category: fmi2String,
-    _message: fmi2String,
-) {
-}
-
-type Fixed =
-    unsafe extern "C" fn(fmi2ComponentEnvironment, fmi2String, fmi2Status, fmi2String, fmi2String);
-type Variadic = unsafe extern "C" fn(
-    fmi2ComponentEnvironment,
-    fmi2String,
-    fmi2Status,
-    fmi2String,
-    fmi2String,
-    ...
-);
-
-fn callbacks() -> fmi2CallbackFunctions {
-    // SAFETY: on the System V x86-64 and AAPCS64 ABIs the fixed arguments of
-    // a variadic call are passed as for a non-variadic one, and the callee
-    // never reads the variadic ones (as in tests/fmu_threads.rs).
-    let logger = unsafe { std::mem::transmute::<Fixed, Variadic>(quiet_logger as Fixed) };
-    fmi2CallbackFunctions {
-        logger: Some(logger),
-        allocateMemory: None,
-        freeMemory: None,
-        stepFinished: None,
-        componentEnvironment: std::ptr::null_mut::<c_void>(),
-    }
-}
+mod common;
+use common::quiet_callbacks as callbacks;
 
 /// fuzz/artifacts/fmi_calls/timeout-cd621260c32cb4acabb969b1a9984c07c10cc44a
 /// (kept as the seed fuzz/corpus/fmi_calls/timeout_controller_huge_step): a

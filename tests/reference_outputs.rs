@@ -22,6 +22,7 @@
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
+mod common;
 
 /// Relative tolerance of every comparison (integers and Booleans: exact).
 const REL_TOL: f64 = 1e-12;
@@ -278,46 +279,9 @@ mod fmu {
     use laryngoscopy::fmi2::model_description::{DEFAULT_EXPERIMENT, GUID};
     use laryngoscopy::fmi2::shell::*;
     use laryngoscopy::fmi2::variables::{BaseType, Causality, VARIABLES};
-    use std::ffi::{c_void, CString};
+    use std::ffi::CString;
 
-    unsafe extern "C" fn quiet_logger(
-        _env: fmi2ComponentEnvironment,
-        _name: fmi2String,
-        _status: fmi2Status,
-        _category: fmi2String,
-        _message: fmi2String,
-    ) {
-    }
-
-    type Fixed = unsafe extern "C" fn(
-        fmi2ComponentEnvironment,
-        fmi2String,
-        fmi2Status,
-        fmi2String,
-        fmi2String,
-    );
-    type Variadic = unsafe extern "C" fn(
-        fmi2ComponentEnvironment,
-        fmi2String,
-        fmi2Status,
-        fmi2String,
-        fmi2String,
-        ...
-    );
-
-    fn callbacks() -> fmi2CallbackFunctions {
-        // SAFETY: on the System V x86-64 and AAPCS64 ABIs the fixed
-        // arguments of a variadic call are passed as for a non-variadic
-        // one, and the callee never reads the variadic ones.
-        let logger = unsafe { std::mem::transmute::<Fixed, Variadic>(quiet_logger as Fixed) };
-        fmi2CallbackFunctions {
-            logger: Some(logger),
-            allocateMemory: None,
-            freeMemory: None,
-            stepFinished: None,
-            componentEnvironment: std::ptr::null_mut::<c_void>(),
-        }
-    }
+    use super::common::quiet_callbacks as callbacks;
 
     pub fn default_experiment_csv() -> String {
         let cb = callbacks();

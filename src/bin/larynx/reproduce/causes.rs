@@ -141,9 +141,26 @@ fn linear_stiffer(t: &Table, r: &Reading) -> String {
     s
 }
 
-/// The no-mechanics cause: how many easy/difficult pairs share the blade angle.
-fn no_mechanics(t: &Table) -> String {
-    let (mut pairs, mut same) = (0usize, 0usize);
+/// The easy/difficult pairs of a study: runs of the same configuration,
+/// force and stiffness that both reached the peak.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EasyDifficultPairs {
+    /// How many pairs.
+    pub pairs: usize,
+    /// How many of them have the same blade angle at the peak (to 1e-9).
+    pub same: usize,
+    /// The view's easy − difficult offsets, cm, sorted.
+    pub offsets: Vec<f64>,
+}
+
+/// The easy/difficult pairs of `t`: does the prosthesis change the
+/// mechanics, or only the line of sight?
+pub fn easy_difficult_pairs(t: &Table) -> EasyDifficultPairs {
+    let mut p = EasyDifficultPairs {
+        pairs: 0,
+        same: 0,
+        offsets: vec![],
+    };
     for e in t
         .records
         .iter()
@@ -160,13 +177,23 @@ fn no_mechanics(t: &Table) -> String {
         if !d.reached_peak() {
             continue;
         }
-        pairs += 1;
+        p.pairs += 1;
         if let (Some(a), Some(b)) = (e.blade_angle_deg, d.blade_angle_deg) {
             if (a - b).abs() <= 1e-9 * a.abs().max(1.0) {
-                same += 1;
+                p.same += 1;
             }
         }
+        if let (Some(a), Some(b)) = (e.view_cm, d.view_cm) {
+            p.offsets.push(a - b);
+        }
     }
+    p.offsets.sort_by(f64::total_cmp);
+    p
+}
+
+/// The no-mechanics cause: how many easy/difficult pairs share the blade angle.
+fn no_mechanics(t: &Table) -> String {
+    let EasyDifficultPairs { pairs, same, .. } = easy_difficult_pairs(t);
     format!(
         "the prosthesis moves the eye point, not the blade: {same} of {pairs} easy/difficult \
          pairs of the study have the same blade angle at the peak, so the difficult view is \

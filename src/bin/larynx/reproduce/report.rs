@@ -6,7 +6,7 @@ use super::analysis::{
     count, findings, fmt_intervals, ranges, Finding, Reading, Table, Verdict, DIFFICULT_BAND_CM,
     DIFFICULT_FORCE_N, EASY_FORCE_N, EASY_TOL_CM, EASY_VIEW_CM, ORDER_STIFFNESS_DYN, VIEW_TOL_CM,
 };
-use super::causes::causes;
+use super::causes::{causes, easy_difficult_pairs, EasyDifficultPairs};
 use super::grid::{Design, CONFIGURATIONS, G03_READING, INCREMENTS_READING, SOFTEST_DYN};
 use super::runner::Outcome;
 use std::fmt::Write;
@@ -185,35 +185,11 @@ pub fn markdown(
     o.push_str("\n## Diagnostics\n\n");
     {
         // Does the prosthesis change the mechanics, or only the line of sight?
-        let (mut pairs, mut same) = (0, 0);
-        let mut offsets: Vec<f64> = vec![];
-        for e in t
-            .records
-            .iter()
-            .filter(|r| r.case == "easy" && r.reached_peak())
-        {
-            let Some(d) = t.get(
-                &e.config,
-                super::grid::Case::Difficult,
-                e.peak_force_n,
-                e.stiffness_dyn_cm2,
-            ) else {
-                continue;
-            };
-            if !d.reached_peak() {
-                continue;
-            }
-            pairs += 1;
-            if let (Some(a), Some(b)) = (e.blade_angle_deg, d.blade_angle_deg) {
-                if (a - b).abs() <= 1e-9 * a.abs().max(1.0) {
-                    same += 1;
-                }
-            }
-            if let (Some(a), Some(b)) = (e.view_cm, d.view_cm) {
-                offsets.push(a - b);
-            }
-        }
-        offsets.sort_by(f64::total_cmp);
+        let EasyDifficultPairs {
+            pairs,
+            same,
+            offsets,
+        } = easy_difficult_pairs(t);
         let _ = writeln!(
             o,
             "* Easy and difficult runs with the same configuration, force and stiffness: {pairs} pairs, \
