@@ -6,12 +6,13 @@ use crate::engine::contact::{ArcContact, FrictionalArcContact, PlaneContact, Sid
 use crate::engine::element::Formulation;
 use crate::engine::mesh::{Mesh, Point, StructuredBlock};
 use crate::engine::problem::{
-    Anchor, BodyForce, Configuration, Curve, Dirichlet, Interaction, Problem, Spring, SpringKind,
+    Anchor, BodyForce, Curve, Dirichlet, Interaction, Problem, Spring, SpringKind,
 };
 use crate::engine::rigid::{BodyDiagnostics, RigidBody, TorsionalDamper, TorsionalSpring};
 use crate::engine::solver::{Solver, SolverSettings};
 use crate::error::{Error, Result};
 use crate::model::anatomy::{dist, Patient, ToothPivot};
+use crate::model::outputs::converged_configuration;
 use nalgebra::Vector3;
 use std::sync::Arc;
 
@@ -355,15 +356,7 @@ impl Model {
         };
         let tongue = self.with_solver(|s| {
             let offsets = s.body_offsets().to_vec();
-            let cfg = Configuration {
-                time: s.time,
-                mesh: &s.problem.mesh,
-                bodies: &s.problem.bodies,
-                u: &s.u,
-                body_offsets: &offsets,
-                u_old: &s.u,
-                dt: 0.0,
-            };
+            let cfg = converged_configuration(s, &offsets);
             if bl.translation.is_some() {
                 // a translating blade: the exact generalised forces of each
                 // contact on the blade's dofs [θ(, ψ), t_x, t_z], −∂ψ/∂q
@@ -548,15 +541,7 @@ impl Model {
         };
         let s = &self.solver;
         let offsets = s.body_offsets().to_vec();
-        let cfg = Configuration {
-            time: s.time,
-            mesh: &s.problem.mesh,
-            bodies: &s.problem.bodies,
-            u: &s.u,
-            body_offsets: &offsets,
-            u_old: &s.u,
-            dt: 0.0,
-        };
+        let cfg = converged_configuration(s, &offsets);
         let body = &s.problem.bodies[0];
         let rot = body.rotation(cfg.body_angles(0));
         let mut d = BodyDiagnostics {

@@ -429,7 +429,10 @@ impl Model {
 /// The solver's converged state as a configuration outside an increment
 /// (`u_old` = `u`, Δt = 0, so rate-dependent interactions such as friction
 /// contribute no rate): what the outputs and the blade's moments evaluate.
-fn converged_configuration<'a>(s: &'a Solver, offsets: &'a [usize]) -> Configuration<'a> {
+pub(crate) fn converged_configuration<'a>(
+    s: &'a Solver,
+    offsets: &'a [usize],
+) -> Configuration<'a> {
     Configuration {
         time: s.time,
         mesh: &s.problem.mesh,

@@ -383,34 +383,15 @@ impl LeastSquaresProblem<f64, Dyn, Dyn> for Fit<'_> {
                 u
             })
             .collect();
-        let base = self.base;
-        let refinement = self.refinement;
+        let fields: Vec<Vec<f64>> = points.iter().map(|u| to_p(u)).collect();
         // every (point, target) run in parallel
-        let runs = parallel(points.len() * TARGETS.len(), self.threads, |i| {
-            let (k, t) = (i / TARGETS.len(), TARGETS[i % TARGETS.len()]);
-            let patient = patient_with(base, &to_p(&points[k]));
-            peak_view(
-                &patient,
-                MaterialKind::MooneyRivlin,
-                t.stiffness_dyn_cm2,
-                t.peak_force_n,
-                0.0,
-                refinement,
-            )
-            .map(|v| v.0)
-            .ok()
-        });
+        let views = views_batch(self.base, &fields, self.refinement, self.threads);
         let m = TARGETS.len() + n;
         let mut j = DMatrix::zeros(m, n);
         for c in 0..n {
-            let up: Option<Vec<f64>> = (0..TARGETS.len())
-                .map(|t| runs[(2 * c) * TARGETS.len() + t])
-                .collect();
-            let dn: Option<Vec<f64>> = (0..TARGETS.len())
-                .map(|t| runs[(2 * c + 1) * TARGETS.len() + t])
-                .collect();
-            let rp = residual_vector(&up?, &to_p(&points[2 * c]));
-            let rm = residual_vector(&dn?, &to_p(&points[2 * c + 1]));
+            let (up, dn) = (views[2 * c].as_ref()?, views[2 * c + 1].as_ref()?);
+            let rp = residual_vector(up, &fields[2 * c]);
+            let rm = residual_vector(dn, &fields[2 * c + 1]);
             j.set_column(c, &((rp - rm) / (2.0 * h)));
         }
         Some(j)
