@@ -14,7 +14,10 @@
 //!   `scripts/run`.
 //! * The FMU's default experiment (the paper's easy case, 0 to 17 s in
 //!   1-s communication steps) through the exported `fmi2*` functions:
-//!   every output at every communication point.
+//!   every output at every communication point, for the default patient
+//!   (the calibrated one, since issue 10) and, by name, for the default
+//!   before it (`patient_file = "plausible-v1-faded"`: the file pinned as
+//!   the default experiment in issue 9, renamed, its numbers unchanged).
 //!
 //! The references are regenerated only on purpose, with
 //! `LARYNX_BLESS=1 cargo test --release --test reference_outputs`, in a
@@ -272,8 +275,9 @@ fn block_viscoelastic_creep_is_unchanged() {
 
 /// The FMU's default experiment through the exported C functions, in
 /// process: instantiate (Co-Simulation, the model's GUID), set up 0 to 17 s,
-/// initialise with every start value, 17 steps of 1 s; every output at
-/// every communication point.
+/// initialise with every start value (or with `patient_file` set to a
+/// built-in patient's name), 17 steps of 1 s; every output at every
+/// communication point.
 mod fmu {
     #![allow(non_snake_case)]
     use laryngoscopy::fmi2::model_description::{DEFAULT_EXPERIMENT, GUID};
@@ -283,7 +287,7 @@ mod fmu {
 
     use super::common::quiet_callbacks as callbacks;
 
-    pub fn default_experiment_csv() -> String {
+    pub fn default_experiment_csv(patient: Option<&str>) -> String {
         let cb = callbacks();
         let guid = CString::new(GUID).unwrap();
         let c = fmi2Instantiate(
@@ -302,6 +306,14 @@ mod fmu {
             fmi2OK
         );
         assert_eq!(fmi2EnterInitializationMode(c), fmi2OK);
+        if let Some(name) = patient {
+            let vr = laryngoscopy::fmi2::variables::by_name("patient_file")
+                .unwrap()
+                .value_reference();
+            let value = CString::new(name).unwrap();
+            let values = [value.as_ptr()];
+            assert_eq!(fmi2SetString(c, &vr, 1, values.as_ptr()), fmi2OK);
+        }
         assert_eq!(fmi2ExitInitializationMode(c), fmi2OK);
         let outputs: Vec<_> = VARIABLES
             .iter()
@@ -352,9 +364,20 @@ mod fmu {
     }
 }
 
+/// The default experiment of the default patient (the calibrated one).
 #[test]
 fn fmu_default_experiment_is_unchanged() {
-    check("fmu_default_experiment.csv", &fmu::default_experiment_csv());
+    check("fmu_default_experiment.csv", &fmu::default_experiment_csv(None));
+}
+
+/// The same experiment of the default before issue 10, by its name: its
+/// numbers stay those pinned as the default experiment in issue 9.
+#[test]
+fn fmu_experiment_of_the_old_default_is_unchanged() {
+    check(
+        "fmu_experiment_plausible_v1_faded.csv",
+        &fmu::default_experiment_csv(Some("plausible-v1-faded")),
+    );
 }
 
 #[test]

@@ -377,24 +377,23 @@ pub struct Mandible {
 }
 
 /// Names of the built-in patients ([`Patient::builtin`]).
-pub const BUILTIN_PATIENTS: [&str; 3] = ["default", "plausible-v1", "calibrated"];
+pub const BUILTIN_PATIENTS: [&str; 4] = ["default", "calibrated", "plausible-v1-faded", "plausible-v1"];
 
-/// The calibrated candidate patient (`larynx calibrate`, docs/calibration/).
+/// The calibrated patient (`larynx calibrate`, docs/calibration/).
 const CALIBRATED_JSON: &str = include_str!("patients/calibrated.json");
 
 impl Default for Patient {
-    /// The embedded default: [`Patient::plausible_v1`] with the blade
-    /// contact faded over the 2.5 mm edge band. The calibrated patient
-    /// ([`Patient::calibrated`]) is not the default yet: its Fig. 19 view
-    /// moves by 0.49 cm from refinement 1 to 2 (1.487 → 1.981 cm; 2.018 cm
-    /// at refinement 3), the discretisation error of its small lateral
-    /// attachment regions at the 280 bricks it was fitted on
-    /// (docs/calibration/mesh-convergence.md).
+    /// The embedded default: the calibrated patient ([`Patient::calibrated`]),
+    /// fitted to the paper's Mooney-Rivlin easy-case points at the paper's
+    /// mesh of 280 bricks (refinement 1), the FMU's default mesh (issue 10).
+    /// The default before issue 10 stays available by name:
+    /// [`Patient::plausible_v1_faded`] (`"plausible-v1-faded"`). The
+    /// calibrated fields were fitted at refinement 1; the view of the small
+    /// lateral attachment regions is not mesh-converged there, so a run at
+    /// refinement 2 is a different (stiffer-fitting) patient
+    /// (docs/calibration/mesh-convergence.md, docs/calibration/refinement-2).
     fn default() -> Self {
-        let mut p = Self::plausible_v1();
-        p.name = "paper subject (Rodrigues, Gillies & Charters), plausible geometry, faded contact edges".into();
-        p.blade.contact_edge_band_m = Patient::DEFAULT_CONTACT_EDGE_BAND_M;
-        p
+        Self::calibrated()
     }
 }
 
@@ -408,6 +407,7 @@ impl Patient {
         match name {
             "default" => Some(Self::default()),
             "calibrated" => Some(Self::calibrated()),
+            "plausible-v1-faded" => Some(Self::plausible_v1_faded()),
             "plausible-v1" => Some(Self::plausible_v1()),
             _ => None,
         }
@@ -432,7 +432,7 @@ impl Patient {
         Self::from_file(path)
     }
 
-    /// A calibrated candidate: [`Patient::plausible_v1`] with elastic
+    /// The calibrated patient (the default): [`Patient::plausible_v1`] with elastic
     /// attachment regions, the ligament stiffness and the mandible clearance
     /// fitted by `larynx calibrate` to the paper's Mooney-Rivlin easy-case
     /// points (Fig. 19; Fig. 16's Mooney-Rivlin bar; 52 N at 4e6 dyn/cm²),
@@ -440,6 +440,17 @@ impl Patient {
     /// bounds, priors, residuals and correlations: docs/calibration/.
     pub fn calibrated() -> Self {
         Self::from_json(CALIBRATED_JSON).expect("the embedded calibrated patient is valid")
+    }
+
+    /// The embedded default before issue 10 (sessions 1 to 8):
+    /// [`Patient::plausible_v1`] with the blade contact faded over the
+    /// 2.5 mm edge band. Kept by name so that its runs stay reproducible
+    /// (tests/reference_outputs.rs pins them).
+    pub fn plausible_v1_faded() -> Self {
+        let mut p = Self::plausible_v1();
+        p.name = "paper subject (Rodrigues, Gillies & Charters), plausible geometry, faded contact edges".into();
+        p.blade.contact_edge_band_m = Patient::DEFAULT_CONTACT_EDGE_BAND_M;
+        p
     }
 
     /// The plausible adult geometry of the first sessions (attachments as

@@ -459,7 +459,10 @@ mod tests {
 
     /// States within [`STATE_RESOLUTION`] of a solved equilibrium: a full
     /// solve there accepts the old displacements at its first convergence
-    /// test (no Newton iteration), so the held equilibrium with the new
+    /// test (no Newton iteration; the old default patient), or corrects them
+    /// by one iteration that moves them by less than 1e-10 of their largest
+    /// value (the calibrated default, which deforms 4 times more: 1.4e-13 m
+    /// of 2 cm at 1.5e-8 on state 17), so the held equilibrium with the new
     /// states' derivatives (⟨S₀⟩ − Q)/τ, which the FMU returns without a
     /// solve, is what a full solve gives. Checked at CVode's
     /// difference-quotient size (1.5e-8 relative) and at the bound, one
@@ -518,7 +521,13 @@ mod tests {
                  max |u change| {du:.3e} m, max |dx/dt full - held| {dev:.3e} \
                  (of max |dx/dt| {scale:.3e})"
             );
-            assert_eq!(iterations, 0, "a full solve iterated at rel {rel:e}");
+            // the full solve accepts the held displacements, or corrects
+            // them by one iteration far below the solution's resolution
+            let u_scale = u0.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
+            assert!(
+                iterations <= 1 && du <= 1e-10 * u_scale,
+                "a full solve iterated {iterations} times and moved u by {du:e} m at rel {rel:e}"
+            );
             assert!(dev <= 1e-9 * scale, "{dev:e}");
             m.restore(&snap).unwrap();
         }

@@ -314,8 +314,14 @@ mod tests {
     use super::*;
 
     /// The directional derivative ∂view/∂F from the FE tangent matches a
-    /// central difference (±0.05 N) of two full non-linear solves (elastic
-    /// material, so the state depends on the current force only): relative 1e-3.
+    /// central difference (±0.002 N) of two full non-linear solves (elastic
+    /// material, so the state depends on the current force only): relative
+    /// 1e-3. The step is small because the view is only piecewise smooth
+    /// in F: the sight line's tangent point moves from one dorsum segment
+    /// to the next (paper §3, tangents at the joints). With the calibrated
+    /// default such a joint lies within 0.01 N of 20 N, where ±0.05 N gives
+    /// 8.53e-4 against the tangent's 8.417e-4 and ±0.002 N gives 8.417e-4
+    /// (the blade angle and the contact force, smooth, agree at every step).
     #[test]
     fn output_derivatives_match_finite_differences_of_full_solves() {
         let p = ModelParameters::default();
@@ -327,19 +333,19 @@ mod tests {
         };
         let (_, mut m) = solve(20.0);
         let d = m.output_derivatives().unwrap();
-        let (op, _) = solve(20.05);
-        let (om, _) = solve(19.95);
+        let (op, _) = solve(20.002);
+        let (om, _) = solve(19.998);
         for (name, a, b) in [
-            ("view", d.view_m, (op.view_m - om.view_m) / 0.1),
+            ("view", d.view_m, (op.view_m - om.view_m) / 0.004),
             (
                 "blade_angle",
                 d.blade_angle_rad,
-                (op.blade_angle_rad - om.blade_angle_rad) / 0.1,
+                (op.blade_angle_rad - om.blade_angle_rad) / 0.004,
             ),
             (
                 "contact_force",
                 d.contact_force_n,
-                (op.contact_force_n - om.contact_force_n) / 0.1,
+                (op.contact_force_n - om.contact_force_n) / 0.004,
             ),
         ] {
             assert!(
