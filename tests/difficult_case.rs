@@ -150,9 +150,11 @@ fn a_prosthesis_that_cannot_be_inserted_is_an_error_naming_it() {
 }
 
 /// The prototype (docs/difficult-case.md): `patient` with the pivot on the
-/// top, under the incisor point in use.
+/// top, under the incisor point in use (instead of its fitted
+/// `blade.pivot_toward_teeth`: the two are exclusive).
 fn fulcrum(mut p: Patient) -> Patient {
     p.tooth_pivot = ToothPivot::Carried;
+    p.blade.pivot_toward_teeth = 0.0;
     p
 }
 
@@ -191,11 +193,14 @@ fn fulcrum_table() {
             (ToothPivot::Off, 20.0),
             (ToothPivot::Fixed, 20.0),
         ] {
-            let p = Patient {
+            let mut p = Patient {
                 tooth_pivot: pivot,
                 prosthesis_direction_deg: dir,
                 ..base.clone()
             };
+            if pivot != ToothPivot::Off {
+                p.blade.pivot_toward_teeth = 0.0;
+            }
             for (mk, mname) in [
                 (MaterialKind::MooneyRivlin, "MR"),
                 (MaterialKind::Linear, "linear"),
@@ -295,4 +300,42 @@ fn a_fixed_fulcrum_under_the_incisors_jams_the_blade_against_the_prosthesis() {
     );
     let d = (lin.blade_angle_rad - hard.blade_angle_rad).abs() / hard.blade_angle_rad;
     assert!(d < 1e-4, "linear vs Mooney-Rivlin {d}");
+}
+
+/// `blade.pivot_toward_teeth` = 1 is the carried tooth pivot: the same
+/// model, run for run, in both cases.
+#[test]
+fn a_pivot_all_the_way_to_the_teeth_is_the_carried_tooth_pivot() {
+    let mut toward = Patient::plausible_v1();
+    toward.blade.pivot_toward_teeth = 1.0;
+    let carried = fulcrum(Patient::plausible_v1());
+    for th in [0.0, 0.015] {
+        let a = run(&toward, params(MaterialKind::MooneyRivlin, 3e5, th), 35.0, 3);
+        let b = run(&carried, params(MaterialKind::MooneyRivlin, 3e5, th), 35.0, 3);
+        for (x, y) in a.iter().zip(&b) {
+            assert_eq!(x.blade_angle_rad, y.blade_angle_rad);
+            assert_eq!(x.view_m, y.view_m);
+        }
+        assert!(a[3].blade_angle_rad != 0.0);
+    }
+}
+
+/// Between the readings the prosthesis moves the pivot part of the way, so
+/// the difficult blade angle differs from the easy one, and the more the
+/// closer the pivot is to the teeth (0 at the hyoid reading, where the two
+/// cases have the same mechanics).
+#[test]
+fn the_prosthesis_moves_a_pivot_between_the_readings() {
+    let angle = |f: f64, th: f64| {
+        let mut p = Patient::plausible_v1();
+        p.blade.pivot_toward_teeth = f;
+        run(&p, params(MaterialKind::MooneyRivlin, 3e5, th), 35.0, 4)[4].blade_angle_rad
+    };
+    let rel = |f: f64| {
+        let (e, d) = (angle(f, 0.0), angle(f, 0.015));
+        (d - e).abs() / e.abs()
+    };
+    let (r0, r_half) = (rel(0.0), rel(0.5));
+    assert_eq!(r0, 0.0);
+    assert!(r_half > 1e-3, "{r_half}");
 }

@@ -277,6 +277,28 @@ pub struct Blade {
     /// patient and number unchanged) keeps the pivot fixed.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub translation: Option<BladeTranslation>,
+    /// Where the blade's fixed point of rotation lies between the paper's
+    /// two readings (§3: "one fixed point of rotation on the top";
+    /// "rotation of the blade about the hyoid point"), as a fraction f in
+    /// [0, 1] (issue 10: the pivot position is fitted "within the paper's
+    /// two readings"). In polar coordinates about the dorsum centre **c**
+    /// (angle as [`Patient::arc_point`]), the pivot's angle and radius are
+    /// interpolated linearly, (1 − f)·(those of [`Blade::pivot_m`]) +
+    /// f·(those of the tooth fulcrum [`Patient::tooth_pivot_point`] for the
+    /// incisor point in use): f = 0 (default, not serialised: every earlier
+    /// patient and number unchanged) is `pivot_m`, the hyoid reading; f = 1
+    /// is the point of the sight-side surface under the incisor point in
+    /// use, the "top" reading, identical to [`ToothPivot::Carried`]. The
+    /// incisor point in use includes the prosthesis, so in the difficult
+    /// case the pivot moves f × the carried fulcrum's shift (13.9 mm along
+    /// the blade for the default 1.5 cm prosthesis at 60°): the difficult
+    /// case's mechanics follow from f. Set only with
+    /// [`Patient::tooth_pivot`] off (both place the pivot: an error names
+    /// the two fields); the incisor point in use must lie outside the
+    /// blade (an error names this field otherwise). Fitted by
+    /// `larynx calibrate` (docs/calibration/pivot).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub pivot_toward_teeth: f64,
 }
 
 /// A restrained translating blade (issue 10, docs/difficult-case.md): the
@@ -490,6 +512,7 @@ impl Patient {
                 symmetric_edge_springs: false,
                 lateral_damping_n_m_s_per_rad: 0.0,
                 translation: None,
+                pivot_toward_teeth: 0.0,
             },
             ligament: Ligament {
                 condyle_m: [0.020, 0.050, -0.030],
@@ -773,6 +796,24 @@ impl Patient {
             60.0,
             (false, false),
         )?;
+        check_range(
+            "blade.pivot_toward_teeth",
+            b.pivot_toward_teeth,
+            0.0,
+            1.0,
+            (false, false),
+        )?;
+        if b.pivot_toward_teeth != 0.0 && self.tooth_pivot != ToothPivot::Off {
+            return Err(Error::invalid(
+                "blade.pivot_toward_teeth",
+                b.pivot_toward_teeth,
+                format!(
+                    "0 when tooth_pivot is set (it is {:?}): both place the pivot; \
+                     blade.pivot_toward_teeth = 1 is tooth_pivot = carried",
+                    self.tooth_pivot
+                ),
+            ));
+        }
         if !self.ligament.condyle_m.iter().all(|v| v.is_finite()) {
             return Err(Error::invalid(
                 "ligament.condyle_m",
@@ -840,6 +881,43 @@ impl Patient {
     /// **P** is not on the blade (its arc angle outside
     /// [`blade.start_deg`, `blade.end_deg`]).
     pub fn tooth_pivot_point(&self, thickness: f64) -> Result<[f64; 2]> {
+        self.tooth_fulcrum(thickness, "tooth_pivot", "carried".to_string())
+    }
+
+    /// The blade's pivot in use with an incisor point (prosthesis or
+    /// offset) of `thickness` m: [`Blade::pivot_m`] moved the fraction
+    /// f = [`Blade::pivot_toward_teeth`] towards the tooth fulcrum
+    /// [`Patient::tooth_pivot_point`], angle and radius about the dorsum
+    /// centre interpolated linearly (see [`Blade::pivot_toward_teeth`]).
+    /// f = 0 returns `pivot_m` itself (bit for bit); f = 1 the tooth
+    /// fulcrum (bit for bit, as [`ToothPivot::Carried`]). Errors name
+    /// `blade.pivot_toward_teeth` when the tooth fulcrum does not exist
+    /// (the incisor point inside the sight-side surface or not over the
+    /// blade). It does not apply [`Patient::tooth_pivot`] (the two are
+    /// exclusive, [`Patient::validate`]).
+    pub fn pivot_in_use(&self, thickness: f64) -> Result<[f64; 2]> {
+        let f = self.blade.pivot_toward_teeth;
+        if f == 0.0 {
+            return Ok(self.blade.pivot_m);
+        }
+        let top = self.tooth_fulcrum(thickness, "blade.pivot_toward_teeth", f.to_string())?;
+        let (a0, r0) = self.polar(self.blade.pivot_m);
+        let (a1, r1) = self.polar(top);
+        Ok(self.arc_point((1.0 - f) * a0 + f * a1, (1.0 - f) * r0 + f * r1))
+    }
+
+    /// Angle (degrees, as [`Patient::arc_point`]) and radius (m) of `x`
+    /// about the dorsum centre.
+    pub fn polar(&self, x: [f64; 2]) -> (f64, f64) {
+        let c = self.tongue.dorsum_centre_m;
+        (
+            (x[0] - c[0]).atan2(-(x[1] - c[1])).to_degrees(),
+            dist(x, c),
+        )
+    }
+
+    /// [`Patient::tooth_pivot_point`], its errors naming `field` = `value`.
+    fn tooth_fulcrum(&self, thickness: f64, field: &str, value: String) -> Result<[f64; 2]> {
         let c = self.tongue.dorsum_centre_m;
         let b = &self.blade;
         let rs = b.radius_m + b.thickness_m;
@@ -847,12 +925,12 @@ impl Patient {
         let d = dist(i, c);
         if d < rs {
             return Err(Error::invalid(
-                "tooth_pivot",
-                "carried",
+                field,
+                value,
                 format!(
                     "an incisor point on or outside the blade's sight-side surface: \
                      with prosthesis_direction_deg = {} and {:.1} mm it lies {:.1} mm \
-                     inside (use tooth_pivot = off or fixed)",
+                     inside (use tooth_pivot = off or fixed, blade.pivot_toward_teeth = 0)",
                     self.prosthesis_direction_deg,
                     thickness * 1e3,
                     (rs - d) * 1e3
@@ -863,8 +941,8 @@ impl Patient {
         let phi = (i[0] - c[0]).atan2(-(i[1] - c[1])).to_degrees();
         if !(b.start_deg..=b.end_deg).contains(&phi) {
             return Err(Error::invalid(
-                "tooth_pivot",
-                "carried",
+                field,
+                value,
                 format!(
                     "an incisor point over the blade: its arc angle {phi:.1}° is outside \
                      blade.start_deg..blade.end_deg = {}..{}",
@@ -979,5 +1057,75 @@ mod tests {
         assert!(d <= 0.118 + 0.015 + 1e-12);
         let d = p.cords_direction();
         assert!((d[0]).abs() < 1e-15 && (d[1] - 1.0).abs() < 1e-15);
+    }
+
+    #[test]
+    fn the_pivot_toward_the_teeth_interpolates_between_the_two_readings() {
+        let p = Patient::plausible_v1();
+        assert_eq!(p.blade.pivot_toward_teeth, 0.0);
+        assert!(!Patient::default_json().contains("pivot_toward_teeth"));
+        // f = 0: `pivot_m` itself, bit for bit, in both cases
+        for th in [0.0, 0.015] {
+            assert_eq!(p.pivot_in_use(th).unwrap(), p.blade.pivot_m);
+        }
+        // f = 1: the carried tooth fulcrum, bit for bit
+        let mut q = p.clone();
+        q.blade.pivot_toward_teeth = 1.0;
+        for th in [0.0, 0.015] {
+            assert_eq!(q.pivot_in_use(th).unwrap(), p.tooth_pivot_point(th).unwrap());
+        }
+        // between: angle and radius about the dorsum centre interpolated
+        q.blade.pivot_toward_teeth = 0.25;
+        q.validate().unwrap();
+        let (a0, r0) = p.polar(p.blade.pivot_m);
+        for th in [0.0, 0.015] {
+            let (a1, r1) = p.polar(p.tooth_pivot_point(th).unwrap());
+            let (a, r) = q.polar(q.pivot_in_use(th).unwrap());
+            assert!((a - (0.75 * a0 + 0.25 * a1)).abs() < 1e-9, "{a}");
+            assert!((r - (0.75 * r0 + 0.25 * r1)).abs() < 1e-12, "{r}");
+        }
+        // the prosthesis moves the pivot: f × the carried fulcrum's shift
+        // (13.9 mm along the blade's surface for 1.5 cm at 60°)
+        let carried = dist(
+            p.tooth_pivot_point(0.0).unwrap(),
+            p.tooth_pivot_point(0.015).unwrap(),
+        );
+        assert!((0.0135..0.0145).contains(&carried), "{carried}");
+        let (a_e, _) = q.polar(q.pivot_in_use(0.0).unwrap());
+        let (a_d, r_d) = q.polar(q.pivot_in_use(0.015).unwrap());
+        let along = (a_e - a_d).to_radians() * r_d;
+        assert!(
+            (along - 0.25 * carried).abs() < 0.05 * carried,
+            "{along} m against {carried} m"
+        );
+    }
+
+    #[test]
+    fn a_bad_pivot_toward_the_teeth_is_refused_naming_the_field() {
+        for f in [-0.1, 1.5, f64::NAN] {
+            let mut p = Patient::plausible_v1();
+            p.blade.pivot_toward_teeth = f;
+            let e = p.validate().unwrap_err().to_string();
+            assert!(e.contains("blade.pivot_toward_teeth") && e.contains("[0, 1]"), "{e}");
+        }
+        // with the tooth pivot as well: both place the pivot
+        let mut p = Patient::plausible_v1();
+        p.blade.pivot_toward_teeth = 0.5;
+        p.tooth_pivot = ToothPivot::Carried;
+        let e = p.validate().unwrap_err().to_string();
+        assert!(e.contains("blade.pivot_toward_teeth") && e.contains("tooth_pivot"), "{e}");
+        // a tip inside the blade has no tooth fulcrum
+        let mut p = Patient::plausible_v1();
+        p.blade.pivot_toward_teeth = 0.5;
+        p.prosthesis_direction_deg = 20.0;
+        p.validate().unwrap();
+        let e = p.pivot_in_use(0.015).unwrap_err().to_string();
+        assert!(e.contains("blade.pivot_toward_teeth") && e.contains("inside"), "{e}");
+        assert!(p.pivot_in_use(0.0).is_ok());
+        // a patient file that sets it round-trips
+        let mut p = Patient::plausible_v1();
+        p.blade.pivot_toward_teeth = 0.125;
+        let back = Patient::from_json(&serde_json::to_string(&p).unwrap()).unwrap();
+        assert_eq!(back, p);
     }
 }

@@ -30,8 +30,15 @@ impl Model {
         // The prototype difficult case (docs/difficult-case.md): the pivot
         // on the top, under the incisor point in use, so that a prosthesis
         // moves the blade's fulcrum.
+        // With `blade.pivot_toward_teeth` = f > 0 (exclusive with
+        // `tooth_pivot`, checked by validate): the pivot between the paper's
+        // two readings, f of the way from `blade.pivot_m` (hyoid) to the
+        // fulcrum under the incisor point in use (top), so the prosthesis
+        // moves it f × the carried shift (issue 10).
         match patient.tooth_pivot {
-            ToothPivot::Off => {}
+            ToothPivot::Off => {
+                patient.blade.pivot_m = patient.pivot_in_use(params.incisor_thickness_m())?
+            }
             ToothPivot::Carried => {
                 patient.blade.pivot_m = patient.tooth_pivot_point(params.incisor_thickness_m())?
             }

@@ -16,13 +16,23 @@
 //!   μ = 2(C10 + C01), C10), so the model's excess stiffness cannot come from
 //!   it: it is not fitted.
 //! * **Fields** ([`FIELDS`]): the attachment regions (genioglossus and
-//!   lateral), the ligament stiffness and the mandible-floor clearance, each
-//!   within plausible bounds and with a Gaussian prior (centre, width)
-//!   declared here. The attachments are elastic with a C¹ edge of
-//!   [`TRANSITION_M`], so that the views are continuous in the region
-//!   coordinates. The pivot stays at its default (the "about the hyoid
-//!   point" reading); the prosthesis direction has no effect on the easy case
-//!   and is not fitted.
+//!   lateral), the ligament stiffness, the mandible-floor clearance and the
+//!   pivot position between the paper's two readings
+//!   (`blade.pivot_toward_teeth`, f ∈ [0, 1]: 0 "about the hyoid point",
+//!   1 "on the top", under the incisor point in use), each within plausible
+//!   bounds and with a Gaussian prior (centre, width) declared here. The
+//!   pivot's prior is centred between the readings (0.5) with width 0.5,
+//!   because the paper states both readings and prefers neither (issue 10:
+//!   "pivot position within the paper's two readings"). The pivot is fitted
+//!   with `--pivot between` (the default); `--pivot hyoid` and `--pivot top`
+//!   hold f at 0 and fit the other five fields at that reading (the fits
+//!   before the sixth field; `top` is the sight-side surface at
+//!   `blade.start_deg`, not f = 1). Because f is a patient field, the
+//!   difficult case's pivot follows from the fit: the prosthesis moves the
+//!   tooth fulcrum, so the pivot moves f × that shift. The attachments are
+//!   elastic with a C¹ edge of [`TRANSITION_M`], so that the views are
+//!   continuous in the region coordinates. The prosthesis direction has no
+//!   effect on the easy case and is not fitted.
 //! * **Objective**: Σ ((view − target)/σ)² + Σ ((p − p₀)/s)², σ = 0.05 cm
 //!   (the paper's reading of its figures), minimised by Levenberg-Marquardt
 //!   (the `levenberg-marquardt` crate) in unbounded coordinates u with
@@ -157,8 +167,8 @@ pub struct Field {
     get: fn(&Patient) -> f64,
 }
 
-/// The fitted fields.
-pub const FIELDS: [Field; 5] = [
+/// The fitted fields (the last, the pivot, only with [`PivotReading::Between`]).
+pub const FIELDS: [Field; 6] = [
     Field {
         name: "tongue.genioglossus_from_z_m",
         bounds: (0.024, 0.060),
@@ -205,18 +215,62 @@ pub const FIELDS: [Field; 5] = [
         set: |p, v| p.mandible.clearance_m = v,
         get: |p| p.mandible.clearance_m,
     },
+    Field {
+        name: "blade.pivot_toward_teeth",
+        bounds: (0.0, 1.0),
+        prior: (0.5, 0.5),
+        why: "the paper gives two readings of the blade's fixed point of rotation, 'about \
+              the hyoid point' (0: blade.pivot_m) and 'on the top' (1: under the incisor \
+              point in use), and no preference between them, so the whole segment is \
+              plausible (issue 10); prior: centred between the readings, width half the \
+              segment, so each reading lies one width from the centre (a weak prior that \
+              favours neither)",
+        set: |p, v| p.blade.pivot_toward_teeth = v,
+        get: |p| p.blade.pivot_toward_teeth,
+    },
 ];
 
-/// The paper's two readings of the blade's fixed point of rotation.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+/// Index of `blade.pivot_toward_teeth` in [`FIELDS`].
+pub const PIVOT_FIELD: usize = 5;
+
+/// The paper's two readings of the blade's fixed point of rotation, or a
+/// pivot fitted between them.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
 pub enum PivotReading {
+    /// Fitted between the two readings (the default): the sixth field
+    /// `blade.pivot_toward_teeth` f ∈ [0, 1], from the hyoid reading (0)
+    /// to the fulcrum under the incisor point in use (1), so that the
+    /// prosthesis moves the pivot f × the carried shift in the difficult
+    /// case ([`laryngoscopy::model::anatomy::Blade::pivot_toward_teeth`]).
+    #[default]
+    Between,
     /// "Rotation of the blade about the hyoid point": the pivot of the
-    /// base patient, a few mm anterior of the blade tip.
+    /// base patient, a few mm anterior of the blade tip
+    /// (`blade.pivot_toward_teeth` held at 0).
     Hyoid,
     /// "One fixed point of rotation at the top": the blade's proximal end
     /// (its sight-side surface at `blade.start_deg`), where it passes the
-    /// upper incisors.
+    /// upper incisors (`blade.pivot_toward_teeth` held at 0; this is not
+    /// its f = 1, which is under the incisor point).
     Top,
+}
+
+/// The fields fitted with `pivot` (indices into [`FIELDS`]): all with
+/// [`PivotReading::Between`], all but the pivot otherwise (it is then held
+/// at 0).
+pub fn active_fields(pivot: PivotReading) -> Vec<usize> {
+    (0..FIELDS.len())
+        .filter(|&i| i != PIVOT_FIELD || pivot == PivotReading::Between)
+        .collect()
+}
+
+/// The value of a field that is not fitted: the pivot's 0 (the reading).
+fn held_value(i: usize) -> f64 {
+    if i == PIVOT_FIELD {
+        0.0
+    } else {
+        FIELDS[i].prior.0
+    }
 }
 
 impl PivotReading {
@@ -289,28 +343,81 @@ fn parallel<T: Send, F: Fn(usize) -> T + Sync>(n: usize, threads: usize, f: F) -
         .collect()
 }
 
-fn to_p(u: &[f64]) -> Vec<f64> {
-    FIELDS
-        .iter()
-        .zip(u)
-        .map(|(f, &u)| f.bounds.0 + (f.bounds.1 - f.bounds.0) * 0.5 * (1.0 + u.sin()))
-        .collect()
+/// The fields and which of them are fitted: `held` gives every field's
+/// value, of which the `active` ones are replaced by the fit's.
+#[derive(Debug, Clone)]
+struct Space {
+    active: Vec<usize>,
+    held: Vec<f64>,
 }
 
-fn to_u(p: &[f64]) -> Vec<f64> {
-    FIELDS
-        .iter()
-        .zip(p)
-        .map(|(f, &p)| {
-            let s = (2.0 * (p - f.bounds.0) / (f.bounds.1 - f.bounds.0) - 1.0).clamp(-1.0, 1.0);
-            s.asin()
-        })
-        .collect()
+impl Space {
+    /// All fields of the unbounded coordinates `u` (one per active field):
+    /// p = lo + (hi − lo)(1 + sin u)/2.
+    fn to_p(&self, u: &[f64]) -> Vec<f64> {
+        let mut p = self.held.clone();
+        for (&i, &u) in self.active.iter().zip(u) {
+            let f = &FIELDS[i];
+            p[i] = f.bounds.0 + (f.bounds.1 - f.bounds.0) * 0.5 * (1.0 + u.sin());
+        }
+        p
+    }
+
+    /// The unbounded coordinates of the active fields of `p` (all fields).
+    fn to_u(&self, p: &[f64]) -> Vec<f64> {
+        self.active
+            .iter()
+            .map(|&i| {
+                let f = &FIELDS[i];
+                let s = (2.0 * (p[i] - f.bounds.0) / (f.bounds.1 - f.bounds.0) - 1.0)
+                    .clamp(-1.0, 1.0);
+                s.asin()
+            })
+            .collect()
+    }
+
+    /// All fields of the box coordinates `s` ∈ [0, 1] (one per active field).
+    fn from_s(&self, s: &[f64]) -> Vec<f64> {
+        let mut p = self.held.clone();
+        for (&i, &v) in self.active.iter().zip(s) {
+            let f = &FIELDS[i];
+            p[i] = f.bounds.0 + v * (f.bounds.1 - f.bounds.0);
+        }
+        p
+    }
+
+    /// The box coordinates of the active fields of `p`.
+    fn to_s(&self, p: &[f64]) -> Vec<f64> {
+        self.active
+            .iter()
+            .map(|&i| {
+                let f = &FIELDS[i];
+                (p[i] - f.bounds.0) / (f.bounds.1 - f.bounds.0)
+            })
+            .collect()
+    }
+
+    /// `p` with the held fields at their held values.
+    fn hold(&self, p: &[f64]) -> Vec<f64> {
+        let mut q = self.held.clone();
+        for &i in &self.active {
+            q[i] = p[i];
+        }
+        q
+    }
+}
+
+fn space(pivot: PivotReading) -> Space {
+    Space {
+        active: active_fields(pivot),
+        held: (0..FIELDS.len()).map(held_value).collect(),
+    }
 }
 
 /// The calibration problem for the LM solver.
 struct Fit<'a> {
     base: &'a Patient,
+    space: &'a Space,
     refinement: usize,
     threads: usize,
     u: DVector<f64>,
@@ -340,14 +447,15 @@ impl Fit<'_> {
     }
 }
 
-/// Residual vector: the three views, then the priors.
-fn residual_vector(views: &[f64], p: &[f64]) -> DVector<f64> {
+/// Residual vector: the three views, then the priors of the fitted fields.
+fn residual_vector(views: &[f64], p: &[f64], active: &[usize]) -> DVector<f64> {
     let mut r = vec![];
     for (v, t) in views.iter().zip(&TARGETS) {
         r.push((v - t.view_cm) / SIGMA_VIEW_CM);
     }
-    for (f, &p) in FIELDS.iter().zip(p) {
-        r.push((p - f.prior.0) / f.prior.1);
+    for &i in active {
+        let f = &FIELDS[i];
+        r.push((p[i] - f.prior.0) / f.prior.1);
     }
     DVector::from_vec(r)
 }
@@ -359,7 +467,7 @@ impl LeastSquaresProblem<f64, Dyn, Dyn> for Fit<'_> {
 
     fn set_params(&mut self, u: &DVector<f64>) {
         self.u.copy_from(u);
-        let p = to_p(u.as_slice());
+        let p = self.space.to_p(u.as_slice());
         self.views = self.views_at(&p);
         self.evaluations += 1;
     }
@@ -369,12 +477,15 @@ impl LeastSquaresProblem<f64, Dyn, Dyn> for Fit<'_> {
     }
 
     fn residuals(&self) -> Option<DVector<f64>> {
-        let p = to_p(self.u.as_slice());
-        self.views.as_ref().ok().map(|v| residual_vector(v, &p))
+        let p = self.space.to_p(self.u.as_slice());
+        self.views
+            .as_ref()
+            .ok()
+            .map(|v| residual_vector(v, &p, &self.space.active))
     }
 
     fn jacobian(&self) -> Option<DMatrix<f64>> {
-        let n = FIELDS.len();
+        let n = self.space.active.len();
         let h = 0.02; // in u (radians): ~1 % of a field's range
         let points: Vec<Vec<f64>> = (0..2 * n)
             .map(|k| {
@@ -383,15 +494,15 @@ impl LeastSquaresProblem<f64, Dyn, Dyn> for Fit<'_> {
                 u
             })
             .collect();
-        let fields: Vec<Vec<f64>> = points.iter().map(|u| to_p(u)).collect();
+        let fields: Vec<Vec<f64>> = points.iter().map(|u| self.space.to_p(u)).collect();
         // every (point, target) run in parallel
         let views = views_batch(self.base, &fields, self.refinement, self.threads);
         let m = TARGETS.len() + n;
         let mut j = DMatrix::zeros(m, n);
         for c in 0..n {
             let (up, dn) = (views[2 * c].as_ref()?, views[2 * c + 1].as_ref()?);
-            let rp = residual_vector(up, &fields[2 * c]);
-            let rm = residual_vector(dn, &fields[2 * c + 1]);
+            let rp = residual_vector(up, &fields[2 * c], &self.space.active);
+            let rm = residual_vector(dn, &fields[2 * c + 1], &self.space.active);
             j.set_column(c, &((rp - rm) / (2.0 * h)));
         }
         Some(j)
@@ -676,30 +787,25 @@ where
     jac
 }
 
-/// Minimax fit from one start (priors off): the [`FitResult`]'s
+/// Minimax fit from one start (priors off) over the fields `active` of
+/// [`FIELDS`] (the others at their values in `from`): the [`FitResult`]'s
 /// `objective` is the largest |view − target| in cm; no covariance is
-/// reported (three residuals, five fields, no priors: JᵀJ is singular).
+/// reported (three residuals, five or six fields, no priors: JᵀJ is
+/// singular).
 pub fn minimax_from(
     base: &Patient,
     start: usize,
     from: &[f64],
+    active: &[usize],
     refinement: usize,
     threads: usize,
 ) -> FitResult {
-    let to_s = |p: &[f64]| -> Vec<f64> {
-        FIELDS
-            .iter()
-            .zip(p)
-            .map(|(f, &v)| (v - f.bounds.0) / (f.bounds.1 - f.bounds.0))
-            .collect()
+    let sp = Space {
+        active: active.to_vec(),
+        held: from.to_vec(),
     };
-    let from_s = |s: &[f64]| -> Vec<f64> {
-        FIELDS
-            .iter()
-            .zip(s)
-            .map(|(f, &v)| f.bounds.0 + v * (f.bounds.1 - f.bounds.0))
-            .collect()
-    };
+    let to_s = |p: &[f64]| sp.to_s(p);
+    let from_s = |s: &[f64]| sp.from_s(s);
     let eval = |points: &[Vec<f64>]| -> Vec<Option<Vec<f64>>> {
         let ps: Vec<Vec<f64>> = points.iter().map(|s| from_s(s)).collect();
         views_batch(base, &ps, refinement, threads)
@@ -737,6 +843,7 @@ pub fn minimax_from(
                 termination: o.termination,
                 correlation: None,
                 std: None,
+                active: active.to_vec(),
                 minimax: Some((o.jacobian, o.linearised_best, o.linearised_on_bound)),
             }
         }
@@ -751,6 +858,7 @@ pub fn minimax_from(
             termination: e,
             correlation: None,
             std: None,
+            active: active.to_vec(),
             minimax: None,
         },
     }
@@ -775,13 +883,18 @@ pub struct FitResult {
     pub evaluations: usize,
     /// LM's termination.
     pub termination: String,
-    /// Correlation matrix of the fields (from (JᵀJ)⁻¹ at the fit), if regular.
+    /// Correlation matrix of the fitted fields (from (JᵀJ)⁻¹ at the fit),
+    /// if regular, in the order of `active`.
     pub correlation: Option<DMatrix<f64>>,
-    /// Standard deviations of the fields from (JᵀJ)⁻¹ (in field units).
+    /// Standard deviations of the fitted fields from (JᵀJ)⁻¹ (in field
+    /// units), in the order of `active`.
     pub std: Option<Vec<f64>>,
+    /// The fitted fields (indices into [`FIELDS`]); the others were held.
+    pub active: Vec<usize>,
     /// Minimax only: ∂(view − target)/∂sⱼ at the fit (cm per whole bound
-    /// range), the linearised best within ±[`MINIMAX_RADIUS`] and the
-    /// fields that step puts on a bound.
+    /// range; columns in the order of `active`), the linearised best within
+    /// ±[`MINIMAX_RADIUS`] and the fields (positions in `active`) that step
+    /// puts on a bound.
     pub minimax: Option<(DMatrix<f64>, f64, Vec<usize>)>,
 }
 
@@ -796,7 +909,11 @@ impl FitResult {
 }
 
 /// Starting points: the prior centres, then a deterministic spread over the
-/// bounds (a Halton sequence in bases 2, 3, 5, 7, 11).
+/// bounds: a Halton sequence in bases 2, 3, 5, 7, 11 for the first five
+/// fields, and for the pivot the golden-ratio sequence frac(k/φ) (0.62,
+/// 0.24, 0.85, 0.47, ...), which spreads its first few starts over the
+/// whole segment between the readings (base 13 would put starts 1 to 6
+/// below the middle).
 pub fn starts(n: usize) -> Vec<Vec<f64>> {
     let halton = |mut i: usize, b: usize| {
         let (mut f, mut r) = (1.0, 0.0);
@@ -816,7 +933,12 @@ pub fn starts(n: usize) -> Vec<Vec<f64>> {
                     if k == 0 {
                         f.prior.0
                     } else {
-                        let s = 0.1 + 0.8 * halton(k, [2, 3, 5, 7, 11][d]);
+                        let u = if d == PIVOT_FIELD {
+                            (k as f64 * 0.618_033_988_749_894_9).fract()
+                        } else {
+                            halton(k, [2, 3, 5, 7, 11][d])
+                        };
+                        let s = 0.1 + 0.8 * u;
                         f.bounds.0 + s * (f.bounds.1 - f.bounds.0)
                     }
                 })
@@ -825,17 +947,43 @@ pub fn starts(n: usize) -> Vec<Vec<f64>> {
         .collect()
 }
 
-/// Fits from one start.
+/// `from` with each `active` field that lies on (or beyond) a bound moved
+/// 1 % of its range inside (the start of a least-squares fit).
+fn off_the_bounds(from: &[f64], active: &[usize]) -> Vec<f64> {
+    let mut inside = from.to_vec();
+    for &i in active {
+        let (lo, hi) = FIELDS[i].bounds;
+        let w = 0.01 * (hi - lo);
+        if inside[i] <= lo {
+            inside[i] = lo + w;
+        } else if inside[i] >= hi {
+            inside[i] = hi - w;
+        }
+    }
+    inside
+}
+
+/// Fits from one start by least squares over the fields `active` of
+/// [`FIELDS`] (the others at their values in `from`). A fitted field that
+/// starts exactly on a bound starts 1 % of its range inside instead: the
+/// sine map's derivative vanishes on the bound, so Levenberg-Marquardt
+/// could never move it off.
 pub fn fit_from(
     base: &Patient,
     start: usize,
     from: &[f64],
+    active: &[usize],
     refinement: usize,
     threads: usize,
 ) -> FitResult {
-    let u0 = DVector::from_vec(to_u(from));
+    let sp = Space {
+        active: active.to_vec(),
+        held: from.to_vec(),
+    };
+    let u0 = DVector::from_vec(sp.to_u(&off_the_bounds(from, active)));
     let mut problem = Fit {
         base,
+        space: &sp,
         refinement,
         threads,
         u: u0.clone(),
@@ -848,7 +996,7 @@ pub fn fit_from(
         .with_ftol(1e-6)
         .with_xtol(1e-6)
         .minimize(problem);
-    let p = to_p(problem.u.as_slice());
+    let p = sp.to_p(problem.u.as_slice());
     let views = problem.views.clone().unwrap_or_else(|_| vec![f64::NAN; 3]);
     let chi2 = views
         .iter()
@@ -863,7 +1011,8 @@ pub fn fit_from(
     let (correlation, std) = match problem.jacobian() {
         Some(ju) => {
             let mut jp = ju.clone();
-            for (c, (f, &u)) in FIELDS.iter().zip(problem.u.iter()).enumerate() {
+            for (c, (&i, &u)) in active.iter().zip(problem.u.iter()).enumerate() {
+                let f = &FIELDS[i];
                 let dpdu = (f.bounds.1 - f.bounds.0) * 0.5 * u.cos();
                 if dpdu.abs() > 1e-12 {
                     let col = jp.column(c) / dpdu;
@@ -896,6 +1045,7 @@ pub fn fit_from(
         termination: format!("{:?}", report.termination),
         correlation,
         std,
+        active: active.to_vec(),
         minimax: None,
     }
 }
@@ -1021,17 +1171,23 @@ pub fn calibrate(out: &Path, s: &CalibrateSettings) -> CliResult<Vec<FitResult>>
     place_pivot(&mut base, s)?;
     let t0 = std::time::Instant::now();
     let mut fits = vec![];
-    let mut from_points = starts(s.starts);
+    let sp = space(s.pivot);
+    let mut from_points: Vec<Vec<f64>> = starts(s.starts).iter().map(|p| sp.hold(p)).collect();
     if let Some(p) = &s.start_from {
-        from_points[0] = FIELDS
+        let v: Vec<f64> = FIELDS
             .iter()
             .map(|f| (f.get)(p).clamp(f.bounds.0, f.bounds.1))
             .collect();
+        from_points[0] = sp.hold(&v);
     }
     for (k, from) in from_points.iter().enumerate() {
         let f = match s.objective {
-            Objective::LeastSquares => fit_from(&base, k, from, s.refinement, s.threads),
-            Objective::Minimax => minimax_from(&base, k, from, s.refinement, s.threads),
+            Objective::LeastSquares => {
+                fit_from(&base, k, from, &sp.active, s.refinement, s.threads)
+            }
+            Objective::Minimax => {
+                minimax_from(&base, k, from, &sp.active, s.refinement, s.threads)
+            }
         };
         eprintln!(
             "start {k}: views {:?} cm, chi2 {:.3}, objective {:.3}, {} evaluations, {}",
@@ -1142,10 +1298,10 @@ fn report(
     );
     let _ = writeln!(
         m,
-        "Command: `larynx calibrate --starts {} --refine {} --pivot {:?}{}{}{} --out DIR` ({:.0} s on {} threads).\n",
+        "Command: `larynx calibrate --starts {} --refine {} --pivot {}{}{}{} --out DIR` ({:.0} s on {} threads).\n",
         s.starts,
         s.refinement,
-        s.pivot,
+        format!("{:?}", s.pivot).to_lowercase(),
         if s.pivot_toward_top != 0.0 {
             format!(" --pivot-toward-top {}", s.pivot_toward_top)
         } else if s.pivot_along_blade != 0.0 {
@@ -1186,10 +1342,16 @@ fn report(
         ),
     }
     m.push_str("| field | bounds | prior (centre, width) | why |\n|---|---|---|---|\n");
-    for f in FIELDS {
+    let active = active_fields(s.pivot);
+    for (i, f) in FIELDS.iter().enumerate() {
+        let held = if active.contains(&i) {
+            String::new()
+        } else {
+            format!(" (not fitted with --pivot {:?}: held at {})", s.pivot, held_value(i))
+        };
         let _ = writeln!(
             m,
-            "| `{}` | {} to {} | {}, {} | {} |",
+            "| `{}`{held} | {} to {} | {}, {} | {} |",
             f.name, f.bounds.0, f.bounds.1, f.prior.0, f.prior.1, f.why
         );
     }
@@ -1230,10 +1392,11 @@ fn report(
             .join(", ")
     );
     if s.objective == Objective::Minimax {
-        let on: Vec<String> = FIELDS
+        let on: Vec<String> = best
+            .active
             .iter()
-            .zip(&best.fields)
-            .filter_map(|(f, &v)| {
+            .map(|&i| (&FIELDS[i], best.fields[i]))
+            .filter_map(|(f, v)| {
                 let w = 0.01 * (f.bounds.1 - f.bounds.0);
                 if v <= f.bounds.0 + w {
                     Some(format!("`{}` at its lower bound {}", f.name, f.bounds.0))
@@ -1267,7 +1430,7 @@ fn report(
                     "no field".to_string()
                 } else {
                     on.iter()
-                        .map(|&c| format!("`{}`", FIELDS[c].name))
+                        .map(|&c| format!("`{}`", FIELDS[best.active[c]].name))
                         .collect::<Vec<_>>()
                         .join(", ")
                 }
@@ -1276,17 +1439,17 @@ fn report(
                 "Jacobian at the best fit: change of each residual (cm) per whole bound range \
                  of each field (forward differences over 1 % of the range):\n\n| residual |",
             );
-            for f in FIELDS {
-                let _ = write!(m, " `{}` |", f.name);
+            for &i in &best.active {
+                let _ = write!(m, " `{}` |", FIELDS[i].name);
             }
             m.push_str("\n|---|");
-            for _ in FIELDS {
+            for _ in &best.active {
                 m.push_str("---|");
             }
             m.push('\n');
             for (i, t) in TARGETS.iter().enumerate() {
                 let _ = write!(m, "| {} |", t.source);
-                for c in 0..FIELDS.len() {
+                for c in 0..best.active.len() {
                     let _ = write!(m, " {:+.3} |", jac[(i, c)]);
                 }
                 m.push('\n');
@@ -1304,17 +1467,18 @@ fn report(
     }
     if let (Some(c), Some(sd)) = (&best.correlation, &best.std) {
         m.push_str("Standard deviations (from (JᵀJ)⁻¹ of data and priors) and correlations of the best fit:\n\n| field | sd |");
-        for k in 0..FIELDS.len() {
+        let n = best.active.len();
+        for k in 0..n {
             let _ = write!(m, " {} |", k + 1);
         }
         m.push_str("\n|---|---|");
-        for _ in 0..FIELDS.len() {
+        for _ in 0..n {
             m.push_str("---|");
         }
         m.push('\n');
-        for (i, f) in FIELDS.iter().enumerate() {
-            let _ = write!(m, "| {} `{}` | {:.3e} |", i + 1, f.name, sd[i]);
-            for j in 0..FIELDS.len() {
+        for (i, &fi) in best.active.iter().enumerate() {
+            let _ = write!(m, "| {} `{}` | {:.3e} |", i + 1, FIELDS[fi].name, sd[i]);
+            for j in 0..n {
                 let _ = write!(m, " {:+.2} |", c[(i, j)]);
             }
             m.push('\n');
@@ -1374,18 +1538,61 @@ mod tests {
             .iter()
             .map(|f| 0.3 * f.bounds.0 + 0.7 * f.bounds.1)
             .collect();
-        let back = to_p(&to_u(&p));
-        for ((a, b), f) in p.iter().zip(&back).zip(&FIELDS) {
-            assert!(
-                (a - b).abs() <= 1e-12 * (f.bounds.1 - f.bounds.0),
-                "{a} {b}"
-            );
-        }
-        for u in [-10.0, -1.0, 0.0, 2.0, 100.0] {
-            for (v, f) in to_p(&[u; 5]).iter().zip(&FIELDS) {
-                assert!(*v >= f.bounds.0 && *v <= f.bounds.1);
+        for pivot in [PivotReading::Between, PivotReading::Hyoid] {
+            let sp = space(pivot);
+            let back = sp.to_p(&sp.to_u(&p));
+            let bs = sp.from_s(&sp.to_s(&p));
+            for (i, f) in FIELDS.iter().enumerate() {
+                // a held field keeps its held value (the pivot's 0)
+                let want = if sp.active.contains(&i) { p[i] } else { 0.0 };
+                for b in [back[i], bs[i]] {
+                    assert!(
+                        (want - b).abs() <= 1e-12 * (f.bounds.1 - f.bounds.0),
+                        "{} {want} {b}",
+                        f.name
+                    );
+                }
+            }
+            for u in [-10.0, -1.0, 0.0, 2.0, 100.0] {
+                for (v, f) in sp.to_p(&vec![u; sp.active.len()]).iter().zip(&FIELDS) {
+                    assert!(*v >= f.bounds.0 && *v <= f.bounds.1);
+                }
             }
         }
+        // the pivot is fitted only between the readings
+        assert_eq!(active_fields(PivotReading::Between).len(), FIELDS.len());
+        for r in [PivotReading::Hyoid, PivotReading::Top] {
+            assert_eq!(active_fields(r), vec![0, 1, 2, 3, 4]);
+        }
+        assert_eq!(FIELDS[PIVOT_FIELD].name, "blade.pivot_toward_teeth");
+    }
+
+    #[test]
+    fn a_least_squares_start_on_a_bound_moves_inside_where_the_map_has_a_slope() {
+        let mut p: Vec<f64> = FIELDS.iter().map(|f| f.prior.0).collect();
+        p[PIVOT_FIELD] = 0.0; // the hyoid reading, where `calibrated` was fitted
+        p[3] = 1000.0; // the ligament's upper bound
+        let sp = space(PivotReading::Between);
+        // on the bound the sine map is flat: a central difference sees nothing
+        let u = sp.to_u(&p);
+        let (mut up, mut dn) = (u.clone(), u.clone());
+        up[PIVOT_FIELD] += 0.02;
+        dn[PIVOT_FIELD] -= 0.02;
+        assert!((sp.to_p(&up)[PIVOT_FIELD] - sp.to_p(&dn)[PIVOT_FIELD]).abs() < 1e-9);
+        let q = off_the_bounds(&p, &sp.active);
+        assert_eq!(q[PIVOT_FIELD], 0.01);
+        assert_eq!(q[3], 990.0);
+        for i in [0, 1, 2, 4] {
+            assert_eq!(q[i], p[i]);
+        }
+        let u = sp.to_u(&q);
+        let (mut up, mut dn) = (u.clone(), u.clone());
+        up[PIVOT_FIELD] += 0.02;
+        dn[PIVOT_FIELD] -= 0.02;
+        assert!(sp.to_p(&up)[PIVOT_FIELD] - sp.to_p(&dn)[PIVOT_FIELD] > 1e-3);
+        // a held field stays where it is
+        let q = off_the_bounds(&p, &active_fields(PivotReading::Hyoid));
+        assert_eq!(q[PIVOT_FIELD], 0.0);
     }
 
     #[test]

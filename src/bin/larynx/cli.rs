@@ -296,8 +296,10 @@ pub struct CalibrateArgs {
     /// Threads for the runs of one evaluation.
     #[arg(long, default_value_t = 2, value_parser = int(1..=64))]
     pub threads: usize,
-    /// The paper's reading of the blade's fixed point of rotation.
-    #[arg(long, value_enum, default_value_t = crate::calibrate::PivotReading::Hyoid)]
+    /// The blade's fixed point of rotation: fitted between the paper's two
+    /// readings (`between`, the sixth field `blade.pivot_toward_teeth`), or
+    /// held at one of them (`hyoid`, `top`; five fields).
+    #[arg(long, value_enum, default_value_t = crate::calibrate::PivotReading::Between)]
     pub pivot: crate::calibrate::PivotReading,
     /// Start the first fit from this patient's fitted fields (a file or a
     /// built-in name, e.g. `calibrated` to refit it on a finer mesh)
