@@ -339,3 +339,42 @@ fn the_prosthesis_moves_a_pivot_between_the_readings() {
     assert_eq!(r0, 0.0);
     assert!(r_half > 1e-3, "{r_half}");
 }
+
+/// The table of docs/calibration/pivot/README.md: the calibrated patient
+/// (its fitted `blade.pivot_toward_teeth`), easy against difficult at the
+/// peak (11 s) of the paper's curve: `cargo test --release --test
+/// difficult_case -- --ignored --nocapture pivot_between_table`.
+#[test]
+#[ignore = "measurement table for docs/calibration/pivot/README.md"]
+fn pivot_between_table() {
+    let p = Patient::calibrated();
+    println!(
+        "pivot_toward_teeth {} | pivot easy {:?} difficult {:?} m",
+        p.blade.pivot_toward_teeth,
+        p.pivot_in_use(0.0).unwrap(),
+        p.pivot_in_use(0.015).unwrap()
+    );
+    println!("material E_dyn F | angle_easy angle_difficult rel_% | view_easy view_difficult cm | tongue_e tongue_d N");
+    for (mk, mname, e, f) in [
+        (MaterialKind::MooneyRivlin, "MR", 3e5, 52.0),
+        (MaterialKind::MooneyRivlin, "MR", 4e5, 52.0),
+        (MaterialKind::MooneyRivlin, "MR", 4.5e5, 52.0),
+        (MaterialKind::Linear, "linear", 4e5, 52.0),
+        (MaterialKind::MooneyRivlin, "MR", 3e5, 35.0),
+    ] {
+        let (oe, _) = peak(&p, params(mk, e, 0.0), f);
+        let (od, _) = peak(&p, params(mk, e, 0.015), f);
+        let rel = (od.blade_angle_rad - oe.blade_angle_rad).abs() / oe.blade_angle_rad.abs();
+        println!(
+            "{mname} {:.1e} {f} | {:.4} {:.4} {:.2} | {:.3} {:.3} | {:.2} {:.2}",
+            e * 10.0,
+            oe.blade_angle_rad.to_degrees(),
+            od.blade_angle_rad.to_degrees(),
+            100.0 * rel,
+            oe.view_m * 100.0,
+            od.view_m * 100.0,
+            oe.contact_force_n,
+            od.contact_force_n
+        );
+    }
+}

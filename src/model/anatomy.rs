@@ -901,6 +901,9 @@ impl Patient {
             return Ok(self.blade.pivot_m);
         }
         let top = self.tooth_fulcrum(thickness, "blade.pivot_toward_teeth", f.to_string())?;
+        if f == 1.0 {
+            return Ok(top);
+        }
         let (a0, r0) = self.polar(self.blade.pivot_m);
         let (a1, r1) = self.polar(top);
         Ok(self.arc_point((1.0 - f) * a0 + f * a1, (1.0 - f) * r0 + f * r1))
