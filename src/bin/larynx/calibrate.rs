@@ -126,8 +126,12 @@ pub const TARGETS: [Target; 3] = [
 pub const SIGMA_VIEW_CM: f64 = 0.05;
 /// A fit is "equally good" when every view is within this of its target, cm.
 pub const GOOD_FIT_CM: f64 = 0.2;
-/// Edge width of the elastic attachment regions, m (about one element).
-pub const TRANSITION_M: f64 = 0.008;
+/// Edge width of the elastic attachment regions, m: two elements of the
+/// refinement-1 mesh (0.93 × 0.75 × 1.2 cm bricks), so that the edge is
+/// resolved on the mesh the FMU runs by default (with 8 mm, about one
+/// element, the view moved by 0.49 cm from refinement 1 to 2;
+/// docs/calibration/mesh-convergence.md).
+pub const TRANSITION_M: f64 = 0.016;
 
 /// Forward-difference step of the minimax Jacobian, in the box coordinates
 /// s ∈ [0, 1] (1 % of a field's range, as the least-squares Jacobian).
