@@ -1332,8 +1332,7 @@ fn report(
              its load curve. Stiffness = Young's modulus E = 6(C10 + C01) (see the module \
              documentation of src/bin/larynx/calibrate.rs). Objective: sum of ((view - \
              target)/0.05 cm)^2 plus the Gaussian priors below; Levenberg-Marquardt from every \
-             start, bounds by a sine map, central-difference Jacobians. Attachments elastic with \
-             an 8 mm edge.\n\n",
+             start, bounds by a sine map, central-difference Jacobians.",
         ),
         Objective::Minimax => m.push_str(
             "Inputs (never agreement): the paper's Mooney-Rivlin easy-case views at the peak of \
@@ -1342,9 +1341,14 @@ fn report(
              |view - target| in cm, within the bounds below, priors off (listed for reference \
              only); sequential linear programming with a trust region from every start, \
              forward-difference Jacobians (1 % of each range). The 'objective' column is that \
-             largest |residual| in cm. Attachments elastic with an 8 mm edge.\n\n",
+             largest |residual| in cm.",
         ),
     }
+    let _ = writeln!(
+        m,
+        " Attachments elastic with a {:.0} mm edge.\n",
+        TRANSITION_M * 1e3
+    );
     m.push_str("| field | bounds | prior (centre, width) | why |\n|---|---|---|---|\n");
     let active = active_fields(s.pivot);
     for (i, f) in FIELDS.iter().enumerate() {
