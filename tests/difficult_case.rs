@@ -343,11 +343,16 @@ fn the_prosthesis_moves_a_pivot_between_the_readings() {
 /// The table of docs/calibration/pivot/README.md: the calibrated patient
 /// (its fitted `blade.pivot_toward_teeth`), easy against difficult at the
 /// peak (11 s) of the paper's curve: `cargo test --release --test
-/// difficult_case -- --ignored --nocapture pivot_between_table`.
+/// difficult_case -- --ignored --nocapture pivot_between_table`
+/// (`PIVOT_TABLE_PATIENT=FILE` measures a patient file instead, e.g. a
+/// candidate fit before it becomes `calibrated`).
 #[test]
 #[ignore = "measurement table for docs/calibration/pivot/README.md"]
 fn pivot_between_table() {
-    let p = Patient::calibrated();
+    let p = match std::env::var("PIVOT_TABLE_PATIENT") {
+        Ok(f) => Patient::from_file(std::path::Path::new(&f)).unwrap(),
+        Err(_) => Patient::calibrated(),
+    };
     println!(
         "pivot_toward_teeth {} | pivot easy {:?} difficult {:?} m",
         p.blade.pivot_toward_teeth,
@@ -362,8 +367,27 @@ fn pivot_between_table() {
         (MaterialKind::Linear, "linear", 4e5, 52.0),
         (MaterialKind::MooneyRivlin, "MR", 3e5, 35.0),
     ] {
-        let (oe, _) = peak(&p, params(mk, e, 0.0), f);
-        let (od, _) = peak(&p, params(mk, e, 0.015), f);
+        let try_peak = |th: f64| -> Result<Outputs, String> {
+            let c = paper_curve(f, 20).unwrap();
+            let mut model = Model::new(p.clone(), params(mk, e, th)).map_err(|e| e.to_string())?;
+            for k in 1..=11 {
+                let t = k as f64;
+                model.step(t, c.eval(t)).map_err(|e| e.to_string())?;
+            }
+            Ok(*model.outputs())
+        };
+        let (oe, od) = match (try_peak(0.0), try_peak(0.015)) {
+            (Ok(a), Ok(b)) => (a, b),
+            (a, b) => {
+                println!(
+                    "{mname} {:.1e} {f} | easy {:?} | difficult {:?}",
+                    e * 10.0,
+                    a.map(|o| (o.blade_angle_rad.to_degrees(), o.view_m * 100.0)),
+                    b.map(|o| (o.blade_angle_rad.to_degrees(), o.view_m * 100.0))
+                );
+                continue;
+            }
+        };
         let rel = (od.blade_angle_rad - oe.blade_angle_rad).abs() / oe.blade_angle_rad.abs();
         println!(
             "{mname} {:.1e} {f} | {:.4} {:.4} {:.2} | {:.3} {:.3} | {:.2} {:.2}",
@@ -377,4 +401,25 @@ fn pivot_between_table() {
             od.contact_force_n
         );
     }
+}
+
+/// Issue 10's criterion on the calibrated patient as it is: its pivot,
+/// fitted between the paper's two readings (`blade.pivot_toward_teeth`),
+/// moves with the 1.5 cm prosthesis, so at the paper's 52 N point
+/// (Mooney-Rivlin, 4e6 dyn/cm²) the difficult blade angle differs from the
+/// easy one by more than 1 % (measured 4.05 %, docs/calibration/pivot).
+#[test]
+fn calibrated_difficult_blade_angle_differs_at_52_n() {
+    let p = Patient::calibrated();
+    assert!(p.blade.pivot_toward_teeth > 0.0);
+    assert_ne!(p.pivot_in_use(0.0).unwrap(), p.pivot_in_use(0.015).unwrap());
+    let (easy, _) = peak(&p, params(MaterialKind::MooneyRivlin, 4e5, 0.0), 52.0);
+    let (hard, _) = peak(&p, params(MaterialKind::MooneyRivlin, 4e5, 0.015), 52.0);
+    let rel = (hard.blade_angle_rad - easy.blade_angle_rad).abs() / easy.blade_angle_rad.abs();
+    assert!(
+        rel > 0.01,
+        "easy {}°, difficult {}°",
+        easy.blade_angle_rad.to_degrees(),
+        hard.blade_angle_rad.to_degrees()
+    );
 }
