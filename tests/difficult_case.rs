@@ -310,8 +310,18 @@ fn a_pivot_all_the_way_to_the_teeth_is_the_carried_tooth_pivot() {
     toward.blade.pivot_toward_teeth = 1.0;
     let carried = fulcrum(Patient::plausible_v1());
     for th in [0.0, 0.015] {
-        let a = run(&toward, params(MaterialKind::MooneyRivlin, 3e5, th), 35.0, 3);
-        let b = run(&carried, params(MaterialKind::MooneyRivlin, 3e5, th), 35.0, 3);
+        let a = run(
+            &toward,
+            params(MaterialKind::MooneyRivlin, 3e5, th),
+            35.0,
+            3,
+        );
+        let b = run(
+            &carried,
+            params(MaterialKind::MooneyRivlin, 3e5, th),
+            35.0,
+            3,
+        );
         for (x, y) in a.iter().zip(&b) {
             assert_eq!(x.blade_angle_rad, y.blade_angle_rad);
             assert_eq!(x.view_m, y.view_m);

@@ -913,10 +913,7 @@ impl Patient {
     /// about the dorsum centre.
     pub fn polar(&self, x: [f64; 2]) -> (f64, f64) {
         let c = self.tongue.dorsum_centre_m;
-        (
-            (x[0] - c[0]).atan2(-(x[1] - c[1])).to_degrees(),
-            dist(x, c),
-        )
+        ((x[0] - c[0]).atan2(-(x[1] - c[1])).to_degrees(), dist(x, c))
     }
 
     /// [`Patient::tooth_pivot_point`], its errors naming `field` = `value`.
@@ -1075,7 +1072,10 @@ mod tests {
         let mut q = p.clone();
         q.blade.pivot_toward_teeth = 1.0;
         for th in [0.0, 0.015] {
-            assert_eq!(q.pivot_in_use(th).unwrap(), p.tooth_pivot_point(th).unwrap());
+            assert_eq!(
+                q.pivot_in_use(th).unwrap(),
+                p.tooth_pivot_point(th).unwrap()
+            );
         }
         // between: angle and radius about the dorsum centre interpolated
         q.blade.pivot_toward_teeth = 0.25;
@@ -1109,21 +1109,30 @@ mod tests {
             let mut p = Patient::plausible_v1();
             p.blade.pivot_toward_teeth = f;
             let e = p.validate().unwrap_err().to_string();
-            assert!(e.contains("blade.pivot_toward_teeth") && e.contains("[0, 1]"), "{e}");
+            assert!(
+                e.contains("blade.pivot_toward_teeth") && e.contains("[0, 1]"),
+                "{e}"
+            );
         }
         // with the tooth pivot as well: both place the pivot
         let mut p = Patient::plausible_v1();
         p.blade.pivot_toward_teeth = 0.5;
         p.tooth_pivot = ToothPivot::Carried;
         let e = p.validate().unwrap_err().to_string();
-        assert!(e.contains("blade.pivot_toward_teeth") && e.contains("tooth_pivot"), "{e}");
+        assert!(
+            e.contains("blade.pivot_toward_teeth") && e.contains("tooth_pivot"),
+            "{e}"
+        );
         // a tip inside the blade has no tooth fulcrum
         let mut p = Patient::plausible_v1();
         p.blade.pivot_toward_teeth = 0.5;
         p.prosthesis_direction_deg = 20.0;
         p.validate().unwrap();
         let e = p.pivot_in_use(0.015).unwrap_err().to_string();
-        assert!(e.contains("blade.pivot_toward_teeth") && e.contains("inside"), "{e}");
+        assert!(
+            e.contains("blade.pivot_toward_teeth") && e.contains("inside"),
+            "{e}"
+        );
         assert!(p.pivot_in_use(0.0).is_ok());
         // a patient file that sets it round-trips
         let mut p = Patient::plausible_v1();

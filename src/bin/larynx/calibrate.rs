@@ -369,8 +369,8 @@ impl Space {
             .iter()
             .map(|&i| {
                 let f = &FIELDS[i];
-                let s = (2.0 * (p[i] - f.bounds.0) / (f.bounds.1 - f.bounds.0) - 1.0)
-                    .clamp(-1.0, 1.0);
+                let s =
+                    (2.0 * (p[i] - f.bounds.0) / (f.bounds.1 - f.bounds.0) - 1.0).clamp(-1.0, 1.0);
                 s.asin()
             })
             .collect()
@@ -1185,9 +1185,7 @@ pub fn calibrate(out: &Path, s: &CalibrateSettings) -> CliResult<Vec<FitResult>>
             Objective::LeastSquares => {
                 fit_from(&base, k, from, &sp.active, s.refinement, s.threads)
             }
-            Objective::Minimax => {
-                minimax_from(&base, k, from, &sp.active, s.refinement, s.threads)
-            }
+            Objective::Minimax => minimax_from(&base, k, from, &sp.active, s.refinement, s.threads),
         };
         eprintln!(
             "start {k}: views {:?} cm, chi2 {:.3}, objective {:.3}, {} evaluations, {}",
@@ -1347,7 +1345,11 @@ fn report(
         let held = if active.contains(&i) {
             String::new()
         } else {
-            format!(" (not fitted with --pivot {:?}: held at {})", s.pivot, held_value(i))
+            format!(
+                " (not fitted with --pivot {:?}: held at {})",
+                s.pivot,
+                held_value(i)
+            )
         };
         let _ = writeln!(
             m,
