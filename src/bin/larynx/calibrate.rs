@@ -61,10 +61,14 @@
 //!   |residual| within ±[`MINIMAX_RADIUS`] of the fit. No covariance is
 //!   reported (three residuals, five fields, no priors). The least-squares
 //!   default is unchanged. Result at refinement 1: at either pivot reading
-//!   no fit within the bounds meets 0.2 cm (best 0.223 cm, hyoid); with the
-//!   pivot moved between the readings (`pivot_along_blade`,
-//!   `pivot_toward_top`, diagnostics) it does, e.g. 0.170 cm at 0.1 along
-//!   the blade (docs/calibration/minimax).
+//!   no fit within the bounds meets 0.2 cm (best 0.223 cm, hyoid;
+//!   docs/calibration/minimax). With the pivot fitted between them
+//!   (`--pivot between`), two of eight starts do: 0.170 cm at
+//!   f = 0.108 and 0.132 cm at f = 0.300, the latter now `calibrated`
+//!   (docs/calibration/pivot); both were started from the fields of the
+//!   earlier diagnostics (`pivot_along_blade`, `pivot_toward_top`, which
+//!   stay available with `--pivot hyoid`), and the five generic starts stop
+//!   at 0.217 cm or more.
 //! * Three points cannot fix five fields: every start that ends within the
 //!   data's tolerance (all three views within 0.2 cm) is an equally good fit.
 //!   Their spread is reported, and the predictions of other runs (the
