@@ -381,7 +381,7 @@ impl Space {
     }
 
     /// All fields of the box coordinates `s` ∈ [0, 1] (one per active field).
-    fn from_s(&self, s: &[f64]) -> Vec<f64> {
+    fn fields_of_s(&self, s: &[f64]) -> Vec<f64> {
         let mut p = self.held.clone();
         for (&i, &v) in self.active.iter().zip(s) {
             let f = &FIELDS[i];
@@ -809,7 +809,7 @@ pub fn minimax_from(
         held: from.to_vec(),
     };
     let to_s = |p: &[f64]| sp.to_s(p);
-    let from_s = |s: &[f64]| sp.from_s(s);
+    let from_s = |s: &[f64]| sp.fields_of_s(s);
     let eval = |points: &[Vec<f64>]| -> Vec<Option<Vec<f64>>> {
         let ps: Vec<Vec<f64>> = points.iter().map(|s| from_s(s)).collect();
         views_batch(base, &ps, refinement, threads)
@@ -1547,7 +1547,7 @@ mod tests {
         for pivot in [PivotReading::Between, PivotReading::Hyoid] {
             let sp = space(pivot);
             let back = sp.to_p(&sp.to_u(&p));
-            let bs = sp.from_s(&sp.to_s(&p));
+            let bs = sp.fields_of_s(&sp.to_s(&p));
             for (i, f) in FIELDS.iter().enumerate() {
                 // a held field keeps its held value (the pivot's 0)
                 let want = if sp.active.contains(&i) { p[i] } else { 0.0 };
