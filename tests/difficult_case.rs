@@ -310,8 +310,18 @@ fn a_pivot_all_the_way_to_the_teeth_is_the_carried_tooth_pivot() {
     toward.blade.pivot_toward_teeth = 1.0;
     let carried = fulcrum(Patient::plausible_v1());
     for th in [0.0, 0.015] {
-        let a = run(&toward, params(MaterialKind::MooneyRivlin, 3e5, th), 35.0, 3);
-        let b = run(&carried, params(MaterialKind::MooneyRivlin, 3e5, th), 35.0, 3);
+        let a = run(
+            &toward,
+            params(MaterialKind::MooneyRivlin, 3e5, th),
+            35.0,
+            3,
+        );
+        let b = run(
+            &carried,
+            params(MaterialKind::MooneyRivlin, 3e5, th),
+            35.0,
+            3,
+        );
         for (x, y) in a.iter().zip(&b) {
             assert_eq!(x.blade_angle_rad, y.blade_angle_rad);
             assert_eq!(x.view_m, y.view_m);
@@ -343,11 +353,16 @@ fn the_prosthesis_moves_a_pivot_between_the_readings() {
 /// The table of docs/calibration/pivot/README.md: the calibrated patient
 /// (its fitted `blade.pivot_toward_teeth`), easy against difficult at the
 /// peak (11 s) of the paper's curve: `cargo test --release --test
-/// difficult_case -- --ignored --nocapture pivot_between_table`.
+/// difficult_case -- --ignored --nocapture pivot_between_table`
+/// (`PIVOT_TABLE_PATIENT=FILE` measures a patient file instead, e.g. a
+/// candidate fit before it becomes `calibrated`).
 #[test]
 #[ignore = "measurement table for docs/calibration/pivot/README.md"]
 fn pivot_between_table() {
-    let p = Patient::calibrated();
+    let p = match std::env::var("PIVOT_TABLE_PATIENT") {
+        Ok(f) => Patient::from_file(std::path::Path::new(&f)).unwrap(),
+        Err(_) => Patient::calibrated(),
+    };
     println!(
         "pivot_toward_teeth {} | pivot easy {:?} difficult {:?} m",
         p.blade.pivot_toward_teeth,
@@ -362,8 +377,27 @@ fn pivot_between_table() {
         (MaterialKind::Linear, "linear", 4e5, 52.0),
         (MaterialKind::MooneyRivlin, "MR", 3e5, 35.0),
     ] {
-        let (oe, _) = peak(&p, params(mk, e, 0.0), f);
-        let (od, _) = peak(&p, params(mk, e, 0.015), f);
+        let try_peak = |th: f64| -> Result<Outputs, String> {
+            let c = paper_curve(f, 20).unwrap();
+            let mut model = Model::new(p.clone(), params(mk, e, th)).map_err(|e| e.to_string())?;
+            for k in 1..=11 {
+                let t = k as f64;
+                model.step(t, c.eval(t)).map_err(|e| e.to_string())?;
+            }
+            Ok(*model.outputs())
+        };
+        let (oe, od) = match (try_peak(0.0), try_peak(0.015)) {
+            (Ok(a), Ok(b)) => (a, b),
+            (a, b) => {
+                println!(
+                    "{mname} {:.1e} {f} | easy {:?} | difficult {:?}",
+                    e * 10.0,
+                    a.map(|o| (o.blade_angle_rad.to_degrees(), o.view_m * 100.0)),
+                    b.map(|o| (o.blade_angle_rad.to_degrees(), o.view_m * 100.0))
+                );
+                continue;
+            }
+        };
         let rel = (od.blade_angle_rad - oe.blade_angle_rad).abs() / oe.blade_angle_rad.abs();
         println!(
             "{mname} {:.1e} {f} | {:.4} {:.4} {:.2} | {:.3} {:.3} | {:.2} {:.2}",
@@ -376,5 +410,35 @@ fn pivot_between_table() {
             oe.contact_force_n,
             od.contact_force_n
         );
+    }
+}
+
+/// The calibrated default's pivot, fitted between the paper's two readings
+/// (`blade.pivot_toward_teeth` = 0.113), moves with the 1.5 cm prosthesis,
+/// so the difficult case's blade mechanics differ from the easy case's:
+/// at 52 N (Mooney-Rivlin) the blade angles differ by 0.39 % at 3e6 dyn/cm²
+/// (asserted > 0.1 %) and by 0.01 % at 4e6 (printed). Issue 10's criterion,
+/// more than 1 % at the paper's 52 N point, is **not** met by this patient
+/// (docs/calibration/pivot16/README.md); the 8 mm fits of
+/// docs/calibration/pivot meet it (4.05 %) but are not mesh-converged.
+#[test]
+fn calibrated_difficult_blade_mechanics_differ_at_52_n() {
+    let p = Patient::calibrated();
+    assert!(p.blade.pivot_toward_teeth > 0.0);
+    assert_ne!(p.pivot_in_use(0.0).unwrap(), p.pivot_in_use(0.015).unwrap());
+    for (e, bound) in [(3e5, Some(1e-3)), (4e5, None)] {
+        let (easy, _) = peak(&p, params(MaterialKind::MooneyRivlin, e, 0.0), 52.0);
+        let (hard, _) = peak(&p, params(MaterialKind::MooneyRivlin, e, 0.015), 52.0);
+        let rel =
+            (hard.blade_angle_rad - easy.blade_angle_rad).abs() / easy.blade_angle_rad.abs();
+        eprintln!(
+            "E = {e} Pa: easy {:.3}°, difficult {:.3}°, relative {:.2} %",
+            easy.blade_angle_rad.to_degrees(),
+            hard.blade_angle_rad.to_degrees(),
+            100.0 * rel
+        );
+        if let Some(b) = bound {
+            assert!(rel > b, "E = {e} Pa: relative difference {rel:e}");
+        }
     }
 }

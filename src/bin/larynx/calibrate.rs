@@ -61,10 +61,14 @@
 //!   |residual| within ±[`MINIMAX_RADIUS`] of the fit. No covariance is
 //!   reported (three residuals, five fields, no priors). The least-squares
 //!   default is unchanged. Result at refinement 1: at either pivot reading
-//!   no fit within the bounds meets 0.2 cm (best 0.223 cm, hyoid); with the
-//!   pivot moved between the readings (`pivot_along_blade`,
-//!   `pivot_toward_top`, diagnostics) it does, e.g. 0.170 cm at 0.1 along
-//!   the blade (docs/calibration/minimax).
+//!   no fit within the bounds meets 0.2 cm (best 0.223 cm, hyoid;
+//!   docs/calibration/minimax). With the pivot fitted between them
+//!   (`--pivot between`), two of eight starts do: 0.170 cm at
+//!   f = 0.108 and 0.132 cm at f = 0.300, the latter now `calibrated`
+//!   (docs/calibration/pivot); both were started from the fields of the
+//!   earlier diagnostics (`pivot_along_blade`, `pivot_toward_top`, which
+//!   stay available with `--pivot hyoid`), and the five generic starts stop
+//!   at 0.217 cm or more.
 //! * Three points cannot fix five fields: every start that ends within the
 //!   data's tolerance (all three views within 0.2 cm) is an equally good fit.
 //!   Their spread is reported, and the predictions of other runs (the
@@ -373,15 +377,15 @@ impl Space {
             .iter()
             .map(|&i| {
                 let f = &FIELDS[i];
-                let s = (2.0 * (p[i] - f.bounds.0) / (f.bounds.1 - f.bounds.0) - 1.0)
-                    .clamp(-1.0, 1.0);
+                let s =
+                    (2.0 * (p[i] - f.bounds.0) / (f.bounds.1 - f.bounds.0) - 1.0).clamp(-1.0, 1.0);
                 s.asin()
             })
             .collect()
     }
 
     /// All fields of the box coordinates `s` ∈ [0, 1] (one per active field).
-    fn from_s(&self, s: &[f64]) -> Vec<f64> {
+    fn fields_of_s(&self, s: &[f64]) -> Vec<f64> {
         let mut p = self.held.clone();
         for (&i, &v) in self.active.iter().zip(s) {
             let f = &FIELDS[i];
@@ -809,7 +813,7 @@ pub fn minimax_from(
         held: from.to_vec(),
     };
     let to_s = |p: &[f64]| sp.to_s(p);
-    let from_s = |s: &[f64]| sp.from_s(s);
+    let from_s = |s: &[f64]| sp.fields_of_s(s);
     let eval = |points: &[Vec<f64>]| -> Vec<Option<Vec<f64>>> {
         let ps: Vec<Vec<f64>> = points.iter().map(|s| from_s(s)).collect();
         views_batch(base, &ps, refinement, threads)
@@ -1189,9 +1193,7 @@ pub fn calibrate(out: &Path, s: &CalibrateSettings) -> CliResult<Vec<FitResult>>
             Objective::LeastSquares => {
                 fit_from(&base, k, from, &sp.active, s.refinement, s.threads)
             }
-            Objective::Minimax => {
-                minimax_from(&base, k, from, &sp.active, s.refinement, s.threads)
-            }
+            Objective::Minimax => minimax_from(&base, k, from, &sp.active, s.refinement, s.threads),
         };
         eprintln!(
             "start {k}: views {:?} cm, chi2 {:.3}, objective {:.3}, {} evaluations, {}",
@@ -1355,7 +1357,11 @@ fn report(
         let held = if active.contains(&i) {
             String::new()
         } else {
-            format!(" (not fitted with --pivot {:?}: held at {})", s.pivot, held_value(i))
+            format!(
+                " (not fitted with --pivot {:?}: held at {})",
+                s.pivot,
+                held_value(i)
+            )
         };
         let _ = writeln!(
             m,
@@ -1549,7 +1555,7 @@ mod tests {
         for pivot in [PivotReading::Between, PivotReading::Hyoid] {
             let sp = space(pivot);
             let back = sp.to_p(&sp.to_u(&p));
-            let bs = sp.from_s(&sp.to_s(&p));
+            let bs = sp.fields_of_s(&sp.to_s(&p));
             for (i, f) in FIELDS.iter().enumerate() {
                 // a held field keeps its held value (the pivot's 0)
                 let want = if sp.active.contains(&i) { p[i] } else { 0.0 };
