@@ -697,3 +697,145 @@ fn friction_tangent_on_a_blade_with_two_and_three_axes_matches_finite_difference
         }
     }
 }
+
+/// The force samples (time, blade_force) of a shipped `larynx discover`
+/// example trial.
+fn example_trial(stem: &str) -> Vec<(f64, f64)> {
+    let path = format!(
+        "{}/docs/discover/example-data/{stem}.csv",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{path}: {e}"));
+    text.lines()
+        .skip(1)
+        .map(|l| {
+            let mut c = l.split(',').map(|v| v.parse::<f64>().unwrap());
+            (c.next().unwrap(), c.next().unwrap())
+        })
+        .collect()
+}
+
+/// One run of a `larynx discover` trial (its force samples, 0.5-s steps, as
+/// `discover::simulate`): the outputs (blade angle, view) at the samples,
+/// the solver's counters and the wall time.
+fn run_example_trial(
+    params: &ModelParameters,
+    samples: &[(f64, f64)],
+    settings: impl Fn(&mut laryngoscopy::engine::solver::SolverSettings),
+) -> (
+    Vec<(f64, f64)>,
+    laryngoscopy::engine::solver::SolverStats,
+    f64,
+) {
+    let t0 = std::time::Instant::now();
+    let mut m = Model::new(Patient::default(), params.clone()).unwrap();
+    let mut s = m.solver_settings();
+    settings(&mut s);
+    m.set_solver_settings(s);
+    let mut out = vec![];
+    for &(t, f) in samples {
+        let o = m
+            .step(t, f)
+            .unwrap_or_else(|e| panic!("t = {t}, F = {f}: {e}"));
+        out.push((o.blade_angle_rad, o.view_m));
+    }
+    (out, m.solver_stats(), t0.elapsed().as_secs_f64())
+}
+
+/// The cost of friction runs of the shipped discover example (its four
+/// trials, linear material at the base fit's stiffness, μ as in the
+/// friction refit), per solver variant, alternated, medians of the wall
+/// times; the outputs' largest difference from the first variant. A
+/// measurement, not a check (BENCHMARKS.md, the discover section):
+/// `cargo test --release --test contact_friction -- --ignored --nocapture friction_cost`
+#[test]
+#[ignore]
+fn friction_cost_of_the_discover_example() {
+    type Settings = laryngoscopy::engine::solver::SolverSettings;
+    let all: Vec<(&str, Box<dyn Fn(&mut Settings)>)> = vec![
+        ("model default", Box::new(|_| {})),
+        ("stall test off", Box::new(|s| s.stall_window = usize::MAX)),
+        ("stall test (window 3)", Box::new(|s| s.stall_window = 3)),
+        ("stall test (window 6)", Box::new(|s| s.stall_window = 6)),
+    ];
+    // FRICTION_COST_VARIANTS=0,4 picks variants by index (default: all)
+    let pick: Vec<usize> = std::env::var("FRICTION_COST_VARIANTS")
+        .map(|v| v.split(',').map(|x| x.parse().unwrap()).collect())
+        .unwrap_or_else(|_| (0..all.len()).collect());
+    let variants: Vec<_> = all
+        .into_iter()
+        .enumerate()
+        .filter(|(i, _)| pick.contains(i))
+        .map(|(_, v)| v)
+        .collect();
+    let reps: usize = std::env::var("FRICTION_COST_REPS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(3);
+    let stems = ["fast-half", "fast", "slow", "paper"];
+    let trials: Vec<_> = stems.iter().map(|s| example_trial(s)).collect();
+    let mus: Vec<f64> = std::env::var("FRICTION_COST_MU")
+        .map(|v| v.split(',').map(|x| x.parse().unwrap()).collect())
+        .unwrap_or_else(|_| vec![0.0, 0.05, 0.2304, 0.4]);
+    for mu in mus {
+        let mut params = ModelParameters {
+            blade_friction_coefficient: mu,
+            ..ModelParameters::default()
+        };
+        params
+            .set("stiffness", &laryngoscopy::model::Scalar::Real(2.419e5))
+            .unwrap();
+        let mut walls = vec![vec![]; variants.len()];
+        let mut stats = vec![];
+        let mut outs = vec![];
+        for rep in 0..reps {
+            for (v, (_, set)) in variants.iter().enumerate() {
+                let mut wall = 0.0;
+                let mut st = laryngoscopy::engine::solver::SolverStats::default();
+                let mut o = vec![];
+                for tr in &trials {
+                    let (out, s, w) = run_example_trial(&params, tr, set);
+                    wall += w;
+                    st.iterations += s.iterations;
+                    st.assemblies += s.assemblies;
+                    st.residual_assemblies += s.residual_assemblies;
+                    st.cuts += s.cuts;
+                    st.fallbacks += s.fallbacks;
+                    o.extend(out);
+                }
+                walls[v].push(wall);
+                if rep == 0 {
+                    stats.push(st);
+                    outs.push(o);
+                }
+            }
+        }
+        for (v, (name, _)) in variants.iter().enumerate() {
+            let mut w = walls[v].clone();
+            w.sort_by(f64::total_cmp);
+            let st = stats[v];
+            let (da, dv) = outs[v]
+                .iter()
+                .zip(&outs[0])
+                .fold((0.0f64, 0.0f64), |acc, (a, b)| {
+                    (acc.0.max((a.0 - b.0).abs()), acc.1.max((a.1 - b.1).abs()))
+                });
+            eprintln!(
+                "mu {mu}: {name}: wall (4 trials, median of {reps}) {:.3} s ({:.2}x); per run: \
+                 {:.1} iterations, {:.1} tangents, {:.1} residual assemblies, {:.2} cuts, {:.2} \
+                 fallbacks; largest difference from the first variant: angle {da:.2e} rad, view {dv:.2e} m",
+                w[w.len() / 2],
+                w[w.len() / 2] / {
+                    let mut w0 = walls[0].clone();
+                    w0.sort_by(f64::total_cmp);
+                    w0[w0.len() / 2]
+                },
+                st.iterations as f64 / 4.0,
+                st.assemblies as f64 / 4.0,
+                st.residual_assemblies as f64 / 4.0,
+                st.cuts as f64 / 4.0,
+                st.fallbacks as f64 / 4.0,
+            );
+        }
+    }
+}

@@ -37,7 +37,9 @@
 //!   [`Solver::assemble_tangent`] linearise about a converged state as the
 //!   start of an increment (u_old = u: a friction contact answers with its
 //!   stick stiffness).
-//! * Divergence ([`Divergence`]: too many iterations, non-finite numbers, an
+//! * Divergence ([`Divergence`]: too many iterations, or a residual falling
+//!   too slowly to reach the tolerance within them (the optional stall test,
+//!   [`SolverSettings::stall_window`]), non-finite numbers, an
 //!   inverted element that line search cannot avoid, a diverging residual;
 //!   or a singular tangent) restores the last converged state and retries
 //!   with half the increment, up to `max_cuts` times.
@@ -111,6 +113,16 @@ pub struct SolverSettings {
     /// [`Divergence::IterationBudget`] (the converged state untouched).
     /// Default `usize::MAX`: no budget (the cutting limits alone).
     pub max_step_iterations: usize,
+    /// Stall test (0 = off, the default): from iteration 3·`stall_window`
+    /// on, an increment whose residual, falling at the rate of its last
+    /// `stall_window` iterations, would not reach the tolerance within
+    /// `max_iterations` fails at once (it would fail at `max_iterations`
+    /// anyway unless convergence speeds up) and is retried (full Newton, or
+    /// cut). The laryngoscopy model turns it on with blade friction
+    /// (`model::step::FRICTION_STALL_WINDOW`), where a damped Newton or
+    /// quasi-Newton increment at a slip reversal converges linearly (line
+    /// search steps of 0.1 to 0.4) and spent the whole budget before.
+    pub stall_window: usize,
 }
 
 impl Default for SolverSettings {
@@ -130,6 +142,7 @@ impl Default for SolverSettings {
             reuse_across_increments: true,
             threads: 1,
             max_step_iterations: usize::MAX,
+            stall_window: 0,
         }
     }
 }
@@ -260,6 +273,9 @@ pub struct SolverStats {
     pub iterations: usize,
     /// Increment cuts.
     pub cuts: usize,
+    /// Quasi-Newton increments that failed and were retried with full
+    /// Newton ([`Solver::advance`]).
+    pub fallbacks: usize,
 }
 
 /// The two run-wide scales of the convergence tests; part of a model's state,
@@ -715,6 +731,8 @@ impl Solver {
         let mut residuals = Vec::with_capacity(s.max_iterations + 1);
         residuals.push(norms.residual);
         let mut last_energy = f64::INFINITY;
+        // iterations spent when the loop gives up (the stall test may stop early)
+        let mut spent = s.max_iterations;
         for k in 0..=s.max_iterations {
             // Reference force: this configuration's, but not less than 1e-3 of
             // the largest seen in the run, so that an unloaded state after a
@@ -739,6 +757,16 @@ impl Solver {
             }
             if k == s.max_iterations {
                 break;
+            }
+            let w = s.stall_window;
+            if w > 0 && k >= w.saturating_mul(3) {
+                // the rate of the last `w` iterations, extrapolated
+                let rate = (norms.residual / residuals[k - w]).powf(1.0 / w as f64);
+                let left = (s.max_iterations - k) as f64;
+                if rate < 1.0 && norms.residual * rate.powf(left) > tol {
+                    spent = k;
+                    break;
+                }
             }
             if let Some(start) = self.budget_start {
                 if self.stats.iterations - start >= s.max_step_iterations {
@@ -853,7 +881,7 @@ impl Solver {
             }
         }
         Err(fail(Divergence::IterationLimit {
-            iterations: s.max_iterations,
+            iterations: spent,
             residual: norms.residual,
             reference: norms.reference,
         }))
@@ -923,6 +951,7 @@ impl Solver {
                 }
                 Err(_) if self.settings.max_updates > 0 && !self.newton_fallback => {
                     self.newton_fallback = true;
+                    self.stats.fallbacks += 1;
                 }
                 Err(e) => {
                     cuts += 1;
