@@ -754,9 +754,14 @@ fn friction_cost_of_the_discover_example() {
     type Settings = laryngoscopy::engine::solver::SolverSettings;
     let all: Vec<(&str, Box<dyn Fn(&mut Settings)>)> = vec![
         ("model default", Box::new(|_| {})),
-        ("stall test off", Box::new(|s| s.stall_window = usize::MAX)),
-        ("stall test (window 3)", Box::new(|s| s.stall_window = 3)),
-        ("stall test (window 6)", Box::new(|s| s.stall_window = 6)),
+        (
+            "quasi-Newton stall test (window 4)",
+            Box::new(|s| s.stall_window = 4),
+        ),
+        (
+            "quasi-Newton stall test (window 3)",
+            Box::new(|s| s.stall_window = 3),
+        ),
     ];
     // FRICTION_COST_VARIANTS=0,4 picks variants by index (default: all)
     let pick: Vec<usize> = std::env::var("FRICTION_COST_VARIANTS")
@@ -782,9 +787,23 @@ fn friction_cost_of_the_discover_example() {
             blade_friction_coefficient: mu,
             ..ModelParameters::default()
         };
-        params
-            .set("stiffness", &laryngoscopy::model::Scalar::Real(2.419e5))
-            .unwrap();
+        // the base fit (linear) or, with FRICTION_COST_BASE=relaxation, the
+        // example's relaxation fit (iteration 2's score test)
+        let relaxation = std::env::var("FRICTION_COST_BASE").is_ok_and(|b| b == "relaxation");
+        let base: &[(&str, f64)] = if relaxation {
+            &[
+                ("stiffness", 3.008e5),
+                ("relaxation_strength", 0.3078),
+                ("relaxation_time", 5.7594),
+            ]
+        } else {
+            &[("stiffness", 2.419e5)]
+        };
+        for &(name, v) in base {
+            params
+                .set(name, &laryngoscopy::model::Scalar::Real(v))
+                .unwrap();
+        }
         let mut walls = vec![vec![]; variants.len()];
         let mut stats = vec![];
         let mut outs = vec![];

@@ -113,15 +113,18 @@ pub struct SolverSettings {
     /// [`Divergence::IterationBudget`] (the converged state untouched).
     /// Default `usize::MAX`: no budget (the cutting limits alone).
     pub max_step_iterations: usize,
-    /// Stall test (0 = off, the default): from iteration 3·`stall_window`
-    /// on, an increment whose residual, falling at the rate of its last
-    /// `stall_window` iterations, would not reach the tolerance within
-    /// `max_iterations` fails at once (it would fail at `max_iterations`
-    /// anyway unless convergence speeds up) and is retried (full Newton, or
-    /// cut). The laryngoscopy model turns it on with blade friction
-    /// (`model::step::FRICTION_STALL_WINDOW`), where a damped Newton or
-    /// quasi-Newton increment at a slip reversal converges linearly (line
-    /// search steps of 0.1 to 0.4) and spent the whole budget before.
+    /// Quasi-Newton stall test (0 = off, the default): from iteration
+    /// 3·`stall_window` on, a quasi-Newton increment whose residual, falling
+    /// at the rate of its last `stall_window` iterations, would not reach
+    /// the tolerance within `max_iterations` fails at once (it would fail at
+    /// `max_iterations` anyway unless convergence speeds up) and is retried
+    /// by full Newton from the same state, which keeps the whole budget.
+    /// Off in the model: measured on the discover example's friction runs
+    /// (`tests/contact_friction.rs`, `friction_cost_of_the_discover_example`;
+    /// BENCHMARKS.md, the discover section) it saves 4 to 10 % at best, and
+    /// a false alarm whose Newton retry fails cuts the increment, which
+    /// moves a path-dependent (friction, relaxation) result by more than
+    /// the solver tolerance.
     pub stall_window: usize,
 }
 
@@ -759,7 +762,7 @@ impl Solver {
                 break;
             }
             let w = s.stall_window;
-            if w > 0 && k >= w.saturating_mul(3) {
+            if w > 0 && qn && k >= w.saturating_mul(3) {
                 // the rate of the last `w` iterations, extrapolated
                 let rate = (norms.residual / residuals[k - w]).powf(1.0 / w as f64);
                 let left = (s.max_iterations - k) as f64;

@@ -46,16 +46,6 @@ pub(crate) struct Linearisation {
 /// [`Error::Collapse`]).
 pub const COLLAPSE_CUTS: usize = 4;
 
-/// The solver's stall test window ([`SolverSettings::stall_window`]) of a
-/// model with blade friction, unless its settings set one (non-zero; a
-/// window of `usize::MAX` turns the test off). Measured on the discover
-/// example's friction runs (`tests/contact_friction.rs`,
-/// `friction_cost_of_the_discover_example`, BENCHMARKS.md): increments at
-/// a slip reversal that converge linearly fail after 12 iterations
-/// instead of 25 and are retried or cut. Frictionless models do not use it
-/// (their pinned outputs are unchanged).
-pub const FRICTION_STALL_WINDOW: usize = 4;
-
 impl Model {
     /// Turns haptic-rate linearised stepping on or off (see
     /// [`LinearisedStepping`]); takes effect from the next full solve.
@@ -233,9 +223,6 @@ impl Model {
         let settings = s.settings;
         if past_cords {
             s.settings.max_cuts = s.settings.max_cuts.min(COLLAPSE_CUTS);
-        }
-        if self.params.blade_friction_coefficient > 0.0 && s.settings.stall_window == 0 {
-            s.settings.stall_window = FRICTION_STALL_WINDOW;
         }
         let advanced = s.advance(t_end);
         s.settings = settings;
