@@ -752,7 +752,8 @@ fn run_example_trial(
 #[ignore]
 fn friction_cost_of_the_discover_example() {
     type Settings = laryngoscopy::engine::solver::SolverSettings;
-    let all: Vec<(&str, Box<dyn Fn(&mut Settings)>)> = vec![
+    type Variant = (&'static str, Box<dyn Fn(&mut Settings)>);
+    let all: Vec<Variant> = vec![
         ("model default", Box::new(|_| {})),
         (
             "quasi-Newton stall test (window 4)",
