@@ -3,6 +3,11 @@
 //! the blade is inserted under it (pushed into the tongue before any load),
 //! so the tongue starts pre-compressed and the blade's angle is held until
 //! the load turns it further than the insertion did.
+//!
+//! The insertion tests run on the default before issue 10,
+//! `plausible-v1-faded`, whose pivot stays about the hyoid point; the
+//! calibrated default's pivot moves with the prosthesis
+//! (`blade.pivot_toward_teeth`), tested at the end of this file.
 
 use laryngoscopy::model::anatomy::{Patient, ToothPivot};
 use laryngoscopy::model::loading::paper_curve;
@@ -14,7 +19,7 @@ use laryngoscopy::model::{MaterialKind, Model, ModelParameters, Outputs, Scalar}
 fn tooth_axis_patient() -> Patient {
     Patient {
         prosthesis_direction_deg: 20.0,
-        ..Patient::default()
+        ..Patient::plausible_v1_faded()
     }
 }
 
@@ -123,7 +128,7 @@ fn the_prosthesis_holds_the_blade_until_the_load_turns_it_further() {
 /// its difficult case differs from the easy one only in the eye point.
 #[test]
 fn a_prosthesis_clear_of_the_blade_leaves_the_mechanics_unchanged() {
-    let p = Patient::default();
+    let p = Patient::plausible_v1_faded();
     let easy = run(&p, params(MaterialKind::MooneyRivlin, 3e5, 0.0), 35.0, 4);
     let hard = run(&p, params(MaterialKind::MooneyRivlin, 3e5, 0.015), 35.0, 4);
     assert_eq!(hard[0].blade_angle_rad, 0.0);
@@ -137,7 +142,7 @@ fn a_prosthesis_clear_of_the_blade_leaves_the_mechanics_unchanged() {
 fn a_prosthesis_that_cannot_be_inserted_is_an_error_naming_it() {
     let p = Patient {
         prosthesis_direction_deg: 0.0,
-        ..Patient::default()
+        ..Patient::plausible_v1_faded()
     };
     let Err(e) = Model::new(p, params(MaterialKind::MooneyRivlin, 3e5, 0.05)) else {
         panic!("a 5 cm prosthesis into the tongue cannot be inserted");
@@ -183,7 +188,7 @@ fn fulcrum_table() {
         "patient pivot material E_dyn F case | angle_deg view_cm tongue_N pivot_N pivot_pressing_N incisor_N load_moment_Nm moment_residual_Nm"
     );
     for (name, base) in [
-        ("default", Patient::default()),
+        ("default", Patient::plausible_v1_faded()),
         ("calibrated", Patient::calibrated()),
     ] {
         for (pivot, dir) in [
@@ -429,8 +434,7 @@ fn calibrated_difficult_blade_mechanics_differ_at_52_n() {
     for (e, bound) in [(3e5, Some(1e-3)), (4e5, None)] {
         let (easy, _) = peak(&p, params(MaterialKind::MooneyRivlin, e, 0.0), 52.0);
         let (hard, _) = peak(&p, params(MaterialKind::MooneyRivlin, e, 0.015), 52.0);
-        let rel =
-            (hard.blade_angle_rad - easy.blade_angle_rad).abs() / easy.blade_angle_rad.abs();
+        let rel = (hard.blade_angle_rad - easy.blade_angle_rad).abs() / easy.blade_angle_rad.abs();
         eprintln!(
             "E = {e} Pa: easy {:.3}°, difficult {:.3}°, relative {:.2} %",
             easy.blade_angle_rad.to_degrees(),

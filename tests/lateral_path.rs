@@ -2,7 +2,8 @@
 //! its pivot (`blade.lateral_freedom`) and the face loads' lateral angle
 //! (`blade.load_lateral_deg`, towards the patient's left, +y).
 //!
-//! Runs the calibrated patient, Mooney-Rivlin, 3e6 dyn/cm² (3e5 Pa), the
+//! Runs the calibrated patient of sessions 7 and 8 (`calibrated-v1`, the
+//! patient of docs/lateral-path.md), Mooney-Rivlin, 3e6 dyn/cm² (3e5 Pa), the
 //! paper's curve to 35 N, up to the peak at 11 s in 1-s steps, the yaw
 //! restrained by 5 N·m/rad ([`RESTRAINT`]).
 //!
@@ -37,7 +38,7 @@ use laryngoscopy::model::{MaterialKind, Model, ModelParameters, Outputs};
 const RESTRAINT: f64 = 5.0;
 
 fn patient(freedom: bool, alpha_deg: f64) -> Patient {
-    let mut p = Patient::builtin("calibrated").unwrap();
+    let mut p = Patient::builtin("calibrated-v1").unwrap();
     p.blade.lateral_freedom = freedom;
     p.blade.load_lateral_deg = alpha_deg;
     if freedom {
@@ -195,7 +196,7 @@ fn lateral_path() {
 
 #[test]
 fn lateral_fields_are_validated_and_default_off() {
-    for name in ["default", "plausible-v1", "calibrated"] {
+    for name in ["default", "plausible-v1", "calibrated", "calibrated-v1"] {
         let p = Patient::builtin(name).unwrap();
         assert!(!p.blade.lateral_freedom);
         assert_eq!(p.blade.load_lateral_deg, 0.0);
@@ -360,7 +361,7 @@ fn symmetric_edge_springs_do_not_yaw() {
     assert!((s.blade_angle_rad - h.blade_angle_rad).abs() < 0.002f64.to_radians());
     assert!((s.view_m - h.view_m).abs() < 2e-5);
     // the default (alternating) springs are kept for every earlier patient
-    let json = serde_json::to_string(&Patient::builtin("calibrated").unwrap()).unwrap();
+    let json = serde_json::to_string(&Patient::builtin("calibrated-v1").unwrap()).unwrap();
     assert!(!json.contains("symmetric_edge_springs"));
 }
 

@@ -367,7 +367,10 @@ mod fmu {
 /// The default experiment of the default patient (the calibrated one).
 #[test]
 fn fmu_default_experiment_is_unchanged() {
-    check("fmu_default_experiment.csv", &fmu::default_experiment_csv(None));
+    check(
+        "fmu_default_experiment.csv",
+        &fmu::default_experiment_csv(None),
+    );
 }
 
 /// The same experiment of the default before issue 10, by its name: its

@@ -399,10 +399,21 @@ pub struct Mandible {
 }
 
 /// Names of the built-in patients ([`Patient::builtin`]).
-pub const BUILTIN_PATIENTS: [&str; 4] = ["default", "calibrated", "plausible-v1-faded", "plausible-v1"];
+pub const BUILTIN_PATIENTS: [&str; 5] = [
+    "default",
+    "calibrated",
+    "calibrated-v1",
+    "plausible-v1-faded",
+    "plausible-v1",
+];
 
 /// The calibrated patient (`larynx calibrate`, docs/calibration/).
 const CALIBRATED_JSON: &str = include_str!("patients/calibrated.json");
+
+/// The calibrated candidate of sessions 7 and 8 (8 mm attachment edges,
+/// pivot about the hyoid point), kept so that the reports made with it
+/// stay reproducible (docs/reproduction/calibrated-full, docs/lateral-path.md).
+const CALIBRATED_V1_JSON: &str = include_str!("patients/calibrated-v1.json");
 
 impl Default for Patient {
     /// The embedded default: the calibrated patient ([`Patient::calibrated`]),
@@ -410,10 +421,9 @@ impl Default for Patient {
     /// mesh of 280 bricks (refinement 1), the FMU's default mesh (issue 10).
     /// The default before issue 10 stays available by name:
     /// [`Patient::plausible_v1_faded`] (`"plausible-v1-faded"`). The
-    /// calibrated fields were fitted at refinement 1; the view of the small
-    /// lateral attachment regions is not mesh-converged there, so a run at
-    /// refinement 2 is a different (stiffer-fitting) patient
-    /// (docs/calibration/mesh-convergence.md, docs/calibration/refinement-2).
+    /// calibrated fields were fitted at refinement 1 with 16 mm attachment
+    /// edges, so that Fig. 19's view is mesh-converged (1.384 cm at
+    /// refinement 1, 1.316 at 2; docs/calibration/pivot16/README.md).
     fn default() -> Self {
         Self::calibrated()
     }
@@ -430,6 +440,10 @@ impl Patient {
             "default" => Some(Self::default()),
             "calibrated" => Some(Self::calibrated()),
             "plausible-v1-faded" => Some(Self::plausible_v1_faded()),
+            "calibrated-v1" => Some(
+                Self::from_json(CALIBRATED_V1_JSON)
+                    .expect("the embedded calibrated-v1 patient is valid"),
+            ),
             "plausible-v1" => Some(Self::plausible_v1()),
             _ => None,
         }
@@ -892,7 +906,7 @@ impl Patient {
     /// **P** is not on the blade (its arc angle outside
     /// [`blade.start_deg`, `blade.end_deg`]).
     pub fn tooth_pivot_point(&self, thickness: f64) -> Result<[f64; 2]> {
-        self.tooth_fulcrum(thickness, "tooth_pivot", "carried".to_string())
+        self.tooth_fulcrum(thickness, "tooth_pivot", "carried".to_string(), false)
     }
 
     /// The blade's pivot in use with an incisor point (prosthesis or
@@ -901,17 +915,27 @@ impl Patient {
     /// [`Patient::tooth_pivot_point`], angle and radius about the dorsum
     /// centre interpolated linearly (see [`Blade::pivot_toward_teeth`]).
     /// f = 0 returns `pivot_m` itself (bit for bit); f = 1 the tooth
-    /// fulcrum (bit for bit, as [`ToothPivot::Carried`]). Errors name
-    /// `blade.pivot_toward_teeth` when the tooth fulcrum does not exist
-    /// (the incisor point inside the sight-side surface or not over the
-    /// blade). It does not apply [`Patient::tooth_pivot`] (the two are
+    /// fulcrum (bit for bit, as [`ToothPivot::Carried`]). For f < 1 an
+    /// incisor point inside the sight-side surface (a prosthesis tip the
+    /// insertion pushes the blade under) stands for its radial projection
+    /// onto the surface, so the pivot moves towards the tip's arc angle;
+    /// with f = 1 that is an error (the fulcrum itself would lie under a tip
+    /// inside the blade, which needs translation dofs), naming
+    /// `blade.pivot_toward_teeth`. For f < 1 an incisor point not over the
+    /// blade (e.g. a large incisor offset) stands for the blade's nearest
+    /// end. It does not apply [`Patient::tooth_pivot`] (the two are
     /// exclusive, [`Patient::validate`]).
     pub fn pivot_in_use(&self, thickness: f64) -> Result<[f64; 2]> {
         let f = self.blade.pivot_toward_teeth;
         if f == 0.0 {
             return Ok(self.blade.pivot_m);
         }
-        let top = self.tooth_fulcrum(thickness, "blade.pivot_toward_teeth", f.to_string())?;
+        let top = self.tooth_fulcrum(
+            thickness,
+            "blade.pivot_toward_teeth",
+            f.to_string(),
+            f < 1.0,
+        )?;
         if f == 1.0 {
             return Ok(top);
         }
@@ -928,13 +952,22 @@ impl Patient {
     }
 
     /// [`Patient::tooth_pivot_point`], its errors naming `field` = `value`.
-    fn tooth_fulcrum(&self, thickness: f64, field: &str, value: String) -> Result<[f64; 2]> {
+    /// With `inside_allowed`, an incisor point inside the sight-side surface
+    /// gives its radial projection, and one not over the blade the blade's
+    /// nearest end, instead of an error.
+    fn tooth_fulcrum(
+        &self,
+        thickness: f64,
+        field: &str,
+        value: String,
+        inside_allowed: bool,
+    ) -> Result<[f64; 2]> {
         let c = self.tongue.dorsum_centre_m;
         let b = &self.blade;
         let rs = b.radius_m + b.thickness_m;
         let i = self.incisor_with_prosthesis(thickness);
         let d = dist(i, c);
-        if d < rs {
+        if d < rs && !(inside_allowed && d > 0.0) {
             return Err(Error::invalid(
                 field,
                 value,
@@ -950,6 +983,11 @@ impl Patient {
         }
         // arc angle from −z towards +x about c: sin φ = Δx/ρ, −cos φ = Δz/ρ
         let phi = (i[0] - c[0]).atan2(-(i[1] - c[1])).to_degrees();
+        if inside_allowed {
+            // the blade's point nearest the incisor point: its end when the
+            // point is not over the blade
+            return Ok(self.arc_point(phi.clamp(b.start_deg, b.end_deg), rs));
+        }
         if !(b.start_deg..=b.end_deg).contains(&phi) {
             return Err(Error::invalid(
                 field,
@@ -1074,7 +1112,8 @@ mod tests {
     fn the_pivot_toward_the_teeth_interpolates_between_the_two_readings() {
         let p = Patient::plausible_v1();
         assert_eq!(p.blade.pivot_toward_teeth, 0.0);
-        assert!(!Patient::default_json().contains("pivot_toward_teeth"));
+        let old_default = serde_json::to_string(&Patient::plausible_v1_faded()).unwrap();
+        assert!(!old_default.contains("pivot_toward_teeth"));
         // f = 0: `pivot_m` itself, bit for bit, in both cases
         for th in [0.0, 0.015] {
             assert_eq!(p.pivot_in_use(th).unwrap(), p.blade.pivot_m);
@@ -1134,9 +1173,10 @@ mod tests {
             e.contains("blade.pivot_toward_teeth") && e.contains("tooth_pivot"),
             "{e}"
         );
-        // a tip inside the blade has no tooth fulcrum
+        // a tip inside the blade has no tooth fulcrum at f = 1; for f < 1 it
+        // stands for its radial projection onto the sight-side surface
         let mut p = Patient::plausible_v1();
-        p.blade.pivot_toward_teeth = 0.5;
+        p.blade.pivot_toward_teeth = 1.0;
         p.prosthesis_direction_deg = 20.0;
         p.validate().unwrap();
         let e = p.pivot_in_use(0.015).unwrap_err().to_string();
@@ -1145,6 +1185,13 @@ mod tests {
             "{e}"
         );
         assert!(p.pivot_in_use(0.0).is_ok());
+        p.blade.pivot_toward_teeth = 0.5;
+        let (a_tip, _) = p.polar(p.incisor_with_prosthesis(0.015));
+        let (a_h, r_h) = p.polar(p.blade.pivot_m);
+        let (a, r) = p.polar(p.pivot_in_use(0.015).unwrap());
+        let rs = p.blade.radius_m + p.blade.thickness_m;
+        assert!((a - 0.5 * (a_h + a_tip)).abs() < 1e-9, "{a} {a_h} {a_tip}");
+        assert!((r - 0.5 * (r_h + rs)).abs() < 1e-12, "{r} {r_h} {rs}");
         // a patient file that sets it round-trips
         let mut p = Patient::plausible_v1();
         p.blade.pivot_toward_teeth = 0.125;

@@ -833,10 +833,7 @@ mod tests {
         let mut lib = Model::new(Patient::calibrated(), ModelParameters::default()).unwrap();
         assert_eq!(calibrated, *lib.step(1.0, 20.0).unwrap());
         assert_eq!(calibrated, run("default").unwrap());
-        assert_ne!(
-            calibrated.view_m,
-            run("plausible-v1-faded").unwrap().view_m
-        );
+        assert_ne!(calibrated.view_m, run("plausible-v1-faded").unwrap().view_m);
         let e = run("no-such-patient").unwrap_err().to_string();
         assert!(
             e.contains("patient_file") && e.contains("calibrated"),
