@@ -416,16 +416,15 @@ const CALIBRATED_JSON: &str = include_str!("patients/calibrated.json");
 const CALIBRATED_V1_JSON: &str = include_str!("patients/calibrated-v1.json");
 
 impl Default for Patient {
-    /// The embedded default: the calibrated patient ([`Patient::calibrated`]),
-    /// fitted to the paper's Mooney-Rivlin easy-case points at the paper's
-    /// mesh of 280 bricks (refinement 1), the FMU's default mesh (issue 10).
-    /// The default before issue 10 stays available by name:
-    /// [`Patient::plausible_v1_faded`] (`"plausible-v1-faded"`). The
-    /// calibrated fields were fitted at refinement 1 with 16 mm attachment
-    /// edges, so that Fig. 19's view is mesh-converged (1.384 cm at
-    /// refinement 1, 1.316 at 2; docs/calibration/pivot16/README.md).
+    /// The embedded default: [`Patient::plausible_v1_faded`]
+    /// (`"plausible-v1-faded"`). The calibrated patient
+    /// ([`Patient::calibrated`], fitted with 16 mm attachment edges so that
+    /// Fig. 19's view is mesh-converged: 1.384 cm at refinement 1, 1.316 at
+    /// 2; docs/calibration/pivot16/README.md) is not the default yet: with
+    /// it as the default the Rust tests pass (session 9, branch
+    /// `default10`) but 11 fmpy tests (`tests/fmu`) do not yet.
     fn default() -> Self {
-        Self::calibrated()
+        Self::plausible_v1_faded()
     }
 }
 
