@@ -22,8 +22,10 @@ must agree bit for bit (the master raises otherwise).
 The operating point is fixed here, with its sources, before any coupled run
 (issue 12; it was not tuned to make the tests pass):
 
-* patient ``calibrated``: the reproduction issue's calibrated patient
-  (``docs/calibration/calibration.md``; ``larynx patient --name calibrated``);
+* patient ``calibrated-v1``: the reproduction issue's calibrated patient of
+  sessions 7 and 8, on which this operating point was set
+  (``docs/calibration/calibration.md``; ``larynx patient --name calibrated-v1``;
+  ``calibrated`` is now the session-9 refit);
 * material 2 (Mooney-Rivlin), stiffness 4e6 dyn/cm^2 = 4e5 Pa: the paper's
   stiffness of its Fig. 16 and 52 N Mooney-Rivlin points, inside the
   calibrated patient's Mooney-Rivlin range where the easy view reaches
@@ -67,7 +69,7 @@ CONTROLLER_FMU = ROOT / "fmu" / "HandForceController.fmu"
 #: The operating point (module docstring gives the sources).
 TONGUE_START = {
     "use_builtin_load_curve": False,  # the master drives blade_force
-    "patient_file": "calibrated",
+    "patient_file": "calibrated-v1",
     "material": 2,
     "stiffness": 4.0e5,  # Pa = 4e6 dyn/cm^2
 }

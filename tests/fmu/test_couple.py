@@ -48,7 +48,7 @@ def test_the_operating_point_is_the_declared_one():
     finally:
         u.free()
     assert couple.TONGUE_START["stiffness"] == 4.0e5
-    assert couple.TONGUE_START["patient_file"] == "calibrated"
+    assert couple.TONGUE_START["patient_file"] == "calibrated-v1"
 
 
 def test_easy_case_reaches_the_target_view_below_the_force_limit(runs):

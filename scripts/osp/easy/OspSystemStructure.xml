@@ -9,7 +9,7 @@
     <Simulator name="tongue" source="../../../fmu/Laryngoscopy.fmu">
       <InitialValues>
         <InitialValue variable="use_builtin_load_curve"><Boolean value="false"/></InitialValue>
-        <InitialValue variable="patient_file"><String value="calibrated"/></InitialValue>
+        <InitialValue variable="patient_file"><String value="calibrated-v1"/></InitialValue>
         <InitialValue variable="material"><Integer value="2"/></InitialValue>
         <InitialValue variable="stiffness"><Real value="400000.0"/></InitialValue>
         <InitialValue variable="prosthesis_thickness"><Real value="0.0"/></InitialValue>
