@@ -422,7 +422,7 @@ impl Default for Patient {
     /// Fig. 19's view is mesh-converged: 1.384 cm at refinement 1, 1.316 at
     /// 2; docs/calibration/pivot16/README.md) is not the default yet: with
     /// it as the default the Rust tests pass (session 9, branch
-    /// `default10`) but 11 fmpy tests (`tests/fmu`) do not yet.
+    /// `default10`) but 8 fmpy tests (`tests/fmu`) do not yet.
     fn default() -> Self {
         Self::plausible_v1_faded()
     }
