@@ -294,8 +294,10 @@ pub struct Blade {
     /// the blade for the default 1.5 cm prosthesis at 60°): the difficult
     /// case's mechanics follow from f. Set only with
     /// [`Patient::tooth_pivot`] off (both place the pivot: an error names
-    /// the two fields); the incisor point in use must lie outside the
-    /// blade (an error names this field otherwise). Fitted by
+    /// the two fields); with f = 1 the incisor point in use must lie
+    /// outside the blade and over it (an error names this field otherwise;
+    /// for f < 1 its nearest point on the blade stands for it,
+    /// [`Patient::pivot_in_use`]). Fitted by
     /// `larynx calibrate` (docs/calibration/pivot).
     #[serde(default, skip_serializing_if = "is_zero")]
     pub pivot_toward_teeth: f64,
@@ -421,8 +423,8 @@ impl Default for Patient {
     /// ([`Patient::calibrated`], fitted with 16 mm attachment edges so that
     /// Fig. 19's view is mesh-converged: 1.384 cm at refinement 1, 1.316 at
     /// 2; docs/calibration/pivot16/README.md) is not the default yet: with
-    /// it as the default the Rust tests pass (session 9, branch
-    /// `default10`) but 8 fmpy tests (`tests/fmu`) do not yet.
+    /// it as the default the Rust tests pass (session 9, commit e0883b1)
+    /// but 8 fmpy tests (`tests/fmu`) do not yet.
     fn default() -> Self {
         Self::plausible_v1_faded()
     }
@@ -467,7 +469,7 @@ impl Patient {
         Self::from_file(path)
     }
 
-    /// The calibrated patient (the default): [`Patient::plausible_v1`] with elastic
+    /// The calibrated patient (not the default yet): [`Patient::plausible_v1`] with elastic
     /// attachment regions, the ligament stiffness and the mandible clearance
     /// fitted by `larynx calibrate` to the paper's Mooney-Rivlin easy-case
     /// points (Fig. 19; Fig. 16's Mooney-Rivlin bar; 52 N at 4e6 dyn/cm²),
@@ -961,11 +963,10 @@ impl Patient {
         value: String,
         inside_allowed: bool,
     ) -> Result<[f64; 2]> {
-        let c = self.tongue.dorsum_centre_m;
         let b = &self.blade;
         let rs = b.radius_m + b.thickness_m;
-        let i = self.incisor_with_prosthesis(thickness);
-        let d = dist(i, c);
+        // arc angle φ (from −z towards +x) and distance about c
+        let (phi, d) = self.polar(self.incisor_with_prosthesis(thickness));
         if d < rs && !(inside_allowed && d > 0.0) {
             return Err(Error::invalid(
                 field,
@@ -980,8 +981,6 @@ impl Patient {
                 ),
             ));
         }
-        // arc angle from −z towards +x about c: sin φ = Δx/ρ, −cos φ = Δz/ρ
-        let phi = (i[0] - c[0]).atan2(-(i[1] - c[1])).to_degrees();
         if inside_allowed {
             // the blade's point nearest the incisor point: its end when the
             // point is not over the blade
