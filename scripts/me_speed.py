@@ -54,8 +54,9 @@ def ramp_hold_release(lead=0.0):
     return np.array(list(zip(times, force)), dtype=[("time", np.float64), ("blade_force", np.float64)])
 
 
-def run(fmu, fmi_type, timeout=None, protocol="ramp"):
-    """One fmpy run; for Model Exchange also the number of right-hand
+def run(fmu, fmi_type, timeout=None, protocol="ramp", patient=None):
+    """One fmpy run (`patient`: the `patient_file` start value, a built-in
+    name or a file; None: the embedded default); for Model Exchange also the number of right-hand
     sides (fmi2GetDerivatives calls, counted by wrapping the instance's
     method, which costs nothing measurable; fmpy's fmi_call_logger would
     format every 3360-state array)."""
@@ -78,11 +79,12 @@ def run(fmu, fmi_type, timeout=None, protocol="ramp"):
         inst.getDerivatives = counted
         inst.instantiate()
         kw = {"solver": "CVode", "fmu_instance": inst}
+    extra = {} if patient is None else {"patient_file": patient}
     if protocol == "builtin":
-        kw.update(start_values=BUILTIN, output_interval=1.0)
+        kw.update(start_values={**BUILTIN, **extra}, output_interval=1.0)
     else:
         lead = OUTPUT_INTERVAL if fmi_type == "CoSimulation" else 0.0
-        kw.update(start_values=START, input=ramp_hold_release(lead), output_interval=OUTPUT_INTERVAL)
+        kw.update(start_values={**START, **extra}, input=ramp_hold_release(lead), output_interval=OUTPUT_INTERVAL)
     t0 = time.perf_counter()
     r = simulate_fmu(
         unzipdir,
@@ -109,14 +111,15 @@ def main():
         default="ramp",
         help="ramp: the ramp-hold-release input, 0.25-s outputs (default); builtin: the built-in curve, 1-s outputs",
     )
+    ap.add_argument("--patient", default=None, help="patient_file start value (built-in name or file; default: the embedded default)")
     ap.add_argument("--timeout", type=float, default=None, help="fmpy's timeout per ME run (s)")
     a = ap.parse_args()
-    cs, t_cs, _ = run(a.fmu, "CoSimulation", protocol=a.protocol)
+    cs, t_cs, _ = run(a.fmu, "CoSimulation", protocol=a.protocol, patient=a.patient)
     print(f"Co-Simulation: {t_cs:.2f} s, {len(cs)} output points")
     times = []
     me = None
     for k in range(a.runs):
-        me, t, rhs = run(a.fmu, "ModelExchange", timeout=a.timeout, protocol=a.protocol)
+        me, t, rhs = run(a.fmu, "ModelExchange", timeout=a.timeout, protocol=a.protocol, patient=a.patient)
         times.append(t)
         print(
             f"Model Exchange run {k + 1}: {t:.2f} s, {len(me)} output points "

@@ -444,7 +444,9 @@ fn peak(
     ))
 }
 
-/// The loaded tooth (default patient, tooth-axis prosthesis, Mooney-Rivlin
+/// The loaded tooth (the old default patient `plausible-v1-faded`, where the
+/// tooth is loaded: on the calibrated default it stays 7 mm clear of the
+/// blade in this run; tooth-axis prosthesis, Mooney-Rivlin
 /// 3e5 Pa, 52 N, hand 1000 N/m at the pivot): the blade is in balance,
 /// every row of its residual (θ, t_x, t_z) below 1e-6 of the loads' part;
 /// the force that loads, tongue and tooth leave unbalanced is the hand's
@@ -455,7 +457,7 @@ fn peak(
 /// differs from it by more than 1 %.
 #[test]
 fn the_translating_blade_is_in_balance_and_the_teeth_push_it() {
-    let p = translating(tooth_axis(Patient::default()), 1000.0, None);
+    let p = translating(tooth_axis(Patient::plausible_v1_faded()), 1000.0, None);
     let (o, r, t, model) = peak(&p, params(MaterialKind::MooneyRivlin, 3e5, 0.015), 52.0).unwrap();
     let (applied, resisting) = model.blade_moments();
     assert_eq!(applied.len(), 3);

@@ -132,11 +132,17 @@ fn relaxation_strength_is_refused_with_material_3_and_out_of_range() {
 
 /// Easy case, incisor_offset = 2 mm: the eye point moves (2 mm along the
 /// prosthesis direction), so the view changes (by more than 0.1 mm); with
-/// the default 60° direction the incisor stays clear of the blade, so the
-/// blade angle at 20 N is the same (to 1e-12 relative; the incisor contact
-/// carries no force either way).
+/// the default 60° direction the incisor stays clear of the blade, so with
+/// a pivot about the hyoid point (the old default, `plausible-v1-faded`)
+/// the blade angle at 20 N is the same (to 1e-12 relative; the incisor
+/// contact carries no force either way). (The calibrated default's pivot
+/// moves with the incisor point, `blade.pivot_toward_teeth`.)
 #[test]
 fn incisor_offset_changes_the_view_not_the_blade() {
+    let at = |params: ModelParameters, force: f64| {
+        let mut m = Model::new(Patient::plausible_v1_faded(), params).unwrap();
+        *m.step(1.0, force).unwrap()
+    };
     let base = at(ModelParameters::default(), 20.0);
     let offset = at(
         ModelParameters {
@@ -201,11 +207,12 @@ fn added_ligament_stiffness_lowers_the_blade_angle() {
 }
 
 /// A patient without a ligament gets the springs from the added stiffness:
-/// patient 0 + added 200 N/m is the default patient (200 N/m) + 0, to 1e-12
-/// relative in the blade angle at 20 N.
+/// patient 0 + added 200 N/m is the patient with 200 N/m + 0 (the old
+/// default, `plausible-v1-faded`; the calibrated default's fitted ligament
+/// is 0), to 1e-12 relative in the blade angle at 20 N.
 #[test]
 fn added_ligament_stiffness_creates_the_springs() {
-    let mut bare = Patient::default();
+    let mut bare = Patient::plausible_v1_faded();
     let k = bare.ligament.stiffness_n_per_m;
     assert!(k > 0.0);
     bare.ligament.stiffness_n_per_m = 0.0;
@@ -218,7 +225,8 @@ fn added_ligament_stiffness_creates_the_springs() {
     )
     .unwrap();
     let a = m.step(1.0, 20.0).unwrap().blade_angle_rad;
-    let b = at(ModelParameters::default(), 20.0).blade_angle_rad;
+    let mut with = Model::new(Patient::plausible_v1_faded(), ModelParameters::default()).unwrap();
+    let b = with.step(1.0, 20.0).unwrap().blade_angle_rad;
     assert!((a - b).abs() <= 1e-12 * b, "{a} vs {b}");
 }
 
@@ -294,7 +302,7 @@ fn incisor_offset_range_ends() {
 fn incisor_offset_enters_the_insertion_of_the_difficult_case() {
     let patient = Patient {
         prosthesis_direction_deg: 20.0,
-        ..Patient::default()
+        ..Patient::plausible_v1_faded()
     };
     let build = |prosthesis: f64, offset: f64| {
         Model::new(

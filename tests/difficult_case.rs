@@ -4,10 +4,10 @@
 //! so the tongue starts pre-compressed and the blade's angle is held until
 //! the load turns it further than the insertion did.
 //!
-//! The insertion tests run on `plausible-v1-faded` (the default), whose
-//! pivot stays about the hyoid point; the calibrated patient's pivot moves
-//! with the prosthesis (`blade.pivot_toward_teeth`), tested at the end of
-//! this file.
+//! The insertion tests run on the default before issue 10,
+//! `plausible-v1-faded`, whose pivot stays about the hyoid point; the
+//! calibrated default's pivot moves with the prosthesis
+//! (`blade.pivot_toward_teeth`), tested at the end of this file.
 
 use laryngoscopy::model::anatomy::{Patient, ToothPivot};
 use laryngoscopy::model::loading::paper_curve;
@@ -418,7 +418,7 @@ fn pivot_between_table() {
     }
 }
 
-/// The calibrated patient's pivot, fitted between the paper's two readings
+/// The calibrated default's pivot, fitted between the paper's two readings
 /// (`blade.pivot_toward_teeth` = 0.113), moves with the 1.5 cm prosthesis,
 /// so the difficult case's blade mechanics differ from the easy case's:
 /// at 52 N (Mooney-Rivlin) the blade angles differ by 0.39 % at 3e6 dyn/cm²

@@ -33,6 +33,15 @@ fn summary(dir: &Path) -> Value {
     serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap()
 }
 
+/// The patient the trials are made with and fitted on: the default before
+/// issue 10, `plausible-v1-faded`. On the calibrated default the proof's
+/// refinements differ by more than its noise: trials made at refinement 2
+/// and fitted at 1 carry a discretisation difference (Fig. 19's view:
+/// 1.316 against 1.384 cm) that the ligament candidate absorbs, so a hidden
+/// relaxation was named as "relaxation, ligament" (session 9, reported in
+/// issue 11's note).
+const PATIENT: &str = "plausible-v1-faded";
+
 /// Synthesises `data` with `sets`, then discovers into `out`; returns the
 /// summary and the printed verdict.
 fn synth_and_discover(root: &Path, sets: &[&str], extra: &[&str]) -> (Value, String) {
@@ -40,6 +49,8 @@ fn synth_and_discover(root: &Path, sets: &[&str], extra: &[&str]) -> (Value, Str
     let out = root.join("out");
     let mut a = vec![
         "synth",
+        "--patient",
+        PATIENT,
         "--out",
         data.to_str().unwrap(),
         "--dt",
@@ -54,6 +65,8 @@ fn synth_and_discover(root: &Path, sets: &[&str], extra: &[&str]) -> (Value, Str
     run_ok(&a);
     let stdout = run_ok(&[
         "discover",
+        "--patient",
+        PATIENT,
         "--base",
         "linear",
         "--data",

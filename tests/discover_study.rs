@@ -51,8 +51,11 @@ struct Outcome {
 fn outcomes(root: &Path, sets: &[&str], extra: &[&str]) -> Vec<Outcome> {
     let n = seeds();
     let data = root.join("data");
+    // the default before issue 10 (see tests/discover.rs, `PATIENT`)
     let mut a: Vec<String> = [
         "synth",
+        "--patient",
+        "plausible-v1-faded",
         "--out",
         data.to_str().unwrap(),
         "--seeds",
@@ -76,6 +79,8 @@ fn outcomes(root: &Path, sets: &[&str], extra: &[&str]) -> Vec<Outcome> {
             let out = root.join(format!("out-{k}"));
             run_ok(&[
                 "discover".into(),
+                "--patient".into(),
+                "plausible-v1-faded".into(),
                 "--data".into(),
                 dir.to_str().unwrap().into(),
                 "--out".into(),

@@ -12,9 +12,9 @@ use laryngoscopy::model::{Model, ModelParameters};
 use std::time::Instant;
 
 /// The model at equilibrium under `force` N at t = 10 s, reached in ten
-/// 1-s steps without a budget (near 150 N, where the blade meets the
-/// incisor, a step takes more than the budget; smaller steps there find
-/// the tongue giving way near 163 N), then given the FMU's budget.
+/// 1-s steps without a budget, then given the FMU's budget. (The
+/// calibrated default gives way near 122 N, a named collapse; the old
+/// default, `plausible-v1-faded`, near 163 N.)
 fn loaded(params: ModelParameters, force: f64) -> Model {
     let mut m = Model::new(Patient::default(), params).unwrap();
     for k in 1..=10 {
@@ -71,13 +71,13 @@ fn fails_within_the_budget(mut m: Model, force_end: f64, what: &str) {
     );
 }
 
-/// 200 N -> 10 kN in one step.
+/// 100 N (twice the paper's largest peak) -> 10 kN in one step.
 #[test]
 fn absurd_load_fails_within_the_budget() {
     fails_within_the_budget(
-        loaded(ModelParameters::default(), 200.0),
+        loaded(ModelParameters::default(), 100.0),
         1.0e4,
-        "200 N -> 10 kN",
+        "100 N -> 10 kN",
     );
 }
 

@@ -15,7 +15,9 @@
 //! * The FMU's default experiment (the paper's easy case, 0 to 17 s in
 //!   1-s communication steps) through the exported `fmi2*` functions:
 //!   every output at every communication point, for the default patient
-//!   and, by name, for the calibrated one (`patient_file = "calibrated"`).
+//!   (the calibrated one, since issue 10) and, by name, for the default
+//!   before it (`patient_file = "plausible-v1-faded"`: the file pinned as
+//!   the default experiment in issue 9, renamed, its numbers unchanged).
 //!
 //! The references are regenerated only on purpose, with
 //! `LARYNX_BLESS=1 cargo test --release --test reference_outputs`, in a
@@ -371,13 +373,13 @@ fn fmu_default_experiment_is_unchanged() {
     );
 }
 
-/// The same experiment of the calibrated patient, by its name
-/// (`patient_file = "calibrated"`).
+/// The same experiment of the default before issue 10, by its name: its
+/// numbers stay those pinned as the default experiment in issue 9.
 #[test]
-fn fmu_experiment_of_the_calibrated_patient_is_unchanged() {
+fn fmu_experiment_of_the_old_default_is_unchanged() {
     check(
-        "fmu_experiment_calibrated.csv",
-        &fmu::default_experiment_csv(Some("calibrated")),
+        "fmu_experiment_plausible_v1_faded.csv",
+        &fmu::default_experiment_csv(Some("plausible-v1-faded")),
     );
 }
 

@@ -418,15 +418,16 @@ const CALIBRATED_JSON: &str = include_str!("patients/calibrated.json");
 const CALIBRATED_V1_JSON: &str = include_str!("patients/calibrated-v1.json");
 
 impl Default for Patient {
-    /// The embedded default: [`Patient::plausible_v1_faded`]
-    /// (`"plausible-v1-faded"`). The calibrated patient
-    /// ([`Patient::calibrated`], fitted with 16 mm attachment edges so that
-    /// Fig. 19's view is mesh-converged: 1.384 cm at refinement 1, 1.316 at
-    /// 2; docs/calibration/pivot16/README.md) is not the default yet: with
-    /// it as the default the Rust tests pass (session 9, commit e0883b1)
-    /// but 8 fmpy tests (`tests/fmu`) do not yet.
+    /// The embedded default: the calibrated patient ([`Patient::calibrated`]),
+    /// fitted to the paper's Mooney-Rivlin easy-case points at the paper's
+    /// mesh of 280 bricks (refinement 1), the FMU's default mesh (issue 10).
+    /// The default before issue 10 stays available by name:
+    /// [`Patient::plausible_v1_faded`] (`"plausible-v1-faded"`). The
+    /// calibrated fields were fitted at refinement 1 with 16 mm attachment
+    /// edges, so that Fig. 19's view is mesh-converged (1.384 cm at
+    /// refinement 1, 1.316 at 2; docs/calibration/pivot16/README.md).
     fn default() -> Self {
-        Self::plausible_v1_faded()
+        Self::calibrated()
     }
 }
 
@@ -469,7 +470,7 @@ impl Patient {
         Self::from_file(path)
     }
 
-    /// The calibrated patient (not the default yet): [`Patient::plausible_v1`] with elastic
+    /// The calibrated patient, the embedded default: [`Patient::plausible_v1`] with elastic
     /// attachment regions, the ligament stiffness and the mandible clearance
     /// fitted by `larynx calibrate` to the paper's Mooney-Rivlin easy-case
     /// points (Fig. 19; Fig. 16's Mooney-Rivlin bar; 52 N at 4e6 dyn/cm²),

@@ -116,17 +116,19 @@ pub const STATE_NOMINAL: f64 = 1.0e3;
 /// given that equilibrium's displacements (and outputs), and derivatives
 /// (⟨S₀⟩_z − Q_z)/τ with their own Q_z. At fixed **u** the residual is
 /// affine in **Q** (stress **S**₀ − g**Q**), so such a change moves the
-/// residual by a few 1e-7 of a zone's viscous force, under the Newton
-/// tolerance (1e-9 of the reference force), and a full solve accepts the
-/// old displacements at its first test (zero iterations). CVode's
-/// difference-quotient Jacobian perturbs one state by √ε ≈ 1.5e-8 of it,
-/// so its 3360 columns per Jacobian cost no equilibrium solve. The unit
-/// test `within_resolution_is_what_a_full_solve_gives` shows a full solve
-/// taking no iteration there (one state at 1.5e-8 and at the bound, all
-/// states together at the bound); with every state moved by 1e-7 of
-/// itself (3360 times the bound) a full solve iterates once and the
-/// derivatives move by 2e-8 of their largest value.
-pub const STATE_RESOLUTION: f64 = 1.0e-7;
+/// residual by a few 1e-8 of a zone's viscous force, at the Newton
+/// tolerance (1e-9 of the reference force): a full solve accepts the old
+/// displacements at its first test or corrects them by one iteration far
+/// below their resolution. CVode's difference-quotient Jacobian perturbs
+/// one state by √ε ≈ 1.5e-8 of it, so its 3360 columns per Jacobian cost
+/// no equilibrium solve. The unit test
+/// `within_resolution_is_what_a_full_solve_gives` checks that the held
+/// derivatives are a full solve's to 1e-9 of their largest value (one
+/// state at 1.5e-8 and at the bound, all states together at the bound).
+/// The bound was 1e-7 until the calibrated patient became the default
+/// (issue 10): it deforms 4 times more, and at 1e-7 the held derivatives
+/// differed from a full solve's by 1.1e-9 of their largest value.
+pub const STATE_RESOLUTION: f64 = 5.0e-8;
 
 /// Whether `x` is within [`STATE_RESOLUTION`] of `solved` (see there).
 pub fn within_resolution(solved: &[f64], x: &[f64]) -> bool {
@@ -459,7 +461,10 @@ mod tests {
 
     /// States within [`STATE_RESOLUTION`] of a solved equilibrium: a full
     /// solve there accepts the old displacements at its first convergence
-    /// test (no Newton iteration), so the held equilibrium with the new
+    /// test (no Newton iteration; the old default patient), or corrects them
+    /// by one iteration that moves them by less than 1e-10 of their largest
+    /// value (the calibrated default, which deforms 4 times more: 1.4e-13 m
+    /// of 2 cm at 1.5e-8 on state 17), so the held equilibrium with the new
     /// states' derivatives (⟨S₀⟩ − Q)/τ, which the FMU returns without a
     /// solve, is what a full solve gives. Checked at CVode's
     /// difference-quotient size (1.5e-8 relative) and at the bound, one
@@ -518,7 +523,13 @@ mod tests {
                  max |u change| {du:.3e} m, max |dx/dt full - held| {dev:.3e} \
                  (of max |dx/dt| {scale:.3e})"
             );
-            assert_eq!(iterations, 0, "a full solve iterated at rel {rel:e}");
+            // the full solve accepts the held displacements, or corrects
+            // them by one iteration far below the solution's resolution
+            let u_scale = u0.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
+            assert!(
+                iterations <= 1 && du <= 1e-10 * u_scale,
+                "a full solve iterated {iterations} times and moved u by {du:e} m at rel {rel:e}"
+            );
             assert!(dev <= 1e-9 * scale, "{dev:e}");
             m.restore(&snap).unwrap();
         }

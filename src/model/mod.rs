@@ -319,7 +319,7 @@ mod tests {
     /// 1e-3. The step is small because the view is only piecewise smooth
     /// in F: the sight line's tangent point moves from one dorsum segment
     /// to the next (paper §3, tangents at the joints). With the calibrated
-    /// patient such a joint lies within 0.01 N of 20 N, where ±0.05 N gives
+    /// default such a joint lies within 0.01 N of 20 N, where ±0.05 N gives
     /// 8.53e-4 against the tangent's 8.417e-4 and ±0.002 N gives 8.417e-4
     /// (the blade angle and the contact force, smooth, agree at every step).
     #[test]

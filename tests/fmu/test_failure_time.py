@@ -16,6 +16,7 @@ from test_ranges import DISCARD, OK, Instance
 VR = {
     "blade_force": 1,
     "view": 100,
+    "blade_angle": 103,
     "newton_iterations": 107,
     "stiffness": 201,
     "use_builtin_load_curve": 207,
@@ -78,7 +79,9 @@ def test_fault_injected_step_is_discarded_within_the_budget(case, reals, f_loade
             h /= 2
             assert h >= 2.0**-14, "no step accepted"
         print(f"{case}: the retry with h = {h} s is accepted")
-        assert s.fmu.getReal([VR["view"]])[0] != before[0]
+        # the state moves on (the blade angle: the view may sit on its
+        # anterior-wall bound, 2.8 cm, at 100 N)
+        assert s.fmu.getReal([VR["blade_angle"]])[0] != before[3]
         s.fmu.freeFMUstate(saved)
     finally:
         s.free()

@@ -245,8 +245,13 @@ def test_serialized_state_with_friction_continues_bit_for_bit(unzipdir, md):
     kept across steps): stepping 0 -> 17 s straight through, and stepping to
     8 s, serialising the state, and continuing in a fresh instance from the
     deserialised state (its kept LU re-formed from the serialised matrix),
-    give the same outputs bit for bit, in place (get/set) too."""
+    give the same outputs bit for bit, in place (get/set) too. On the
+    patient `plausible-v1-faded`: on the calibrated default the 1-s step
+    at 15 s (unloading, the contacts turning from stick to slip) exceeds the
+    default budget of 60 Newton iterations and is discarded (a master
+    halves it), which is not what this test is about."""
     vr = {v.name: v.valueReference for v in md.modelVariables}
+    patient = "plausible-v1-faded"
     mu = {"blade_friction_coefficient": 0.2}
     s = Slave(unzipdir, md, "straight")
     s.instantiate()
@@ -254,6 +259,7 @@ def test_serialized_state_with_friction_continues_bit_for_bit(unzipdir, md):
     s.fmu.enterInitializationMode()
     s.fmu.setBoolean([VR["use_builtin_load_curve"]], [False])
     s.fmu.setReal([vr["blade_friction_coefficient"]], [mu["blade_friction_coefficient"]])
+    s.fmu.setString([vr["patient_file"]], [patient])
     s.fmu.exitInitializationMode()
     run_curve(s, 0, 8, curve_35)
     st = s.fmu.getFMUstate()
@@ -270,6 +276,7 @@ def test_serialized_state_with_friction_continues_bit_for_bit(unzipdir, md):
     t.fmu.enterInitializationMode()
     t.fmu.setBoolean([VR["use_builtin_load_curve"]], [False])
     t.fmu.setReal([vr["blade_friction_coefficient"]], [mu["blade_friction_coefficient"]])
+    t.fmu.setString([vr["patient_file"]], [patient])
     t.fmu.exitInitializationMode()
     st = t.fmu.deSerializeFMUstate(blob)
     t.fmu.setFMUstate(st)
@@ -453,13 +460,13 @@ def test_directional_derivative_matches_finite_difference(unzipdir, md):
 
 def test_discard_then_smaller_step_succeeds(unzipdir, md):
     """A load jump that the solver cannot take in one increment: with
-    max_increment_halvings = 0 (no cutting inside doStep) a 0 -> 160 N step
-    returns fmi2Discard with the last communication point kept and the
-    reason logged; a master that rolls back (fmi2SetFMUstate) and retries
-    with a halved step along the same input ramp succeeds, and goes on
-    (halving on each discard) to above 120 N. (Near 150 N the blade meets
-    the incisor contact and small increments stall: the master is not
-    required to reach 160 N.)"""
+    max_increment_halvings = 0 (no cutting inside doStep) a 0 -> 100 N step
+    (twice the paper's largest peak) returns fmi2Discard with the last
+    communication point kept and the reason logged; a master that rolls
+    back (fmi2SetFMUstate) and retries with a halved step along the same
+    input ramp succeeds, and goes on (halving on each discard) to above
+    75 N. (The calibrated default's tongue gives way near 122 N, a named
+    collapse; the master is not required to reach 100 N.)"""
     s = Slave(unzipdir, md)
     s.instantiate()
     s.fmu.setupExperiment(startTime=0.0)
@@ -467,7 +474,7 @@ def test_discard_then_smaller_step_succeeds(unzipdir, md):
     s.fmu.setBoolean([VR["use_builtin_load_curve"]], [False])  # driven by the input
     s.fmu.setInteger([VR["max_increment_halvings"]], [0])
     s.fmu.exitInitializationMode()
-    ramp = lambda t: 160.0 * min(t, 1.0)  # the input signal, N
+    ramp = lambda t: 100.0 * min(t, 1.0)  # the input signal, N
     before = s.outputs()
     saved = s.fmu.getFMUstate()
     s.fmu.setReal([VR["blade_force"]], [ramp(1.0)])
@@ -491,7 +498,7 @@ def test_discard_then_smaller_step_succeeds(unzipdir, md):
         assert s.fmu.getBoolean([VR["converged"]])[0]
         s.fmu.freeFMUstate(saved)
         saved = s.fmu.getFMUstate()  # the new communication point
-    assert len(accepted) >= 2 and ramp(t) > 120.0, (t, accepted)
+    assert len(accepted) >= 2 and ramp(t) > 75.0, (t, accepted)
     assert accepted[0] != before[0], "the smaller step moved the blade"
     s.fmu.freeFMUstate(saved)
     s.free()

@@ -29,6 +29,9 @@ OK, WARNING, DISCARD, ERROR, FATAL = 0, 1, 2, 3, 4
 # iteration cannot solve a loaded step.
 MAY_DISCARD = {
     ("Laryngoscopy", "max_step_iterations", "min"),
+    # 100 Pa, ten times softer than the softest tongue tissue: the
+    # calibrated default's tongue gives way under the first 0.1 s of load
+    ("Laryngoscopy", "stiffness", "min"),
 }
 
 # Documented cross-parameter constraints (FMI cannot declare them): the

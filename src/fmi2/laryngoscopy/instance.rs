@@ -805,9 +805,9 @@ mod tests {
 
     /// `patient_file` takes a built-in patient's name when no such file
     /// exists: "calibrated" runs the calibrated patient (its first step
-    /// equals the library's with `Patient::calibrated()`, bit for bit, and
-    /// differs from the default's, which is "plausible-v1-faded"'s); an
-    /// unknown name is refused at
+    /// equals the library's with `Patient::calibrated()`, bit for bit, the
+    /// default's, since it is the default, and differs from the old
+    /// default's, "plausible-v1-faded"); an unknown name is refused at
     /// initialisation, naming the field and listing the built-in names.
     #[test]
     fn patient_file_accepts_a_built_in_patient_name() {
@@ -832,8 +832,8 @@ mod tests {
         let calibrated = run("calibrated").unwrap();
         let mut lib = Model::new(Patient::calibrated(), ModelParameters::default()).unwrap();
         assert_eq!(calibrated, *lib.step(1.0, 20.0).unwrap());
-        assert_ne!(calibrated.view_m, run("default").unwrap().view_m);
-        assert_eq!(run("default").unwrap(), run("plausible-v1-faded").unwrap());
+        assert_eq!(calibrated, run("default").unwrap());
+        assert_ne!(calibrated.view_m, run("plausible-v1-faded").unwrap().view_m);
         let e = run("no-such-patient").unwrap_err().to_string();
         assert!(
             e.contains("patient_file") && e.contains("calibrated"),

@@ -67,7 +67,8 @@ declare_settings! {
             "Patient file (JSON, SI units, as printed by `larynx patient`; a relative path is \
              read from the FMU's resources), or the name of a built-in patient when no such \
              file exists (default, calibrated, calibrated-v1, plausible-v1-faded, plausible-v1: \
-             `larynx patient --name NAME`); empty: the embedded default subject of the paper",
+             `larynx patient --name NAME`); empty: the embedded default, the calibrated \
+             subject of the paper",
         ),
         /// Most successive halvings of the load increment in one step (the
         /// solver's default, [`crate::engine::solver::SolverSettings::max_cuts`]).
