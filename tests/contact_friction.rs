@@ -728,7 +728,8 @@ fn run_example_trial(
     f64,
 ) {
     let t0 = std::time::Instant::now();
-    let mut m = Model::new(Patient::default(), params.clone()).unwrap();
+    // the example's patient (its sidecars name it)
+    let mut m = Model::new(Patient::plausible_v1_faded(), params.clone()).unwrap();
     let mut s = m.solver_settings();
     settings(&mut s);
     m.set_solver_settings(s);
@@ -763,6 +764,7 @@ fn friction_cost_of_the_discover_example() {
             "quasi-Newton stall test (window 3)",
             Box::new(|s| s.stall_window = 3),
         ),
+        ("secant predictor", Box::new(|s| s.secant_predictor = true)),
     ];
     // FRICTION_COST_VARIANTS=0,4 picks variants by index (default: all)
     let pick: Vec<usize> = std::env::var("FRICTION_COST_VARIANTS")

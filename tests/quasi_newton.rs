@@ -41,6 +41,40 @@ fn bfgs_reaches_the_newton_equilibria_of_the_tongue_block_with_fewer_factorisati
     assert!(f_qn < f_newton, "BFGS {f_qn} vs Newton {f_newton}");
 }
 
+/// The secant predictor (`SolverSettings::secant_predictor`, off by
+/// default) changes where an increment starts, not where it ends: on the
+/// tongue block (no path dependence) every step's displacement agrees with
+/// the unpredicted run to 1e-7, and the predicted first iterate is used
+/// (the iteration counts differ).
+#[test]
+fn secant_predictor_reaches_the_same_equilibria_of_the_tongue_block() {
+    let run = |predict: bool| {
+        let mut b = Block::new(BlockSpec {
+            c01_ratio: 0.1,
+            ..BlockSpec::default()
+        })
+        .unwrap();
+        b.solver.settings = SolverSettings {
+            secant_predictor: predict,
+            ..SolverSettings::default()
+        };
+        let times: Vec<f64> = (1..=10).map(|k| k as f64 / 10.0).collect();
+        let rows = b.run(&times).unwrap();
+        let u: Vec<f64> = rows.iter().map(|r| r.uz_top_centre).collect();
+        (u, b.solver.stats.iterations)
+    };
+    let (plain, it_plain) = run(false);
+    let (pred, it_pred) = run(true);
+    for (k, (a, b)) in plain.iter().zip(&pred).enumerate() {
+        assert!(
+            (a - b).abs() <= 1e-7 * a.abs().max(1e-9),
+            "step {k}: {a} vs predicted {b}"
+        );
+    }
+    eprintln!("Newton iterations: {it_plain} without, {it_pred} with the predictor");
+    assert_ne!(it_plain, it_pred, "the predictor was not used");
+}
+
 fn laryngoscopy(settings: Option<SolverSettings>) -> (Vec<Outputs>, usize) {
     let mut m = Model::new(Patient::default(), ModelParameters::default()).unwrap();
     if let Some(s) = settings {

@@ -126,6 +126,14 @@ pub struct SolverSettings {
     /// moves a path-dependent (friction, relaxation) result by more than
     /// the solver tolerance.
     pub stall_window: usize,
+    /// Secant predictor (default false): an increment of length Δt after a
+    /// converged one of length Δt₋ starts from
+    /// **u**₀ = **u**ₙ + (Δt/Δt₋)(**u**ₙ − **u**ₙ₋₁) instead of **u**ₙ, so that
+    /// a rate-dependent law (friction's slip rate, relaxation) starts near
+    /// the last increment's rates. The previous state is not part of a
+    /// snapshot: [`Solver::set_state`] forgets it (the next increment starts
+    /// from **u**ₙ).
+    pub secant_predictor: bool,
 }
 
 impl Default for SolverSettings {
@@ -146,6 +154,7 @@ impl Default for SolverSettings {
             threads: 1,
             max_step_iterations: usize::MAX,
             stall_window: 0,
+            secant_predictor: false,
         }
     }
 }
@@ -335,6 +344,10 @@ pub struct Solver {
     pub u: Vec<f64>,
     u_trial: Vec<f64>,
     u_conv: Vec<f64>,
+    /// The converged state before the last one, and the last increment's
+    /// length (0: none), for [`SolverSettings::secant_predictor`].
+    u_prev: Vec<f64>,
+    dt_prev: f64,
     hist_old: Vec<f64>,
     hist_new: Vec<f64>,
     du: Vec<f64>,
@@ -407,6 +420,8 @@ impl Solver {
             time: 0.0,
             u_trial: u.clone(),
             u_conv: u.clone(),
+            u_prev: u.clone(),
+            dt_prev: 0.0,
             u,
             hist_new: hist_old.clone(),
             hist_old,
@@ -502,6 +517,7 @@ impl Solver {
         self.time = time;
         self.u.copy_from_slice(u);
         self.hist_old.copy_from_slice(history);
+        self.dt_prev = 0.0;
         Ok(())
     }
 
@@ -680,6 +696,12 @@ impl Solver {
     pub fn increment(&mut self, t_new: f64) -> Result<IncrementReport> {
         let dt = t_new - self.time;
         self.u_trial.copy_from_slice(&self.u);
+        if self.settings.secant_predictor && self.dt_prev > 0.0 && dt > 0.0 {
+            let r = dt / self.dt_prev;
+            for ((x, &u), &p) in self.u_trial.iter_mut().zip(&self.u).zip(&self.u_prev) {
+                *x = u + r * (u - p);
+            }
+        }
         let mut ut = std::mem::take(&mut self.u_trial);
         self.apply_dirichlet(&mut ut, t_new);
         self.u_trial = ut;
@@ -688,6 +710,8 @@ impl Solver {
         let res = self.newton(t_new, dt);
         match res {
             Ok(rep) => {
+                self.u_prev.copy_from_slice(&self.u_conv);
+                self.dt_prev = dt;
                 self.u.copy_from_slice(&self.u_trial);
                 std::mem::swap(&mut self.hist_old, &mut self.hist_new);
                 self.time = t_new;

@@ -442,10 +442,7 @@ impl Patient {
             "default" => Some(Self::default()),
             "calibrated" => Some(Self::calibrated()),
             "plausible-v1-faded" => Some(Self::plausible_v1_faded()),
-            "calibrated-v1" => Some(
-                Self::from_json(CALIBRATED_V1_JSON)
-                    .expect("the embedded calibrated-v1 patient is valid"),
-            ),
+            "calibrated-v1" => Some(Self::calibrated_v1()),
             "plausible-v1" => Some(Self::plausible_v1()),
             _ => None,
         }
@@ -478,6 +475,14 @@ impl Patient {
     /// bounds, priors, residuals and correlations: docs/calibration/.
     pub fn calibrated() -> Self {
         Self::from_json(CALIBRATED_JSON).expect("the embedded calibrated patient is valid")
+    }
+
+    /// The calibrated candidate of sessions 7 and 8 (`"calibrated-v1"`:
+    /// 8 mm attachment edges, pivot about the hyoid point; not
+    /// mesh-converged, docs/calibration/mesh-convergence.md), kept for the
+    /// reports made with it and the coupled runs' operating point.
+    pub fn calibrated_v1() -> Self {
+        Self::from_json(CALIBRATED_V1_JSON).expect("the embedded calibrated-v1 patient is valid")
     }
 
     /// The embedded default before issue 10 (sessions 1 to 8):
