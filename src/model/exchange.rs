@@ -46,14 +46,21 @@
 //! steps, fmpy's CVode gives the same figures), the largest deviation of
 //! the view is, of max|view| = 1.77 cm:
 //!
-//! | zones | states | max \|Δ view\| | of max\|view\| |
-//! |---|---:|---:|---:|
-//! | 14 × 16 × 10 (one per Gauss point) | 13 440 | 0.0072 mm | 0.04 % |
-//! | 7 × 8 × 10 (half bricks in depth, **used**) | 3 360 | 0.122 mm | 0.69 % |
-//! | 14 × 8 × 5 / 7 × 16 × 5 (half bricks along / across) | 3 360 | 0.169 / 0.173 mm | 0.95 / 0.98 % |
-//! | 7 × 8 × 5 (one per brick) | 1 680 | 0.224 mm | 1.27 % |
-//! | 4 × 4 × 5 | 480 | 0.561 mm | 3.2 % |
-//! | 2 × 2 × 2 | 48 | 1.17 mm | 6.6 % |
+//! | zones | states | max \|Δ view\| | of max\|view\| | calibrated default (session 10) |
+//! |---|---:|---:|---:|---:|
+//! | 14 × 16 × 10 (one per Gauss point) | 13 440 | 0.0072 mm | 0.04 % | 0.017 mm, 0.09 % |
+//! | 7 × 8 × 10 (half bricks in depth, **used**) | 3 360 | 0.122 mm | 0.69 % | 0.436 mm, **2.47 %** |
+//! | 14 × 8 × 5 / 7 × 16 × 5 (half bricks along / across) | 3 360 | 0.169 / 0.173 mm | 0.95 / 0.98 % | 0.616 / 0.771 mm, 3.48 / 4.36 % |
+//! | 7 × 8 × 5 (one per brick) | 1 680 | 0.224 mm | 1.27 % | 0.879 mm, 4.98 % |
+//! | 4 × 4 × 5 | 480 | 0.561 mm | 3.2 % | 1.61 mm, 9.1 % |
+//! | 2 × 2 × 2 | 48 | 1.17 mm | 6.6 % | 4.06 mm, 23 % |
+//!
+//! The first columns are for `plausible-v1-faded`, the default when the
+//! zoning was chosen; the last for the calibrated default (max|view|
+//! 1.77 cm as well; Co-Simulation 1-s against 0.1-s steps 0.017 mm), which
+//! bends more inside a brick: the used zoning is still the best of the
+//! 3 360-state sets, but 2.5 % from Co-Simulation, above the 1 % target
+//! (HARDENING.md). `zoning_accuracy` runs on the default patient.
 //!
 //! (Co-Simulation itself, 1-s against 0.1-s steps: 0.0072 mm; the
 //! per-Gauss-point set reproduces it, which validates the frozen-state
