@@ -30,7 +30,7 @@ The operating point is fixed here, with its sources, before any coupled run
   stiffness of its Fig. 16 and 52 N Mooney-Rivlin points, inside the
   calibrated patient's Mooney-Rivlin range where the easy view reaches
   1.6 cm below 52 N (3.96-4.14e6 dyn/cm^2 at 47.6 N, 4.38-4.55e6 at 52 N:
-  ``docs/reproduction/calibrated-full/REPRODUCTION.md``);
+  ``docs/reproduction/calibrated-v1-full/REPRODUCTION.md``);
 * target view 1.6 cm (the paper's easy view) and force limit 52 N (the top
   of the paper's 20-52 N range): the controller FMU's start values;
 * the easy case: no prosthesis; the difficult case: a 1.5 cm prosthesis on

@@ -414,7 +414,7 @@ const CALIBRATED_JSON: &str = include_str!("patients/calibrated.json");
 
 /// The calibrated candidate of sessions 7 and 8 (8 mm attachment edges,
 /// pivot about the hyoid point), kept so that the reports made with it
-/// stay reproducible (docs/reproduction/calibrated-full, docs/lateral-path.md).
+/// stay reproducible (docs/reproduction/calibrated-v1-full, docs/lateral-path.md).
 const CALIBRATED_V1_JSON: &str = include_str!("patients/calibrated-v1.json");
 
 impl Default for Patient {

@@ -21,10 +21,13 @@
 //!   Mooney-Rivlin of the same stiffness, while the paper's linear tongue
 //!   gives more (Fig. 16: 0.97 against 0.10 cm); the large-displacement
 //!   reading (St Venant–Kirchhoff) is about as stiff as Mooney-Rivlin.
-//! * **No difficult-case mechanics.** The prosthesis moves the eye point but
-//!   not the blade: every easy/difficult pair of the study has the same blade
-//!   angle, so the difficult view is the easy blade angle seen from the
-//!   prosthesis tip.
+//! * **No (or little) difficult-case mechanics.** The prosthesis moves the
+//!   eye point but not the blade: every easy/difficult pair of the study has
+//!   the same blade angle, so the difficult view is the easy blade angle seen
+//!   from the prosthesis tip. Where the angles differ (a pivot fitted towards
+//!   the teeth, which the prosthesis moves), the cause quotes how much: the
+//!   median and largest relative difference of the pairs' blade angles, so
+//!   that a small mechanical effect is not mistaken for the paper's.
 //! * **Orders read where the models do not reach the target.** Fig. 17's force
 //!   order is read at 5e6 dyn/cm²; by the paper's own Mooney-Rivlin line
 //!   (view ≈ −2.12 + 0.317 F/E) a 1.6-cm view needs F/E ≈ 11.7 N per 1e6
@@ -151,6 +154,9 @@ pub struct EasyDifficultPairs {
     pub same: usize,
     /// The view's easy − difficult offsets, cm, sorted.
     pub offsets: Vec<f64>,
+    /// |θ_difficult − θ_easy| / |θ_easy| of the pairs' blade angles at the
+    /// peak (pairs with an easy angle above 1e-9°), sorted.
+    pub angle_differences: Vec<f64>,
 }
 
 /// The easy/difficult pairs of `t`: does the prosthesis change the
@@ -160,6 +166,7 @@ pub fn easy_difficult_pairs(t: &Table) -> EasyDifficultPairs {
         pairs: 0,
         same: 0,
         offsets: vec![],
+        angle_differences: vec![],
     };
     for e in t
         .records
@@ -182,22 +189,57 @@ pub fn easy_difficult_pairs(t: &Table) -> EasyDifficultPairs {
             if (a - b).abs() <= 1e-9 * a.abs().max(1.0) {
                 p.same += 1;
             }
+            if a.abs() > 1e-9 {
+                p.angle_differences.push((a - b).abs() / a.abs());
+            }
         }
         if let (Some(a), Some(b)) = (e.view_cm, d.view_cm) {
             p.offsets.push(a - b);
         }
     }
     p.offsets.sort_by(f64::total_cmp);
+    p.angle_differences.sort_by(f64::total_cmp);
     p
 }
 
-/// The no-mechanics cause: how many easy/difficult pairs share the blade angle.
+/// The no-mechanics cause: how many easy/difficult pairs share the blade
+/// angle, and how far the others' angles differ.
 fn no_mechanics(t: &Table) -> String {
-    let EasyDifficultPairs { pairs, same, .. } = easy_difficult_pairs(t);
+    let EasyDifficultPairs {
+        pairs,
+        same,
+        angle_differences: d,
+        ..
+    } = easy_difficult_pairs(t);
+    if same == pairs || d.is_empty() {
+        return format!(
+            "the prosthesis moves the eye point, not the blade: {same} of {pairs} easy/difficult \
+             pairs of the study have the same blade angle at the peak, so the difficult view is \
+             the easy blade angle seen from the prosthesis tip"
+        );
+    }
+    let median = d[d.len() / 2];
+    let largest = d[d.len() - 1];
+    let mr = match (
+        t.get("mooney-rivlin", Case::Easy, 52.0, 4e6)
+            .and_then(|r| r.blade_angle_deg),
+        t.get("mooney-rivlin", Case::Difficult, 52.0, 4e6)
+            .and_then(|r| r.blade_angle_deg),
+    ) {
+        (Some(a), Some(b)) => format!(
+            "; runs `mooney-rivlin`, easy and difficult, 52 N, 4e6: blade {a:.3}° against {b:.3}° \
+             ({:.2} %)",
+            100.0 * (a - b).abs() / a.abs().max(1e-12)
+        ),
+        _ => String::new(),
+    };
     format!(
-        "the prosthesis moves the eye point, not the blade: {same} of {pairs} easy/difficult \
-         pairs of the study have the same blade angle at the peak, so the difficult view is \
-         the easy blade angle seen from the prosthesis tip"
+        "the prosthesis moves the eye point and the blade only a little: {same} of {pairs} \
+         easy/difficult pairs of the study have the same blade angle at the peak, the others' \
+         angles differ by a median {:.2} % (at most {:.1} %){mr}, so the difficult view is \
+         mostly the easy blade angle seen from the prosthesis tip",
+        100.0 * median,
+        100.0 * largest
     )
 }
 
@@ -357,5 +399,15 @@ mod tests {
         ]);
         let s = no_mechanics(&t);
         assert!(s.contains("1 of 2 easy/difficult pairs"), "{s}");
+        // the pair that differs: |9.5 - 9| / 9 = 5.6 %; the median of
+        // [0, 0.0556] is the larger; the MR pair is quoted by name
+        assert!(s.contains("median 5.56 % (at most 5.6 %)"), "{s}");
+        assert!(s.contains("blade 10.000° against 10.000° (0.00 %)"), "{s}");
+        let all_same = Table::new(vec![
+            rec("linear", Case::Easy, 52.0, 4e6, 1.5, 9.0),
+            rec("linear", Case::Difficult, 52.0, 4e6, 0.2, 9.0),
+        ]);
+        let s = no_mechanics(&all_same);
+        assert!(s.contains("moves the eye point, not the blade: 1 of 1"), "{s}");
     }
 }

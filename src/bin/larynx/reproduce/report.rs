@@ -189,6 +189,7 @@ pub fn markdown(
             pairs,
             same,
             offsets,
+            ..
         } = easy_difficult_pairs(t);
         let _ = writeln!(
             o,
