@@ -408,6 +408,9 @@ mod tests {
             rec("linear", Case::Difficult, 52.0, 4e6, 0.2, 9.0),
         ]);
         let s = no_mechanics(&all_same);
-        assert!(s.contains("moves the eye point, not the blade: 1 of 1"), "{s}");
+        assert!(
+            s.contains("moves the eye point, not the blade: 1 of 1"),
+            "{s}"
+        );
     }
 }
