@@ -147,6 +147,26 @@ pub const MINIMAX_RADIUS: f64 = 0.1;
 pub const MINIMAX_MIN_RADIUS: f64 = 2.5e-4;
 /// Most minimax steps (Jacobians) per start.
 pub const MINIMAX_ITERATIONS: usize = 30;
+/// Plausible range of `tongue.attachment_stiffness_n_per_m` for
+/// `--attachment-stiffness`, N/m per node at refinement 1 (declared before
+/// any fit with it, session 10): from 3e4 N/m, about 15 times the tissue's
+/// own nodal stiffness (E h ≈ 3e5 Pa × 7.5 mm ≈ 2e3 N/m), so that an
+/// attached node still moves an order of magnitude less than a free one,
+/// to 1e6 N/m, where the attachment is effectively rigid (the views change
+/// by 0.12 cm from 5e5 to 1e6 N/m at the calibrated fields). Held at one
+/// value per fit (the default: `plausible-v1`'s 1e5 N/m, today's patients);
+/// log-uniform over the range, no preferred value inside it.
+pub const ATTACHMENT_STIFFNESS_RANGE: (f64, f64) = (3e4, 1e6);
+
+/// The residual of the Fig. 19 mesh-convergence constraint of
+/// `--fig19-converged TOL` (cm): the change of Fig. 19's view from the
+/// fitted refinement to the next finer one, scaled so that a change of
+/// ±`tol_cm` weighs as much as a view [`GOOD_FIT_CM`] off its target. A
+/// minimax fit then meets both (every view within 0.2 cm and the change
+/// within `tol_cm`) exactly when its largest |residual| is ≤ 0.2 cm.
+pub fn convergence_residual(coarse_cm: f64, fine_cm: f64, tol_cm: f64) -> f64 {
+    (fine_cm - coarse_cm) * GOOD_FIT_CM / tol_cm
+}
 
 /// The calibration objective.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
@@ -544,6 +564,58 @@ fn views_batch(
         .collect()
 }
 
+/// As [`views_batch`], and with `finer` = Some(r) each point's Fig. 19
+/// view at refinement r appended (a fourth entry; the runs of all points
+/// and targets in parallel).
+fn views_batch_with_finer(
+    base: &Patient,
+    points: &[Vec<f64>],
+    refinement: usize,
+    threads: usize,
+    finer: Option<usize>,
+) -> Vec<Option<Vec<f64>>> {
+    let Some(fine) = finer else {
+        return views_batch(base, points, refinement, threads);
+    };
+    let per = TARGETS.len() + 1;
+    // the finer runs first: they are the longest
+    let runs = parallel(points.len() * per, threads, |i| {
+        let (k, j) = if i < points.len() {
+            (i, TARGETS.len())
+        } else {
+            let i = i - points.len();
+            (i / TARGETS.len(), i % TARGETS.len())
+        };
+        let (t, r) = if j == TARGETS.len() {
+            (TARGETS[0], fine)
+        } else {
+            (TARGETS[j], refinement)
+        };
+        let patient = patient_with(base, &points[k]);
+        peak_view(
+            &patient,
+            MaterialKind::MooneyRivlin,
+            t.stiffness_dyn_cm2,
+            t.peak_force_n,
+            0.0,
+            r,
+        )
+        .map(|v| v.0)
+        .ok()
+    });
+    (0..points.len())
+        .map(|k| {
+            let mut v: Vec<f64> = runs[points.len() + k * TARGETS.len()..]
+                .iter()
+                .take(TARGETS.len())
+                .copied()
+                .collect::<Option<Vec<f64>>>()?;
+            v.push(runs[k]?);
+            Some(v)
+        })
+        .collect()
+}
+
 /// The linear program of one minimax step: the δ within `lo ≤ δ ≤ hi` and
 /// the t that minimise t subject to −t ≤ rᵢ + Jᵢ·δ ≤ t (J is m × n).
 ///
@@ -807,7 +879,9 @@ pub fn minimax_from(
     active: &[usize],
     refinement: usize,
     threads: usize,
+    fig19_converged_cm: Option<f64>,
 ) -> FitResult {
+    let finer = fig19_converged_cm.map(|_| refinement + 1);
     let sp = Space {
         active: active.to_vec(),
         held: from.to_vec(),
@@ -816,9 +890,18 @@ pub fn minimax_from(
     let from_s = |s: &[f64]| sp.fields_of_s(s);
     let eval = |points: &[Vec<f64>]| -> Vec<Option<Vec<f64>>> {
         let ps: Vec<Vec<f64>> = points.iter().map(|s| from_s(s)).collect();
-        views_batch(base, &ps, refinement, threads)
+        views_batch_with_finer(base, &ps, refinement, threads, finer)
             .into_iter()
-            .map(|v| v.map(|v| v.iter().zip(&TARGETS).map(|(v, t)| v - t.view_cm).collect()))
+            .map(|v| {
+                v.map(|v| {
+                    let mut r: Vec<f64> =
+                        v.iter().zip(&TARGETS).map(|(v, t)| v - t.view_cm).collect();
+                    if let (Some(tol), Some(fine)) = (fig19_converged_cm, v.get(TARGETS.len())) {
+                        r.push(convergence_residual(v[0], *fine, tol));
+                    }
+                    r
+                })
+            })
             .collect()
     };
     let log = |it: usize, s: &[f64], r: &[f64], radius: f64| {
@@ -839,7 +922,18 @@ pub fn minimax_from(
                     .zip(&TARGETS)
                     .map(|(r, t)| r + t.view_cm)
                     .collect();
-            let chi2 = o.r.iter().map(|r| (r / SIGMA_VIEW_CM).powi(2)).sum();
+            let chi2 =
+                o.r.iter()
+                    .take(TARGETS.len())
+                    .map(|r| (r / SIGMA_VIEW_CM).powi(2))
+                    .sum();
+            // the finer Fig. 19 view and its change, back from the residual
+            let fig19_finer = fig19_converged_cm.and_then(|tol| {
+                o.r.get(TARGETS.len()).map(|c| {
+                    let d = c * tol / GOOD_FIT_CM;
+                    (views[0] + d, d)
+                })
+            });
             FitResult {
                 start,
                 from: from.to_vec(),
@@ -853,6 +947,7 @@ pub fn minimax_from(
                 std: None,
                 active: active.to_vec(),
                 minimax: Some((o.jacobian, o.linearised_best, o.linearised_on_bound)),
+                fig19_finer,
             }
         }
         Err(e) => FitResult {
@@ -868,6 +963,7 @@ pub fn minimax_from(
             std: None,
             active: active.to_vec(),
             minimax: None,
+            fig19_finer: None,
         },
     }
 }
@@ -904,6 +1000,10 @@ pub struct FitResult {
     /// ±[`MINIMAX_RADIUS`] and the fields (positions in `active`) that step
     /// puts on a bound.
     pub minimax: Option<(DMatrix<f64>, f64, Vec<usize>)>,
+    /// With `--fig19-converged`: Fig. 19's view at the next finer
+    /// refinement and its change from the fitted one, cm (the Jacobian of
+    /// `minimax` then has a fourth row, the constraint's residual).
+    pub fig19_finer: Option<(f64, f64)>,
 }
 
 impl FitResult {
@@ -1055,6 +1155,7 @@ pub fn fit_from(
         std,
         active: active.to_vec(),
         minimax: None,
+        fig19_finer: None,
     }
 }
 
@@ -1117,6 +1218,53 @@ pub struct CalibrateSettings {
     /// on the blade's sight-side surface (the chord of `pivot_toward_top`
     /// runs inside the tongue). A diagnostic; only with `pivot` = hyoid.
     pub pivot_along_blade: f64,
+    /// `tongue.attachment_stiffness_n_per_m` of the base patient, held during
+    /// the fit, N/m, within [`ATTACHMENT_STIFFNESS_RANGE`] (`None`: the
+    /// base's, `plausible-v1`'s 1e5 N/m, today's behaviour). A start patient
+    /// (`start_from`) gives only the fitted fields, not this one.
+    pub attachment_stiffness_n_per_m: Option<f64>,
+    /// Minimax only: also hold Fig. 19's view converged, |view(refinement
+    /// + 1) − view(refinement)| ≤ this, cm, as a fourth residual
+    /// ([`convergence_residual`]; `None`: off, today's behaviour).
+    pub fig19_converged_cm: Option<f64>,
+}
+
+/// The base patient of the fits: `plausible-v1` with the pivot of `s`
+/// ([`place_pivot`]) and the held attachment stiffness of `s`.
+pub fn base_patient(s: &CalibrateSettings) -> CliResult<Patient> {
+    let mut base = Patient::builtin("plausible-v1").expect("built-in patient");
+    place_pivot(&mut base, s)?;
+    if let Some(k) = s.attachment_stiffness_n_per_m {
+        let (lo, hi) = ATTACHMENT_STIFFNESS_RANGE;
+        if !(lo..=hi).contains(&k) {
+            return Err(Error::invalid(
+                "--attachment-stiffness",
+                k,
+                "N/m per node at refinement 1 in [3e4, 1e6] (ATTACHMENT_STIFFNESS_RANGE)",
+            )
+            .into());
+        }
+        base.tongue.attachment_stiffness_n_per_m = k;
+    }
+    if let Some(tol) = s.fig19_converged_cm {
+        if s.objective != Objective::Minimax || !(tol > 0.0 && tol <= 1.0) {
+            return Err(Error::invalid(
+                "--fig19-converged",
+                tol,
+                "a change in (0, 1] cm, with --objective minimax",
+            )
+            .into());
+        }
+        if s.refinement >= 3 {
+            return Err(Error::invalid(
+                "--fig19-converged",
+                tol,
+                "a fit at --refine 1 or 2 (the check runs one refinement finer)",
+            )
+            .into());
+        }
+    }
+    Ok(base)
 }
 
 /// Places the pivot of `base` for `s`: the reading `s.pivot`, then the
@@ -1175,8 +1323,7 @@ pub fn calibrate(out: &Path, s: &CalibrateSettings) -> CliResult<Vec<FitResult>>
     if s.starts == 0 {
         return Err(Error::invalid("--starts", 0, "an integer ≥ 1").into());
     }
-    let mut base = Patient::builtin("plausible-v1").expect("built-in patient");
-    place_pivot(&mut base, s)?;
+    let base = base_patient(s)?;
     let t0 = std::time::Instant::now();
     let mut fits = vec![];
     let sp = space(s.pivot);
@@ -1193,7 +1340,15 @@ pub fn calibrate(out: &Path, s: &CalibrateSettings) -> CliResult<Vec<FitResult>>
             Objective::LeastSquares => {
                 fit_from(&base, k, from, &sp.active, s.refinement, s.threads)
             }
-            Objective::Minimax => minimax_from(&base, k, from, &sp.active, s.refinement, s.threads),
+            Objective::Minimax => minimax_from(
+                &base,
+                k,
+                from,
+                &sp.active,
+                s.refinement,
+                s.threads,
+                s.fig19_converged_cm,
+            ),
         };
         eprintln!(
             "start {k}: views {:?} cm, chi2 {:.3}, objective {:.3}, {} evaluations, {}",
@@ -1304,7 +1459,7 @@ fn report(
     );
     let _ = writeln!(
         m,
-        "Command: `larynx calibrate --starts {} --refine {} --pivot {}{}{}{} --out DIR` ({:.0} s on {} threads).\n",
+        "Command: `larynx calibrate --starts {} --refine {} --pivot {}{}{}{}{}{} --out DIR` ({:.0} s on {} threads).\n",
         s.starts,
         s.refinement,
         format!("{:?}", s.pivot).to_lowercase(),
@@ -1320,6 +1475,12 @@ fn report(
         } else {
             ""
         },
+        s.attachment_stiffness_n_per_m
+            .map(|k| format!(" --attachment-stiffness {k:e}"))
+            .unwrap_or_default(),
+        s.fig19_converged_cm
+            .map(|t| format!(" --fig19-converged {t}"))
+            .unwrap_or_default(),
         if s.start_from.is_some() {
             " --start-from PATIENT (its fields are start 0)"
         } else {
@@ -1348,9 +1509,31 @@ fn report(
     }
     let _ = writeln!(
         m,
-        " Attachments elastic with a {:.0} mm edge.\n",
-        TRANSITION_M * 1e3
+        " Attachments elastic with a {:.0} mm edge, {:e} N/m per node at refinement 1{}.\n",
+        TRANSITION_M * 1e3,
+        s.attachment_stiffness_n_per_m
+            .unwrap_or_else(|| Patient::builtin("plausible-v1")
+                .expect("built-in")
+                .tongue
+                .attachment_stiffness_n_per_m),
+        if s.attachment_stiffness_n_per_m.is_some() {
+            " (held, --attachment-stiffness)"
+        } else {
+            " (plausible-v1's)"
+        }
     );
+    if let Some(tol) = s.fig19_converged_cm {
+        let _ = writeln!(
+            m,
+            "Constraint (--fig19-converged {tol}): a fourth minimax residual, the change of \
+             Fig. 19's view from refinement {} to {} times {:.3} (0.2 cm / {tol} cm), so that \
+             an objective ≤ 0.2 cm means every view within 0.2 cm and that change within \
+             {tol} cm.\n",
+            s.refinement,
+            s.refinement + 1,
+            GOOD_FIT_CM / tol
+        );
+    }
     m.push_str("| field | bounds | prior (centre, width) | why |\n|---|---|---|---|\n");
     let active = active_fields(s.pivot);
     for (i, f) in FIELDS.iter().enumerate() {
@@ -1405,6 +1588,16 @@ fn report(
             .collect::<Vec<_>>()
             .join(", ")
     );
+    for f in fits {
+        if let Some((fine, d)) = f.fig19_finer {
+            let _ = writeln!(
+                m,
+                "Start {}: Fig. 19 at refinement {}: {fine:.3} cm, change {d:+.3} cm.\n",
+                f.start,
+                s.refinement + 1
+            );
+        }
+    }
     if s.objective == Objective::Minimax {
         let on: Vec<String> = best
             .active
@@ -1461,8 +1654,15 @@ fn report(
                 m.push_str("---|");
             }
             m.push('\n');
-            for (i, t) in TARGETS.iter().enumerate() {
-                let _ = write!(m, "| {} |", t.source);
+            let names: Vec<String> = TARGETS
+                .iter()
+                .map(|t| t.source.to_string())
+                .chain(std::iter::once(
+                    "Fig. 19 convergence (scaled change)".to_string(),
+                ))
+                .collect();
+            for (i, name) in names.iter().enumerate().take(jac.nrows()) {
+                let _ = write!(m, "| {name} |");
                 for c in 0..best.active.len() {
                     let _ = write!(m, " {:+.3} |", jac[(i, c)]);
                 }
@@ -1749,6 +1949,8 @@ mod tests {
             objective: Objective::Minimax,
             pivot_toward_top: chord,
             pivot_along_blade: blade,
+            attachment_stiffness_n_per_m: None,
+            fig19_converged_cm: None,
         };
         let plain = Patient::builtin("plausible-v1").expect("built-in");
         let mut top = plain.clone();
@@ -1776,6 +1978,98 @@ mod tests {
         let mut s = settings(0.2, 0.0);
         s.pivot = PivotReading::Top;
         assert!(place_pivot(&mut p, &s).is_err());
+    }
+
+    #[test]
+    fn the_convergence_residual_weighs_the_tolerance_as_a_good_fit() {
+        // a change of exactly ±tol weighs as a view GOOD_FIT_CM off its target
+        for (c, f) in [(1.30, 1.39), (1.30, 1.21)] {
+            let r = convergence_residual(c, f, 0.09);
+            assert!((r.abs() - GOOD_FIT_CM).abs() < 1e-12, "{r}");
+            assert_eq!(r.signum(), (f - c).signum());
+        }
+        assert_eq!(convergence_residual(1.3, 1.3, 0.09), 0.0);
+        // half the tolerance: half a good fit
+        assert!((convergence_residual(0.0, 0.045, 0.09) - 0.5 * GOOD_FIT_CM).abs() < 1e-12);
+    }
+
+    #[test]
+    fn minimax_with_a_convergence_residual_keeps_the_constraint() {
+        // two views r0 = s0 − 0.5, r1 = s1 − 0.5 (met at s = (0.5, 0.5)) and a
+        // "refinement change" d = s0 − s1 + 0.3 (0.3 at that point) held
+        // within tol = 0.1 by the fourth residual: the constrained optimum
+        // has max(|r0|, |r1|, 2|d|) minimal: s0 − s1 = −0.3 + δ with
+        // |r| = 0.15 − δ/2 = 2δ, δ = 0.06, max 0.12, change 0.06 ≤ tol
+        let tol = 0.1; // the weight GOOD_FIT_CM / tol is 2
+        let res = |s: &[f64]| {
+            let d = s[0] - s[1] + 0.3;
+            vec![s[0] - 0.5, s[1] - 0.5, convergence_residual(0.0, d, tol)]
+        };
+        let out = minimax(
+            &[0.5, 0.5],
+            |pts: &[Vec<f64>]| pts.iter().map(|s| Some(res(s))).collect(),
+            |_, _, _, _| {},
+        )
+        .expect("runs");
+        assert!((out.max_abs - 0.12).abs() < 2e-3, "{out:?}");
+        let d = out.s[0] - out.s[1] + 0.3;
+        assert!(d.abs() <= tol + 1e-3, "change {d}");
+        // without it the two views are met exactly and the change is 0.3
+        let free = minimax(
+            &[0.2, 0.9],
+            |pts: &[Vec<f64>]| pts.iter().map(|s| Some(res(s)[..2].to_vec())).collect(),
+            |_, _, _, _| {},
+        )
+        .expect("runs");
+        assert!(free.max_abs < 1e-3, "{free:?}");
+    }
+
+    #[test]
+    fn the_held_attachment_stiffness_and_the_constraint_are_checked() {
+        let settings = |k: Option<f64>, tol: Option<f64>, objective| CalibrateSettings {
+            starts: 1,
+            refinement: 1,
+            threads: 1,
+            pivot: PivotReading::Between,
+            start_from: None,
+            objective,
+            pivot_toward_top: 0.0,
+            pivot_along_blade: 0.0,
+            attachment_stiffness_n_per_m: k,
+            fig19_converged_cm: tol,
+        };
+        let plain = Patient::builtin("plausible-v1").expect("built-in");
+        // the defaults leave the base as it was (today's fits)
+        let b = base_patient(&settings(None, None, Objective::LeastSquares)).expect("valid");
+        assert_eq!(b, plain);
+        let b = base_patient(&settings(Some(3e5), None, Objective::Minimax)).expect("valid");
+        assert_eq!(b.tongue.attachment_stiffness_n_per_m, 3e5);
+        // and patient_with keeps it (it sets only the fitted fields)
+        let p: Vec<f64> = FIELDS.iter().map(|f| f.prior.0).collect();
+        assert_eq!(
+            patient_with(&b, &p).tongue.attachment_stiffness_n_per_m,
+            3e5
+        );
+        for k in [1e4, 2e6, f64::NAN] {
+            let e = base_patient(&settings(Some(k), None, Objective::Minimax))
+                .expect_err("out of range")
+                .to_string();
+            assert!(e.contains("--attachment-stiffness"), "{e}");
+        }
+        for (tol, obj) in [
+            (0.0, Objective::Minimax),
+            (2.0, Objective::Minimax),
+            (0.09, Objective::LeastSquares),
+        ] {
+            let e = base_patient(&settings(None, Some(tol), obj))
+                .expect_err("invalid")
+                .to_string();
+            assert!(e.contains("--fig19-converged"), "{e}");
+        }
+        let mut s = settings(None, Some(0.09), Objective::Minimax);
+        assert!(base_patient(&s).is_ok());
+        s.refinement = 3;
+        assert!(base_patient(&s).is_err());
     }
 
     #[test]

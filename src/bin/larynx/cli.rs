@@ -320,6 +320,16 @@ pub struct CalibrateArgs {
     /// its arc centre; 0: unchanged; only with --pivot hyoid). A diagnostic.
     #[arg(long, default_value_t = 0.0, value_parser = real(Closed(0.0), Closed(1.0)))]
     pub pivot_along_blade: f64,
+    /// Hold `tongue.attachment_stiffness_n_per_m` at this value during the
+    /// fit, N/m per node at refinement 1, in [3e4, 1e6] (default: the base
+    /// patient's 1e5 N/m).
+    #[arg(long)]
+    pub attachment_stiffness: Option<f64>,
+    /// Minimax only: also keep Fig. 19's view converged, |view(refine + 1) −
+    /// view(refine)| ≤ this, cm, as a fourth residual scaled so that this
+    /// change weighs as 0.2 cm (default: off).
+    #[arg(long)]
+    pub fig19_converged: Option<f64>,
     /// Output directory.
     #[arg(long)]
     pub out: PathBuf,
@@ -753,6 +763,8 @@ pub fn run(cli: Cli) -> CliResult<()> {
                     objective: a.objective,
                     pivot_toward_top: a.pivot_toward_top,
                     pivot_along_blade: a.pivot_along_blade,
+                    attachment_stiffness_n_per_m: a.attachment_stiffness,
+                    fig19_converged_cm: a.fig19_converged,
                 },
             )?;
             Ok(())
