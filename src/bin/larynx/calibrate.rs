@@ -69,6 +69,12 @@
 //!   earlier diagnostics (`pivot_along_blade`, `pivot_toward_top`, which
 //!   stay available with `--pivot hyoid`), and the five generic starts stop
 //!   at 0.217 cm or more.
+//! * Session 10 (docs/calibration/session10): `--attachment-stiffness K`
+//!   holds `tongue.attachment_stiffness_n_per_m` at K within
+//!   [`ATTACHMENT_STIFFNESS_RANGE`] (refitted, 0.212 to 0.218 cm at
+//!   5e4 to 1e6 N/m); `--fig19-converged TOL` adds Fig. 19's refinement
+//!   change as a fourth minimax residual ([`convergence_residual`]). Both
+//!   are off by default.
 //! * Three points cannot fix five fields: every start that ends within the
 //!   data's tolerance (all three views within 0.2 cm) is an equally good fit.
 //!   Their spread is reported, and the predictions of other runs (the
@@ -1223,9 +1229,10 @@ pub struct CalibrateSettings {
     /// base's, `plausible-v1`'s 1e5 N/m, today's behaviour). A start patient
     /// (`start_from`) gives only the fitted fields, not this one.
     pub attachment_stiffness_n_per_m: Option<f64>,
-    /// Minimax only: also hold Fig. 19's view converged, |view(refinement
-    /// + 1) − view(refinement)| ≤ this, cm, as a fourth residual
-    /// ([`convergence_residual`]; `None`: off, today's behaviour).
+    /// Minimax only: also hold Fig. 19's view converged, the change of its
+    /// view from the fitted refinement r to r + 1 at most this, cm, as a
+    /// fourth residual ([`convergence_residual`]; `None`: off, today's
+    /// behaviour).
     pub fig19_converged_cm: Option<f64>,
 }
 
