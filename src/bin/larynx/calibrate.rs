@@ -159,7 +159,7 @@ pub const MINIMAX_ITERATIONS: usize = 30;
 /// own nodal stiffness (E h ≈ 3e5 Pa × 7.5 mm ≈ 2e3 N/m), so that an
 /// attached node still moves an order of magnitude less than a free one,
 /// to 1e6 N/m, where the attachment is effectively rigid (the views change
-/// by 0.12 cm from 5e5 to 1e6 N/m at the calibrated fields). Held at one
+/// by 0.07 to 0.12 cm from 5e5 to 1e6 N/m at the calibrated fields). Held at one
 /// value per fit (the default: `plausible-v1`'s 1e5 N/m, today's patients);
 /// log-uniform over the range, no preferred value inside it.
 pub const ATTACHMENT_STIFFNESS_RANGE: (f64, f64) = (3e4, 1e6);
