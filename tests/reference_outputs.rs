@@ -383,6 +383,17 @@ fn fmu_experiment_of_the_old_default_is_unchanged() {
     );
 }
 
+/// The default experiment of session 10's candidate patient
+/// (`patient_file = "calibrated-v3"`), pinned so that its figures
+/// (docs/calibration/session10) stay reproducible.
+#[test]
+fn fmu_experiment_of_the_session_10_candidate_is_unchanged() {
+    check(
+        "fmu_experiment_calibrated_v3.csv",
+        &fmu::default_experiment_csv(Some("calibrated-v3")),
+    );
+}
+
 #[test]
 fn the_comparison_detects_a_change_in_the_13th_digit() {
     let a = "x,y\n1.0000000000001,true\n";

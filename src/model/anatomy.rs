@@ -401,9 +401,10 @@ pub struct Mandible {
 }
 
 /// Names of the built-in patients ([`Patient::builtin`]).
-pub const BUILTIN_PATIENTS: [&str; 5] = [
+pub const BUILTIN_PATIENTS: [&str; 6] = [
     "default",
     "calibrated",
+    "calibrated-v3",
     "calibrated-v1",
     "plausible-v1-faded",
     "plausible-v1",
@@ -416,6 +417,13 @@ const CALIBRATED_JSON: &str = include_str!("patients/calibrated.json");
 /// pivot about the hyoid point), kept so that the reports made with it
 /// stay reproducible (docs/reproduction/calibrated-v1-full, docs/lateral-path.md).
 const CALIBRATED_V1_JSON: &str = include_str!("patients/calibrated-v1.json");
+
+/// Session 10's candidate for the default (docs/calibration/session10):
+/// meets issue 10's 0.2 cm (0.197), mesh-converged Fig. 19, a difficult
+/// blade angle that differs by 2 % at 52 N; not yet the default (with it, a
+/// 3.1 cm blade stalls at t = 2.83 s and a 3 cm blade turns 0.2005 rad:
+/// tests/contact_edge.rs).
+const CALIBRATED_V3_JSON: &str = include_str!("patients/calibrated-v3.json");
 
 impl Default for Patient {
     /// The embedded default: the calibrated patient ([`Patient::calibrated`]),
@@ -442,6 +450,7 @@ impl Patient {
             "default" => Some(Self::default()),
             "calibrated" => Some(Self::calibrated()),
             "plausible-v1-faded" => Some(Self::plausible_v1_faded()),
+            "calibrated-v3" => Some(Self::calibrated_v3()),
             "calibrated-v1" => Some(Self::calibrated_v1()),
             "plausible-v1" => Some(Self::plausible_v1()),
             _ => None,
@@ -475,6 +484,20 @@ impl Patient {
     /// bounds, priors, residuals and correlations: docs/calibration/.
     pub fn calibrated() -> Self {
         Self::from_json(CALIBRATED_JSON).expect("the embedded calibrated patient is valid")
+    }
+
+    /// Session 10's candidate (`"calibrated-v3"`): the fields of
+    /// [`Patient::calibrated`] refitted with Fig. 19's change from
+    /// refinement 1 to 2 as a fourth minimax residual (`larynx calibrate
+    /// --objective minimax --fig19-converged 0.05`): largest residual
+    /// 0.197 cm, Fig. 19 1.393 / 1.345 / 1.397 cm at refinements 1 / 2 / 3,
+    /// the pivot 20.5 % of the way to the teeth (the difficult blade angle
+    /// at 52 N differs by +2.10 % at 3e6 and −2.19 % at 4e6 dyn/cm²).
+    /// Not yet the default: with it, two tests of tests/contact_edge.rs
+    /// fail (a 3.1 cm blade stalls at t = 2.83 s in 1-s steps; converges in
+    /// 0.5-s steps).
+    pub fn calibrated_v3() -> Self {
+        Self::from_json(CALIBRATED_V3_JSON).expect("the embedded calibrated-v3 patient is valid")
     }
 
     /// The calibrated candidate of sessions 7 and 8 (`"calibrated-v1"`:
