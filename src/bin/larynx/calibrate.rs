@@ -543,6 +543,21 @@ impl LeastSquaresProblem<f64, Dyn, Dyn> for Fit<'_> {
     }
 }
 
+/// The Mooney-Rivlin easy-case view (cm) of one target for the fields
+/// `point` at `refinement`; `None` where the run failed.
+fn target_view(base: &Patient, point: &[f64], t: Target, refinement: usize) -> Option<f64> {
+    peak_view(
+        &patient_with(base, point),
+        MaterialKind::MooneyRivlin,
+        t.stiffness_dyn_cm2,
+        t.peak_force_n,
+        0.0,
+        refinement,
+    )
+    .map(|v| v.0)
+    .ok()
+}
+
 /// Views (cm) of the three targets for each of `points` (fields), every
 /// (point, target) run in parallel; `None` for a point where a run failed.
 fn views_batch(
@@ -553,17 +568,7 @@ fn views_batch(
 ) -> Vec<Option<Vec<f64>>> {
     let runs = parallel(points.len() * TARGETS.len(), threads, |i| {
         let (k, t) = (i / TARGETS.len(), TARGETS[i % TARGETS.len()]);
-        let patient = patient_with(base, &points[k]);
-        peak_view(
-            &patient,
-            MaterialKind::MooneyRivlin,
-            t.stiffness_dyn_cm2,
-            t.peak_force_n,
-            0.0,
-            refinement,
-        )
-        .map(|v| v.0)
-        .ok()
+        target_view(base, &points[k], t, refinement)
     });
     runs.chunks(TARGETS.len())
         .map(|c| c.iter().copied().collect::<Option<Vec<f64>>>())
@@ -597,17 +602,7 @@ fn views_batch_with_finer(
         } else {
             (TARGETS[j], refinement)
         };
-        let patient = patient_with(base, &points[k]);
-        peak_view(
-            &patient,
-            MaterialKind::MooneyRivlin,
-            t.stiffness_dyn_cm2,
-            t.peak_force_n,
-            0.0,
-            r,
-        )
-        .map(|v| v.0)
-        .ok()
+        target_view(base, &points[k], t, r)
     });
     (0..points.len())
         .map(|k| {
