@@ -49,8 +49,9 @@ pub enum Error {
     /// no longer carrying the load).
     #[error(
         "the tongue gives way at t = {time:.3} s ({force_n:.1} N): the last equilibrium's view \
-         ({view_cm:.2} cm, at {last_time:.3} s) is past the cords and no equilibrium carries \
-         more load (a collapse, not a numerical failure)"
+         ({view_cm:.2} cm{eye}, at {last_time:.3} s) is past the cords and no equilibrium carries \
+         more load (a collapse, not a numerical failure)",
+        eye = if *.from_bare_incisors { " from the bare incisors" } else { "" }
     )]
     Collapse {
         /// Time of the step that found no equilibrium.
@@ -59,8 +60,12 @@ pub enum Error {
         force_n: f64,
         /// Time of the last equilibrium.
         last_time: f64,
-        /// View of the last equilibrium, cm.
+        /// View of the last equilibrium past the cords, cm: the eye point's,
+        /// or, where only that is past them, the bare incisors'.
         view_cm: f64,
+        /// The view past the cords is the one from the bare incisors (the
+        /// eye point in use, a prosthesis tip, still sees less).
+        from_bare_incisors: bool,
     },
     /// The sparse factorisation failed.
     #[error("linear solver: {0}")]

@@ -84,6 +84,28 @@
 //! of the paper's curve, with full Newton too; a 7.5 mm band converged at
 //! every width tried but changes the default runs.
 //!
+//! Measured on `calibrated-v3` (Mooney-Rivlin, 3e6 dyn/cm², 35 N, blade
+//! widths 18 to 36 mm in 1-mm steps, session 11; the code is on the branch
+//! `edge-shapes13`), two other edge laws do not remove the limit, because
+//! the penalty is a constraint rather than a load distribution: any weight
+//! above about 0.05 already holds a row of nodes fully, so a row enters the
+//! contact over a fraction of the band wherever the edge crosses it (the
+//! row at |y| = 15 mm between widths of about 27 and 31 mm moves the view
+//! by 0.27 cm):
+//! * a rounded surface at full penalty, ψ = ½ k ⟨−(g + δ)⟩², δ = b⟨s⟩³:
+//!   converges from 18.5 to 32 mm, but the edge row slides off the
+//!   rounding, at 18.5 mm so far that the tongue gives way (view 2.11 cm
+//!   against 1.39 at 20 mm);
+//! * a normal-only force f = k w ⟨−g⟩ ∇g (the covered fraction of a node's
+//!   tributary strip, band centred on the edge, no squeezing term):
+//!   converges at every width, the 2 cm blade's views unchanged, but the
+//!   row's entry jumps by 0.1 to 0.14 cm per mm near 23 or 28 to 30 mm
+//!   (depending on the band), and its exact tangent is non-symmetric (LU
+//!   instead of Cholesky, about 1.5× the run time).
+//!
+//! Continuity at a row's entry needs contact resolved finer than the nodes
+//! (quadrature points on the dorsum faces), which is not built.
+//!
 //! # Friction
 //!
 //! [`FrictionalArcContact`] adds a velocity-regularised Coulomb law (Oden

@@ -289,9 +289,27 @@ impl Model {
 
     /// The line of sight of the current state.
     pub fn view(&self) -> Result<crate::model::view::View> {
+        self.view_from(self.incisor)
+    }
+
+    /// The line of sight of the current state from the bare upper incisors
+    /// (`incisor_point_m`, the easy case's eye) whatever the eye point in
+    /// use; `None` where that is the eye point in use (no prosthesis, no
+    /// incisor offset). The collapse test reads it: a prosthesis moves the
+    /// eye, so that its view can stay below the cords while the tongue gives
+    /// way under the blade.
+    pub fn bare_incisor_view(&self) -> Result<Option<crate::model::view::View>> {
+        let bare = self.patient.incisor_point_m;
+        if bare == self.incisor {
+            return Ok(None);
+        }
+        self.view_from(bare).map(Some)
+    }
+
+    fn view_from(&self, eye: [f64; 2]) -> Result<crate::model::view::View> {
         let blade = self.blade_profile(self.patient.blade.thickness_m, 200);
         let tongue = self.dorsum_midline();
-        let i = Vector2::new(self.incisor[0], self.incisor[1]);
+        let i = Vector2::new(eye[0], eye[1]);
         line_of_sight(
             i,
             &self.cords(),

@@ -208,6 +208,20 @@ impl Model {
         if self.linearised_step(t_end, force_end)? {
             return Ok(&self.outputs);
         }
+        // The collapse test (below) is the tongue's, not the eye's: with a
+        // prosthesis the view from its tip can stay below the cords while
+        // the sight line from the bare incisors already runs past them (a
+        // diagnostic: a failed line of sight here never fails the step).
+        let bare = if self.outputs.view_beyond_cords {
+            None
+        } else {
+            self.bare_incisor_view()
+                .ok()
+                .flatten()
+                .filter(|v| v.beyond_cords)
+        };
+        let past_cords = self.outputs.view_beyond_cords || bare.is_some();
+        let cords = self.cords();
         let (t0, f0) = (self.state.time, self.state.force);
         let (ids, dirs, pts) = (self.load_ids, self.load_dirs, self.load_points);
         let s = &mut self.solver;
@@ -219,7 +233,6 @@ impl Model {
         // Past the cords the tongue is near its collapse: a step that finds
         // no equilibrium there is the tongue giving way, so a few cuts
         // suffice to tell (instead of the full budget, a minute or more).
-        let past_cords = self.outputs.view_beyond_cords;
         let settings = s.settings;
         if past_cords {
             s.settings.max_cuts = s.settings.max_cuts.min(COLLAPSE_CUTS);
@@ -242,7 +255,11 @@ impl Model {
                             force_n: f0
                                 + (force_end - f0) * ((time - t0) / (t_end - t0)).clamp(0.0, 1.0),
                             last_time: t0,
-                            view_cm: self.outputs.view_m * 100.0,
+                            view_cm: match &bare {
+                                Some(v) => v.reported(&cords) * 100.0,
+                                None => self.outputs.view_m * 100.0,
+                            },
+                            from_bare_incisors: bare.is_some(),
                         }
                     }
                     e => e,

@@ -1,0 +1,105 @@
+//! A collapse is named whatever the eye point (issue 10, robustness): the
+//! tongue gives way under the blade when the sight line from the bare upper
+//! incisors runs past the cords, and a step from such an equilibrium that
+//! finds none is `Error::Collapse` after a few cuts. In the difficult case
+//! the eye is the prosthesis tip, whose view can stay below the cords while
+//! the tongue already gives way; before this test the collapse rule read
+//! that view, and the study's softest difficult runs ended after 22–24
+//! increment cuts as failures (docs/reproduction/calibrated-full: 2 runs;
+//! calibrated-v3-full: 17).
+
+use laryngoscopy::error::Error;
+use laryngoscopy::model::anatomy::Patient;
+use laryngoscopy::model::loading::paper_curve;
+use laryngoscopy::model::{MaterialKind, Model, ModelParameters};
+
+/// The paper's coarse increments up to the peak (2.75, 5.5, 8.25, 11 s).
+const INCREMENTS: [f64; 4] = [2.75, 5.5, 8.25, 11.0];
+
+/// Viscoelastic τ = 1 s, g∞ = 0.7, at 1e6 dyn/cm² (1e5 Pa) with the paper's
+/// coarse increments and a 44 N curve: one of the default's two failed
+/// study runs (`visco-1-increments`, difficult, 1e6, 44 N).
+fn soft(prosthesis_thickness_m: f64) -> (Model, Vec<(f64, f64)>) {
+    let params = ModelParameters {
+        material: MaterialKind::Viscoelastic,
+        relaxation_time_s: 1.0,
+        long_term_ratio: 0.7,
+        stiffness_pa: 1e5,
+        prosthesis_thickness_m,
+        ..ModelParameters::default()
+    };
+    let curve = paper_curve(44.0, 20).unwrap();
+    let steps = INCREMENTS.iter().map(|&t| (t, curve.eval(t))).collect();
+    (Model::new(Patient::default(), params).unwrap(), steps)
+}
+
+/// Runs the steps until the first error; the last outputs and the error.
+fn until_failure(m: &mut Model, steps: &[(f64, f64)]) -> Option<Error> {
+    for &(t, f) in steps {
+        if let Err(e) = m.step(t, f) {
+            return Some(e);
+        }
+    }
+    None
+}
+
+#[test]
+fn a_difficult_case_collapse_is_named_from_the_bare_incisors_view() {
+    let (mut m, steps) = soft(0.015);
+    let e = until_failure(&mut m, &steps).expect("the soft tongue gives way before 44 N");
+    let last = *m.outputs();
+    let bare = m
+        .bare_incisor_view()
+        .unwrap()
+        .expect("a prosthesis moves the eye");
+    let cords = m.cords();
+    eprintln!(
+        "{e}\nprosthesis-tip view {:.3} cm, bare-incisor view {:.3} cm",
+        last.view_m * 100.0,
+        bare.reported(&cords) * 100.0
+    );
+    assert!(
+        !last.view_beyond_cords,
+        "the prosthesis tip's view stays below the cords: {last:?}"
+    );
+    assert!(
+        bare.beyond_cords,
+        "the bare incisors' view is past the cords"
+    );
+    match e {
+        Error::Collapse {
+            from_bare_incisors,
+            view_cm,
+            last_time,
+            ..
+        } => {
+            assert!(from_bare_incisors);
+            assert_eq!(last_time, last.time_s);
+            assert!((view_cm - bare.reported(&cords) * 100.0).abs() < 1e-12);
+        }
+        other => panic!("expected a named collapse, got {other}"),
+    }
+}
+
+#[test]
+fn an_easy_case_collapse_is_named_from_its_own_view() {
+    let (mut m, steps) = soft(0.0);
+    assert!(
+        m.bare_incisor_view().unwrap().is_none(),
+        "no prosthesis: one eye"
+    );
+    let e = until_failure(&mut m, &steps).expect("the soft tongue gives way before 44 N");
+    let last = *m.outputs();
+    assert!(last.view_beyond_cords, "{last:?}");
+    match e {
+        Error::Collapse {
+            from_bare_incisors,
+            view_cm,
+            ..
+        } => {
+            assert!(!from_bare_incisors);
+            assert_eq!(view_cm, last.view_m * 100.0);
+        }
+        other => panic!("expected a named collapse, got {other}"),
+    }
+}
