@@ -15,7 +15,7 @@
 //!   stiff hand (the fixed pivot), the switch's serialisation and bounds.
 //! * `translation_table` (ignored): the table of docs/difficult-case.md.
 
-use laryngoscopy::engine::contact::{ArcContact, FrictionalArcContact, Side};
+use laryngoscopy::engine::contact::{ArcContact, ContactPoint, FrictionalArcContact, Side};
 use laryngoscopy::engine::mesh::{Mesh, Point, StructuredBlock};
 use laryngoscopy::engine::problem::{
     Anchor, BodyForce, Configuration, Curve, Interaction, LocalContribution, Spring, SpringKind,
@@ -218,16 +218,16 @@ fn placed(
     mesh: &Mesh,
     b: &RigidBody,
     u: &[f64],
-    point: Anchor,
+    point: ContactPoint,
     side: Side,
     at: Place,
 ) -> ArcContact {
     let o = 3 * mesh.n_nodes();
     let q = &u[o..o + b.n_dofs()];
     let x = match point {
-        Anchor::Node(n) => mesh.nodes[n] + Vector3::new(u[3 * n], u[3 * n + 1], u[3 * n + 2]),
-        Anchor::Ground(p) => p,
-        Anchor::Body { .. } => unreachable!(),
+        ContactPoint::Node(n) => mesh.nodes[n] + Vector3::new(u[3 * n], u[3 * n + 1], u[3 * n + 2]),
+        ContactPoint::Ground(p) => p,
+        ContactPoint::Face { .. } => unreachable!(),
     };
     let centre = Point::new(0.0, 0.0, 0.05);
     let (dist, y, phi) = polar(b, q, &x, &centre);
@@ -269,9 +269,9 @@ fn arc_contact_on_a_translating_blade_matches_finite_differences() {
         let bodies = vec![body(axes)];
         let u = state(&mesh, &bodies[0]);
         for (point, side) in [
-            (Anchor::Node(NODE), Side::Inside),
+            (ContactPoint::Node(NODE), Side::Inside),
             (
-                Anchor::Ground(Point::new(-0.01, 0.0, -0.001)),
+                ContactPoint::Ground(Point::new(-0.01, 0.0, -0.001)),
                 Side::Outside,
             ),
         ] {
@@ -282,7 +282,7 @@ fn arc_contact_on_a_translating_blade_matches_finite_differences() {
                 Place::Lateral(0.5),
                 Place::Corner(0.3),
             ] {
-                if matches!(point, Anchor::Ground(_))
+                if matches!(point, ContactPoint::Ground(_))
                     && matches!(at, Place::Lateral(_) | Place::Corner(_))
                 {
                     continue; // the incisor contact has no lateral edge
@@ -317,7 +317,14 @@ fn frictional_contact_on_a_translating_blade_matches_finite_differences() {
         u_old[o + axes + 1] -= 1e-4;
         for at in [Place::Clear, Place::Lateral(0.5)] {
             let c = FrictionalArcContact {
-                contact: placed(&mesh, &bodies[0], &u, Anchor::Node(NODE), Side::Inside, at),
+                contact: placed(
+                    &mesh,
+                    &bodies[0],
+                    &u,
+                    ContactPoint::Node(NODE),
+                    Side::Inside,
+                    at,
+                ),
                 coefficient: 0.3,
                 regularisation_velocity: 1e-4,
             };

@@ -226,3 +226,72 @@ fn the_edge_band_is_validated_and_defaults_when_missing_from_a_patient_file() {
     let old = Patient::from_json(&json.to_string()).unwrap();
     assert_eq!(old, Patient::default());
 }
+
+/// Contact over faces (`blade.contact_face_points`, 2 × 2 Gauss points per
+/// dorsum face): the default 2 cm blade's view at the peak is within 0.05 cm
+/// of node contact's (the same penalty per area; measured 0.05 cm apart on
+/// `calibrated-v3`: 1.404 against 1.393), it carries the load in contact,
+/// and a 3.1 cm blade, whose edge crosses the rows at |y| = 15 mm, converges
+/// (with node contact it stalls on `calibrated-v3`, module documentation
+/// of `engine::contact`). The largest penetration is printed, not bounded:
+/// a point deep in the edge band, where the penalty has faded, sinks
+/// further than any node (0.76 mm against 0.03 mm on the default).
+#[test]
+fn contact_over_faces_matches_node_contact_and_carries_a_wide_blade() {
+    let faces = |width_m: f64| {
+        let mut p = with_width(width_m);
+        p.blade.contact_face_points = 2;
+        p
+    };
+    let (_, nodes) = to_peak(with_width(0.020), 1);
+    let (_, over_faces) = to_peak(faces(0.020), 1);
+    eprintln!(
+        "2 cm blade: view {:.4} cm (nodes) vs {:.4} cm (2 x 2 per face); \
+         largest penetration {:.3} mm vs {:.3} mm",
+        nodes.view_m * 100.0,
+        over_faces.view_m * 100.0,
+        nodes.max_penetration_m * 1e3,
+        over_faces.max_penetration_m * 1e3
+    );
+    assert!(
+        (over_faces.view_m - nodes.view_m).abs() < VIEW_TOL,
+        "{} vs {}",
+        over_faces.view_m,
+        nodes.view_m
+    );
+    assert!(over_faces.contact_force_n > 0.5 * 35.0, "{over_faces:?}");
+    let (_, wide) = to_peak(faces(0.031), 1);
+    assert!(
+        wide.view_m.is_finite() && wide.contact_force_n > 0.5 * 35.0,
+        "{wide:?}"
+    );
+}
+
+/// `blade.contact_face_points` is 0 to 4, missing in old patient files
+/// (0, node contact), and friction with contact over faces is refused with
+/// the field named.
+#[test]
+fn contact_face_points_are_validated_and_friction_needs_node_contact() {
+    let mut p = Patient::default();
+    assert_eq!(p.blade.contact_face_points, 0);
+    assert!(!Patient::default_json().contains("contact_face_points"));
+    for (q, ok) in [(0, true), (1, true), (4, true), (5, false)] {
+        p.blade.contact_face_points = q;
+        match p.validate() {
+            Ok(()) => assert!(ok, "{q} accepted"),
+            Err(e) => {
+                assert!(!ok, "{q} refused: {e}");
+                assert!(e.to_string().contains("blade.contact_face_points"), "{e}");
+            }
+        }
+    }
+    p.blade.contact_face_points = 2;
+    let friction = ModelParameters {
+        blade_friction_coefficient: 0.2,
+        ..params(1)
+    };
+    let Err(e) = Model::new(p, friction) else {
+        panic!("friction over faces is refused")
+    };
+    assert!(e.to_string().contains("blade_friction_coefficient"), "{e}");
+}

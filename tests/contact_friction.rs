@@ -28,13 +28,11 @@
 //!    bit-identical outputs with friction on; Model Exchange refuses μ > 0.
 
 use laryngoscopy::engine::assembly::Assembler;
-use laryngoscopy::engine::contact::{ArcContact, FrictionalArcContact, Side};
+use laryngoscopy::engine::contact::{ArcContact, ContactPoint, FrictionalArcContact, Side};
 use laryngoscopy::engine::linsolve::Symmetry;
 use laryngoscopy::engine::material::LinearElastic;
 use laryngoscopy::engine::mesh::{Mesh, Point, StructuredBlock};
-use laryngoscopy::engine::problem::{
-    Anchor, Configuration, Interaction, LocalContribution, Problem,
-};
+use laryngoscopy::engine::problem::{Configuration, Interaction, LocalContribution, Problem};
 use laryngoscopy::engine::rigid::RigidBody;
 use laryngoscopy::model::anatomy::Patient;
 use laryngoscopy::model::{Model, ModelParameters};
@@ -124,9 +122,9 @@ fn body_frame_polar(
 ) -> (f64, f64, f64) {
     let cf = config(mesh, bodies, u, u, 0.0);
     let x = match c.point {
-        Anchor::Node(n) => cf.node_position(n),
-        Anchor::Ground(p) => p,
-        Anchor::Body { .. } => unreachable!(),
+        ContactPoint::Node(n) => cf.node_position(n),
+        ContactPoint::Ground(p) => p,
+        ContactPoint::Face { .. } => unreachable!(),
     };
     let b = &bodies[0];
     let angles = cf.body_angles(0);
@@ -150,7 +148,7 @@ enum Place {
 fn placed(
     mesh: &Mesh,
     bodies: &[RigidBody],
-    point: Anchor,
+    point: ContactPoint,
     side: Side,
     u: &[f64],
     place: Place,
@@ -251,17 +249,17 @@ fn friction_tangent_matches_finite_differences() {
     for (label, s) in [("sliding", 1e-3), ("near stick", 2.5e-5)] {
         let u_old = old_state(&mesh, &u, s);
         let cases = [
-            (Anchor::Node(NODE), Side::Inside, Place::Clear),
-            (Anchor::Node(NODE), Side::Inside, Place::Lateral(0.5)),
-            (Anchor::Node(NODE), Side::Inside, Place::Lateral(0.2)),
-            (Anchor::Node(NODE), Side::Inside, Place::End(0.6)),
+            (ContactPoint::Node(NODE), Side::Inside, Place::Clear),
+            (ContactPoint::Node(NODE), Side::Inside, Place::Lateral(0.5)),
+            (ContactPoint::Node(NODE), Side::Inside, Place::Lateral(0.2)),
+            (ContactPoint::Node(NODE), Side::Inside, Place::End(0.6)),
             (
-                Anchor::Ground(Point::new(-0.01, 0.0, -0.001)),
+                ContactPoint::Ground(Point::new(-0.01, 0.0, -0.001)),
                 Side::Outside,
                 Place::Clear,
             ),
             (
-                Anchor::Ground(Point::new(-0.01, 0.0, -0.001)),
+                ContactPoint::Ground(Point::new(-0.01, 0.0, -0.001)),
                 Side::Outside,
                 Place::End(0.4),
             ),
@@ -290,7 +288,7 @@ fn friction_tangent_matches_finite_differences() {
                 angle[0],
                 angle[1]
             );
-            if matches!(point, Anchor::Node(_)) {
+            if matches!(point, ContactPoint::Node(_)) {
                 assert!(node[1] > 0.0);
                 assert!(node[0] <= TOL * node[1], "{label} {place:?}: node block");
                 worst = worst.max(node[0] / node[1]);
@@ -308,7 +306,7 @@ fn friction_tangent_matches_finite_differences() {
             placed(
                 &mesh,
                 &bodies,
-                Anchor::Node(NODE),
+                ContactPoint::Node(NODE),
                 Side::Inside,
                 &u,
                 Place::Clear,
@@ -333,7 +331,14 @@ fn no_friction_is_exactly_the_frictionless_contact() {
     let u = state(&mesh);
     let u_old = old_state(&mesh, &u, 1e-3);
     for place in [Place::Clear, Place::Lateral(0.5), Place::End(0.6)] {
-        let plain = placed(&mesh, &bodies, Anchor::Node(NODE), Side::Inside, &u, place);
+        let plain = placed(
+            &mesh,
+            &bodies,
+            ContactPoint::Node(NODE),
+            Side::Inside,
+            &u,
+            place,
+        );
         let zero = frictional(plain.clone(), 0.0);
         assert!(zero.symmetric());
         let cf = config(&mesh, &bodies, &u, &u_old, DT);
@@ -376,7 +381,7 @@ fn friction_selects_the_lu_factorisation_only_when_on() {
         let c = placed(
             &mesh,
             &p.bodies,
-            Anchor::Node(NODE),
+            ContactPoint::Node(NODE),
             Side::Inside,
             &u,
             Place::Clear,
@@ -397,7 +402,7 @@ fn friction_force_obeys_the_coulomb_limit() {
     let plain = placed(
         &mesh,
         &bodies,
-        Anchor::Node(NODE),
+        ContactPoint::Node(NODE),
         Side::Inside,
         &u,
         Place::Lateral(0.6),
@@ -654,11 +659,11 @@ fn friction_tangent_on_a_blade_with_two_and_three_axes_matches_finite_difference
                 u_old[3 * mesh.n_nodes() + j] -= s * r;
             }
             let cases = [
-                (Anchor::Node(NODE), Side::Inside, Place::Clear),
-                (Anchor::Node(NODE), Side::Inside, Place::Lateral(0.5)),
-                (Anchor::Node(NODE), Side::Inside, Place::End(0.6)),
+                (ContactPoint::Node(NODE), Side::Inside, Place::Clear),
+                (ContactPoint::Node(NODE), Side::Inside, Place::Lateral(0.5)),
+                (ContactPoint::Node(NODE), Side::Inside, Place::End(0.6)),
                 (
-                    Anchor::Ground(Point::new(-0.01, 0.0, -0.001)),
+                    ContactPoint::Ground(Point::new(-0.01, 0.0, -0.001)),
                     Side::Outside,
                     Place::End(0.4),
                 ),
@@ -669,7 +674,7 @@ fn friction_tangent_on_a_blade_with_two_and_three_axes_matches_finite_difference
                 assert!(c.contact.gap(&cf).gap < 0.0);
                 assert_eq!(
                     c.dofs(&cf).len(),
-                    n + if matches!(point, Anchor::Node(_)) {
+                    n + if matches!(point, ContactPoint::Node(_)) {
                         3
                     } else {
                         0
@@ -681,7 +686,7 @@ fn friction_tangent_on_a_blade_with_two_and_three_axes_matches_finite_difference
                     "{n} axes, {label} {point:?} {place:?}: node {:.2e} of {:.2e}, angle {:.2e} of {:.2e}",
                     node[0], node[1], angle[0], angle[1]
                 );
-                if matches!(point, Anchor::Node(_)) {
+                if matches!(point, ContactPoint::Node(_)) {
                     assert!(node[1] > 0.0);
                     assert!(
                         node[0] <= TOL * node[1],

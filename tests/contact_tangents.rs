@@ -42,9 +42,9 @@
 //! is symmetric, points clear of the band give exactly the hard-edged
 //! contact, and beyond the edge nothing.
 
-use laryngoscopy::engine::contact::{ArcContact, PlaneContact, Side};
+use laryngoscopy::engine::contact::{ArcContact, ContactPoint, PlaneContact, Side};
 use laryngoscopy::engine::mesh::{Mesh, Point, StructuredBlock};
-use laryngoscopy::engine::problem::{Anchor, Configuration, Interaction, LocalContribution};
+use laryngoscopy::engine::problem::{Configuration, Interaction, LocalContribution};
 use laryngoscopy::engine::rigid::RigidBody;
 use nalgebra::Vector3;
 
@@ -282,11 +282,7 @@ fn body_frame_polar(
     u: &[f64],
 ) -> (f64, f64, f64) {
     let config = arc_config(mesh, bodies, u);
-    let x = match c.point {
-        Anchor::Node(n) => config.node_position(n),
-        Anchor::Ground(p) => p,
-        Anchor::Body { .. } => unreachable!(),
-    };
+    let x = c.point.position(config.mesh, u);
     let b = &bodies[0];
     let q = body_frame_rotation(b, config.body_angles(0));
     let d = b.pivot + q * (x - b.pivot) - c.centre;
@@ -312,7 +308,7 @@ enum Place {
 fn placed(
     mesh: &Mesh,
     bodies: &[RigidBody],
-    point: Anchor,
+    point: ContactPoint,
     side: Side,
     u: &[f64],
     place: Place,
@@ -452,7 +448,7 @@ fn faded_arc_contact_of_a_node_matches_finite_differences_in_every_band() {
                 let c = placed(
                     &mesh,
                     &bodies,
-                    Anchor::Node(NODE),
+                    ContactPoint::Node(NODE),
                     Side::Inside,
                     &u,
                     place,
@@ -490,13 +486,76 @@ fn faded_arc_contact_of_a_node_matches_finite_differences_in_every_band() {
     }
 }
 
+/// Contact over faces: a point x = Σ N_a x_a of the face [4, 5, 6, 7]
+/// (N_a its bilinear shape values at (ξ, η) = (0.3, −0.6)) with every face
+/// node displaced: the force on node a is N_a times the force at x, and the
+/// energy's derivatives over the 12 node dofs and the angle match central
+/// differences, clear of the bands and in each band (faded), with a
+/// symmetric tangent.
+#[test]
+fn face_point_arc_contact_matches_finite_differences_in_every_band() {
+    let mesh = mesh();
+    let bodies = blade();
+    let nodes = [4, 5, 6, 7];
+    let (xi, eta) = (0.3, -0.6);
+    let shape = [
+        0.25 * (1.0 - xi) * (1.0 - eta),
+        0.25 * (1.0 + xi) * (1.0 - eta),
+        0.25 * (1.0 + xi) * (1.0 + eta),
+        0.25 * (1.0 - xi) * (1.0 + eta),
+    ];
+    let point = ContactPoint::Face { nodes, shape };
+    let mut u = arc_state(&mesh, 0.0004);
+    for (k, &n) in nodes.iter().enumerate() {
+        if n != NODE {
+            u[3 * n] += 0.0003 * (k as f64 + 1.0);
+            u[3 * n + 1] -= 0.0002 * k as f64;
+            u[3 * n + 2] += 0.0004;
+        }
+    }
+    let mut places = vec![Place::Clear];
+    for t in [0.2, 0.5, 0.85] {
+        places.extend([
+            Place::Lateral(t),
+            Place::Start(t),
+            Place::End(t),
+            Place::Corner(t),
+        ]);
+    }
+    for place in places {
+        let c = placed(&mesh, &bodies, point, Side::Inside, &u, place, BAND);
+        let cfg = arc_config(&mesh, &bodies, &u);
+        let info = c.gap(&cfg);
+        assert!(
+            (info.gap + 0.002).abs() < 1e-12,
+            "{place:?}: gap {}",
+            info.gap
+        );
+        let (_, f, _) = arc_evaluate(&mesh, &bodies, &c, &u);
+        assert_eq!(f.len(), 12 + 1);
+        // f_a = N_a f_x: the node forces are proportional to the shape values
+        let fx: Vec<f64> = (0..3).map(|i| (0..4).map(|a| f[3 * a + i]).sum()).collect();
+        for a in 0..4 {
+            for i in 0..3 {
+                assert!(
+                    (f[3 * a + i] - shape[a] * fx[i]).abs() < 1e-12 * fx[i].abs().max(1e-300),
+                    "{place:?}: node {a} force {} vs N_a f_x {}",
+                    f[3 * a + i],
+                    shape[a] * fx[i]
+                );
+            }
+        }
+        assert_arc_fd(&mesh, &bodies, &c, &u, &format!("face point, {place:?}"));
+    }
+}
+
 #[test]
 fn faded_arc_contact_of_a_ground_point_matches_finite_differences_at_the_ends() {
     // the incisor's case: a fixed point outside the convex side, the angle its only dof
     let mesh = mesh();
     let bodies = blade();
     let u = arc_state(&mesh, 0.0);
-    let point = Anchor::Ground(Point::new(-0.01, 0.0, -0.001));
+    let point = ContactPoint::Ground(Point::new(-0.01, 0.0, -0.001));
     for t in [0.2, 0.5, 0.85] {
         for place in [Place::Start(t), Place::End(t)] {
             let c = placed(&mesh, &bodies, point, Side::Outside, &u, place, BAND);
@@ -516,7 +575,7 @@ fn arc_contact_clear_of_the_band_is_the_hard_edged_contact_and_nothing_beyond_th
         let faded = placed(
             &mesh,
             &bodies,
-            Anchor::Node(NODE),
+            ContactPoint::Node(NODE),
             Side::Inside,
             &u,
             Place::Clear,
@@ -542,7 +601,7 @@ fn arc_contact_clear_of_the_band_is_the_hard_edged_contact_and_nothing_beyond_th
             let c = placed(
                 &mesh,
                 &bodies,
-                Anchor::Node(NODE),
+                ContactPoint::Node(NODE),
                 Side::Inside,
                 &u,
                 place,
@@ -571,7 +630,7 @@ fn faded_arc_contact_energy_and_force_are_continuous_at_the_band_boundaries() {
             let below = placed(
                 &mesh,
                 &bodies,
-                Anchor::Node(NODE),
+                ContactPoint::Node(NODE),
                 Side::Inside,
                 &u,
                 place(t - d),
@@ -580,7 +639,7 @@ fn faded_arc_contact_energy_and_force_are_continuous_at_the_band_boundaries() {
             let above = placed(
                 &mesh,
                 &bodies,
-                Anchor::Node(NODE),
+                ContactPoint::Node(NODE),
                 Side::Inside,
                 &u,
                 place(t + d),
@@ -594,7 +653,7 @@ fn faded_arc_contact_energy_and_force_are_continuous_at_the_band_boundaries() {
                 &placed(
                     &mesh,
                     &bodies,
-                    Anchor::Node(NODE),
+                    ContactPoint::Node(NODE),
                     Side::Inside,
                     &u,
                     Place::Clear,
@@ -678,7 +737,7 @@ fn faded_arc_contact_on_a_blade_with_two_and_three_axes_matches_finite_differenc
                     let c = placed(
                         &mesh,
                         &bodies,
-                        Anchor::Node(NODE),
+                        ContactPoint::Node(NODE),
                         Side::Inside,
                         &u,
                         place,
@@ -713,7 +772,7 @@ fn faded_arc_contact_on_a_blade_with_two_and_three_axes_matches_finite_differenc
             let c = placed(
                 &mesh,
                 &bodies,
-                Anchor::Ground(Point::new(-0.01, 0.0, -0.001)),
+                ContactPoint::Ground(Point::new(-0.01, 0.0, -0.001)),
                 Side::Outside,
                 &u,
                 place,
@@ -742,7 +801,7 @@ fn multi_axis_contact_at_zero_lateral_angles_is_the_hinge() {
     let c = placed(
         &mesh,
         &hinge,
-        Anchor::Node(NODE),
+        ContactPoint::Node(NODE),
         Side::Inside,
         &u1,
         Place::Lateral(0.5),

@@ -103,8 +103,34 @@
 //!   (depending on the band), and its exact tangent is non-symmetric (LU
 //!   instead of Cholesky, about 1.5× the run time).
 //!
-//! Continuity at a row's entry needs contact resolved finer than the nodes
-//! (quadrature points on the dorsum faces), which is not built.
+//! # Contact over faces
+//!
+//! A contact point may also be a point of a mesh face,
+//! x = Σ N_a x_a ([`ContactPoint::Face`], N_a the bilinear shape values at
+//! the point): the gap, weight and energy are those of a point at x, and
+//! since ∂x/∂x_a = N_a I the force on node a is N_a ∇_x ψ and the tangent's
+//! node blocks are N_a N_b ∇²_xx ψ (N_a ∇²_xθ ψ against the body's dofs).
+//! The model places q × q Gauss points on each dorsum face
+//! (`blade.contact_face_points`), each with the penalty share w_a w_b / 4 of
+//! a node's, so that the blade's edge crosses a row of contact points every
+//! 1/q of the node spacing. Measured on `calibrated-v3` as above (session
+//! 11), with the 2.5 mm faded band:
+//!
+//! | contact | widths 18–36 mm that fail | largest view change per mm | 29 → 30 → 31 mm |
+//! |---|---|---|---|
+//! | nodes | 31–32 | 0.009 cm where converged | 1.373, 1.364, fails |
+//! | 2 × 2 per face | none | 0.063 cm (20 → 21, 29 → 30) | 1.258, 1.195, 1.148 |
+//! | 3 × 3 per face | 34 | 0.083 cm (25 → 26) | 1.165, 1.156, 1.143 |
+//! | 4 × 4 per face | 21 | 0.069 cm (22 → 23) | 1.171, 1.149, 1.143 |
+//!
+//! and at refinement 2, 29 to 32 mm: nodes 1.151, 1.146, 1.140 cm, then no
+//! convergence at 32 mm; 2 × 2 per face 1.115, 1.106, 1.076, 1.050 cm. With
+//! the band at 1.25 mm every width converges with 3 × 3 points but the view
+//! drops by 0.16 cm from 24 to 25 mm, and at 5 mm four widths fail. Contact
+//! over faces is therefore an option, not the default: it removes the
+//! stall of a wide blade (2 × 2 converges at every width tried), while no
+//! variant keeps the view within 0.05 cm per mm at refinement 1. Friction
+//! acts on node contact only.
 //!
 //! # Friction
 //!
@@ -148,7 +174,7 @@
 //!   the pivot, not a measured slip).
 
 use crate::engine::mesh::Point;
-use crate::engine::problem::{Anchor, Configuration, Interaction, LocalContribution};
+use crate::engine::problem::{Configuration, Interaction, LocalContribution};
 use crate::engine::rigid::{PointKinematics, RigidBody, MAX_BODY_DOFS};
 use nalgebra::{Matrix3, Vector3};
 
@@ -161,11 +187,59 @@ pub enum Side {
     Outside,
 }
 
-/// Contact of one point (node or fixed point) with the arc strip of a hinged body.
+/// The point of an [`ArcContact`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ContactPoint {
+    /// A fixed point in space (the incisor point).
+    Ground(Point),
+    /// A mesh node.
+    Node(usize),
+    /// A point of a mesh face, x = Σ N_a x_a over the face's four nodes with
+    /// the bilinear shape values N_a at the point (Σ N_a = 1): a quadrature
+    /// point of the face, so that the contact is integrated over the face
+    /// (module documentation, "Contact over faces").
+    Face {
+        /// The face's nodes.
+        nodes: [usize; 4],
+        /// N_a at the point.
+        shape: [f64; 4],
+    },
+}
+
+impl ContactPoint {
+    /// The current position at the dof vector `u`.
+    pub fn position(&self, mesh: &crate::engine::mesh::Mesh, u: &[f64]) -> Point {
+        let node = |n: usize| mesh.nodes[n] + Vector3::new(u[3 * n], u[3 * n + 1], u[3 * n + 2]);
+        match *self {
+            ContactPoint::Ground(p) => p,
+            ContactPoint::Node(n) => node(n),
+            ContactPoint::Face { nodes, shape } => {
+                let mut x = Point::zeros();
+                for (n, w) in nodes.iter().zip(shape) {
+                    x += node(*n) * w;
+                }
+                x
+            }
+        }
+    }
+
+    /// The point's own dofs (0 for a ground point, 3 for a node, 12 for a
+    /// face point).
+    fn dofs(&self) -> Vec<usize> {
+        let node = |n: usize| [3 * n, 3 * n + 1, 3 * n + 2];
+        match *self {
+            ContactPoint::Ground(_) => vec![],
+            ContactPoint::Node(n) => node(n).to_vec(),
+            ContactPoint::Face { nodes, .. } => nodes.iter().flat_map(|&n| node(n)).collect(),
+        }
+    }
+}
+
+/// Contact of one point (node, face point or fixed point) with the arc strip of a hinged body.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ArcContact {
-    /// The contact point: a node or a ground point.
-    pub point: Anchor,
+    /// The contact point: a node, a face point or a ground point.
+    pub point: ContactPoint,
     /// Index of the rigid body (one to three rotation axes).
     pub body: usize,
     /// Centre of the arc in the body's reference frame (y ignored).
@@ -477,10 +551,13 @@ impl ArcContact {
 
     fn geometry(&self, c: &Configuration) -> Option<ArcGeometry> {
         let body = &c.bodies[self.body];
-        let (x, np) = match self.point {
-            Anchor::Node(n) => (c.node_position(n), 3),
-            Anchor::Ground(p) => (p, 0),
-            Anchor::Body { .. } => return None,
+        // a face point's jet is over its position x (3), carried to the
+        // face's nodes by `expand`
+        let x = self.point.position(c.mesh, c.u);
+        let np = if matches!(self.point, ContactPoint::Ground(_)) {
+            0
+        } else {
+            3
         };
         let (frame, rho) = Self::frame(body, c.body_angles(self.body), &x, np);
         let xi = body.pivot + rho;
@@ -517,11 +594,7 @@ impl ArcContact {
         let body = &c.bodies[self.body];
         let o = c.body_offsets[self.body];
         let angles = &u[o..o + body.n_dofs()];
-        let x = match self.point {
-            Anchor::Node(n) => c.mesh.nodes[n] + Vector3::new(u[3 * n], u[3 * n + 1], u[3 * n + 2]),
-            Anchor::Ground(p) => p,
-            Anchor::Body { .. } => return None,
-        };
+        let x = self.point.position(c.mesh, u);
         let p = body.pivot;
         let r0 = if body.translations.is_empty() {
             x - p
@@ -554,10 +627,7 @@ impl ArcContact {
 
 impl Interaction for ArcContact {
     fn dofs(&self, c: &Configuration) -> Vec<usize> {
-        let mut v = match self.point {
-            Anchor::Node(n) => vec![3 * n, 3 * n + 1, 3 * n + 2],
-            _ => vec![],
-        };
+        let mut v = self.point.dofs();
         let o = c.body_offsets[self.body];
         v.extend(o..o + c.bodies[self.body].n_dofs());
         v
@@ -583,12 +653,58 @@ impl Interaction for ArcContact {
         }
         let psi = pen.mul(&geo.weight, m);
         *out.energy += psi.v;
-        for i in 0..m {
-            out.force[i] += psi.g[i];
+        let ContactPoint::Face { shape, .. } = self.point else {
+            for i in 0..m {
+                out.force[i] += psi.g[i];
+            }
+            if let Some(t) = out.tangent {
+                for i in 0..m * m {
+                    t[i] += psi.h[i];
+                }
+            }
+            return;
+        };
+        // a face point x = Σ N_a x_a: ∂/∂x_a = N_a ∂/∂x, so the jet over
+        // [x, body] expands to [x_1..x_4, body] (local dof 3a + i, then 12 + k)
+        let nb = m - 3;
+        let local = |i: usize, a: usize| if i < 3 { 3 * a + i } else { 9 + i };
+        let big = 12 + nb;
+        for a in 0..4 {
+            for i in 0..3 {
+                out.force[3 * a + i] += shape[a] * psi.g[i];
+            }
+        }
+        for k in 0..nb {
+            out.force[12 + k] += psi.g[3 + k];
         }
         if let Some(t) = out.tangent {
-            for i in 0..m * m {
-                t[i] += psi.h[i];
+            for i in 0..m {
+                for j in 0..m {
+                    let h = psi.h[i * m + j];
+                    if h == 0.0 {
+                        continue;
+                    }
+                    match (i < 3, j < 3) {
+                        (true, true) => {
+                            for a in 0..4 {
+                                for b in 0..4 {
+                                    t[local(i, a) * big + local(j, b)] += shape[a] * shape[b] * h;
+                                }
+                            }
+                        }
+                        (true, false) => {
+                            for a in 0..4 {
+                                t[local(i, a) * big + local(j, 0)] += shape[a] * h;
+                            }
+                        }
+                        (false, true) => {
+                            for b in 0..4 {
+                                t[local(i, 0) * big + local(j, b)] += shape[b] * h;
+                            }
+                        }
+                        (false, false) => t[local(i, 0) * big + local(j, 0)] += h,
+                    }
+                }
             }
         }
     }
@@ -720,7 +836,12 @@ impl Interaction for FrictionalArcContact {
                 tangent: tangent.as_deref_mut(),
             },
         );
-        if !(self.coefficient > 0.0) || !(c.dt > 0.0) {
+        // friction acts on node and ground points only (the model refuses it
+        // with contact over faces)
+        if !(self.coefficient > 0.0)
+            || !(c.dt > 0.0)
+            || matches!(self.contact.point, ContactPoint::Face { .. })
+        {
             return;
         }
         let Some(geo) = self.contact.geometry(c) else {
@@ -855,7 +976,7 @@ mod tests {
         let r_node = ((x.x - centre.x).powi(2) + (x.z - centre.z).powi(2)).sqrt();
         let cases = [
             ArcContact {
-                point: Anchor::Node(node),
+                point: ContactPoint::Node(node),
                 body: 0,
                 centre,
                 radius: r_node, // adjusted below to penetrate by 2 mm
@@ -866,7 +987,7 @@ mod tests {
                 edge_band: 0.0,
             },
             ArcContact {
-                point: Anchor::Ground(Point::new(-0.01, 0.0, -0.001)),
+                point: ContactPoint::Ground(Point::new(-0.01, 0.0, -0.001)),
                 body: 0,
                 centre,
                 radius: 0.0515,

@@ -46,6 +46,22 @@ pub fn gauss_points() -> [[f64; 3]; N_GAUSS] {
     HEX_NODE_COORDS.map(|c| c.map(|v| v * GAUSS_2))
 }
 
+/// The q-point Gauss–Legendre rule on [−1, 1] (q = 1 to 4; abscissae and
+/// weights, the weights summing to 2), exact for polynomials of degree
+/// 2q − 1; `None` for other q.
+pub fn gauss_legendre(q: usize) -> Option<(Vec<f64>, Vec<f64>)> {
+    let (a, b) = (0.339_981_043_584_856_3, 0.861_136_311_594_052_6);
+    let (wa, wb) = (0.652_145_154_862_546_1, 0.347_854_845_137_453_9);
+    let c = 0.774_596_669_241_483_4;
+    Some(match q {
+        1 => (vec![0.0], vec![2.0]),
+        2 => (vec![-GAUSS_2, GAUSS_2], vec![1.0, 1.0]),
+        3 => (vec![-c, 0.0, c], vec![5.0 / 9.0, 8.0 / 9.0, 5.0 / 9.0]),
+        4 => (vec![-b, -a, a, b], vec![wb, wa, wa, wb]),
+        _ => return None,
+    })
+}
+
 /// Trilinear shape functions N_a(ξ) = ⅛(1 + ξ_a ξ)(1 + η_a η)(1 + ζ_a ζ).
 pub fn shape(xi: [f64; 3]) -> [f64; 8] {
     HEX_NODE_COORDS

@@ -225,6 +225,16 @@ pub struct Blade {
     /// patient file: the default.
     #[serde(default = "default_contact_edge_band_m")]
     pub contact_edge_band_m: f64,
+    /// Where the blade meets the dorsum: 0 (the default, and every built-in
+    /// patient) at its nodes, or q = 1 to 4 at q × q Gauss
+    /// points on each dorsum face (contact integrated over the faces,
+    /// `engine::contact`, "Contact over faces"), each with the share
+    /// w_a w_b / 4 of a node's penalty, so that the blade's edge crosses a
+    /// row of contact points every 1/q of the node spacing instead of a row
+    /// of nodes (7.5 mm across the default mesh). Friction needs node
+    /// contact (0). Missing in a patient file: 0.
+    #[serde(default, skip_serializing_if = "is_zero_usize")]
+    pub contact_face_points: usize,
     /// The blade's lateral freedom at the pivot (the lateral path, issue
     /// 10): `false` (default) is today's hinge about y; `true` adds a yaw ψ
     /// about the vertical through the pivot, the z axis (perpendicular to the
@@ -358,6 +368,10 @@ fn default_hand_stiffness() -> f64 {
 
 fn is_false(b: &bool) -> bool {
     !*b
+}
+
+fn is_zero_usize(v: &usize) -> bool {
+    *v == 0
 }
 
 fn is_zero(v: &f64) -> bool {
@@ -561,6 +575,7 @@ impl Patient {
                 contact_penalty_n_per_m: 2.0e5,
                 incisor_penalty_n_per_m: 1.0e6,
                 contact_edge_band_m: 0.0,
+                contact_face_points: 0,
                 lateral_freedom: false,
                 lateral_restraint_n_m_per_rad: 0.0,
                 load_lateral_deg: 0.0,
@@ -810,6 +825,13 @@ impl Patient {
             b.contact_edge_band_m,
             0.0,
             (0.5 * b.width_m).min(half_arc),
+            (false, false),
+        )?;
+        check_range(
+            "blade.contact_face_points",
+            b.contact_face_points as f64,
+            0.0,
+            4.0,
             (false, false),
         )?;
         check_range(

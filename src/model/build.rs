@@ -2,7 +2,7 @@
 //! paper's §3, the blade, its loads and contacts.
 
 use super::*;
-use crate::engine::contact::{ArcContact, FrictionalArcContact, PlaneContact, Side};
+use crate::engine::contact::{ArcContact, ContactPoint, FrictionalArcContact, PlaneContact, Side};
 use crate::engine::element::Formulation;
 use crate::engine::mesh::{Mesh, Point, StructuredBlock};
 use crate::engine::problem::{
@@ -138,25 +138,70 @@ impl Model {
         }
         let centre = p3(t.dorsum_centre_m);
         let range = (bl.start_deg.to_radians(), bl.end_deg.to_radians());
+        let node_penalty = bl.contact_penalty_n_per_m / (r * r) as f64;
+        let dorsum = |point: ContactPoint, penalty: f64| ArcContact {
+            point,
+            body: 0,
+            centre,
+            radius: bl.radius_m,
+            range,
+            half_width: 0.5 * bl.width_m,
+            side: Side::Inside,
+            penalty,
+            edge_band: bl.contact_edge_band_m,
+        };
         let mut contacts = vec![];
-        for i in 0..=n[0] {
-            for j in 0..=n[1] {
-                contacts.push(ArcContact {
-                    point: Anchor::Node(grid.id(i, j, 0)),
-                    body: 0,
-                    centre,
-                    radius: bl.radius_m,
-                    range,
-                    half_width: 0.5 * bl.width_m,
-                    side: Side::Inside,
-                    penalty: bl.contact_penalty_n_per_m / (r * r) as f64,
-                    edge_band: bl.contact_edge_band_m,
-                });
+        let q = bl.contact_face_points;
+        if q == 0 {
+            // the dorsum's nodes
+            for i in 0..=n[0] {
+                for j in 0..=n[1] {
+                    contacts.push(dorsum(ContactPoint::Node(grid.id(i, j, 0)), node_penalty));
+                }
+            }
+        } else {
+            // q × q Gauss points on each dorsum face, each with the penalty
+            // of its share w_a w_b / 4 of the face (a face is one node's
+            // tributary area), so that the total stiffness is the nodes'
+            let (gp, gw) = crate::engine::reference_cell::gauss_legendre(q).ok_or_else(|| {
+                Error::invalid("blade.contact_face_points", q as f64, "0 (nodes) or 1 to 4")
+            })?;
+            for i in 0..n[0] {
+                for j in 0..n[1] {
+                    let nodes = [
+                        grid.id(i, j, 0),
+                        grid.id(i + 1, j, 0),
+                        grid.id(i + 1, j + 1, 0),
+                        grid.id(i, j + 1, 0),
+                    ];
+                    for (a, &xi) in gp.iter().enumerate() {
+                        for (b, &eta) in gp.iter().enumerate() {
+                            let shape = [
+                                0.25 * (1.0 - xi) * (1.0 - eta),
+                                0.25 * (1.0 + xi) * (1.0 - eta),
+                                0.25 * (1.0 + xi) * (1.0 + eta),
+                                0.25 * (1.0 - xi) * (1.0 + eta),
+                            ];
+                            contacts.push(dorsum(
+                                ContactPoint::Face { nodes, shape },
+                                node_penalty * gw[a] * gw[b] / 4.0,
+                            ));
+                        }
+                    }
+                }
             }
         }
         // Blade-tongue friction (μ > 0 only, so that the frictionless model
         // is the same problem as without the option, bit for bit).
         let mu = params.blade_friction_coefficient;
+        if mu > 0.0 && q > 0 {
+            return Err(Error::invalid(
+                "blade_friction_coefficient",
+                mu,
+                "0 with contact over the dorsum's faces (blade.contact_face_points > 0); \
+                 friction acts on node contact only",
+            ));
+        }
         for c in &contacts {
             if mu > 0.0 {
                 problem.add(FrictionalArcContact {
@@ -173,7 +218,7 @@ impl Model {
         let thickness = params.incisor_thickness_m();
         let incisor = patient.incisor_with_prosthesis(thickness);
         let incisor_contact = |point: [f64; 2]| ArcContact {
-            point: Anchor::Ground(p3(point)),
+            point: ContactPoint::Ground(p3(point)),
             body: 0,
             centre,
             radius: bl.radius_m + bl.thickness_m,
@@ -351,7 +396,7 @@ impl Model {
             load_moment += moment(body.point(&angles, &self.load_points[k]).x, f);
         }
         let incisor = ArcContact {
-            point: Anchor::Ground(p3(self.incisor)),
+            point: ContactPoint::Ground(p3(self.incisor)),
             body: 0,
             centre: p3(self.patient.tongue.dorsum_centre_m),
             radius: bl.radius_m + bl.thickness_m,
@@ -400,15 +445,13 @@ impl Model {
             for c in &self.contacts {
                 let g = c.gap(&cfg);
                 if g.force > 0.0 {
-                    if let Anchor::Node(id) = c.point {
-                        // radial in the sagittal plane (the arc is a cylinder about y)
-                        let x = s.problem.mesh.nodes[id] + s.displacement(id);
-                        let mut d = x - centre;
-                        d.y = 0.0;
-                        let f = d.normalize() * g.force;
-                        tongue += f;
-                        m += moment(x, f);
-                    }
+                    // radial in the sagittal plane (the arc is a cylinder about y)
+                    let x = c.point.position(cfg.mesh, cfg.u);
+                    let mut d = x - centre;
+                    d.y = 0.0;
+                    let f = d.normalize() * g.force;
+                    tongue += f;
+                    m += moment(x, f);
                 }
             }
             let f = -(p3(self.incisor) - centre).normalize() * incisor.gap(&cfg).force;
@@ -575,11 +618,10 @@ impl Model {
                 d.band_force += g.force;
                 d.min_weight = d.min_weight.min(g.weight);
             }
-            if let Anchor::Node(n) = ct.point {
-                let t = body.translation(cfg.body_angles(0));
-                let xi = body.pivot + rot.tr_mul(&(cfg.node_position(n) - body.pivot - t));
-                d.force_centre_y += g.force * xi.y;
-            }
+            let t = body.translation(cfg.body_angles(0));
+            let x = ct.point.position(cfg.mesh, cfg.u);
+            let xi = body.pivot + rot.tr_mul(&(x - body.pivot - t));
+            d.force_centre_y += g.force * xi.y;
         }
         if d.contact_force > 0.0 {
             d.force_centre_y /= d.contact_force;

@@ -1224,6 +1224,10 @@ pub struct CalibrateSettings {
     /// base's, `plausible-v1`'s 1e5 N/m, today's behaviour). A start patient
     /// (`start_from`) gives only the fitted fields, not this one.
     pub attachment_stiffness_n_per_m: Option<f64>,
+    /// `blade.contact_face_points` of the base patient, held during the fit
+    /// (`None`: the base's 0, contact at the nodes). A start patient
+    /// (`start_from`) gives only the fitted fields, not this one.
+    pub contact_face_points: Option<usize>,
     /// Minimax only: also hold Fig. 19's view converged, the change of its
     /// view from the fitted refinement r to r + 1 at most this, cm, as a
     /// fourth residual ([`convergence_residual`]; `None`: off, today's
@@ -1247,6 +1251,10 @@ pub fn base_patient(s: &CalibrateSettings) -> CliResult<Patient> {
             .into());
         }
         base.tongue.attachment_stiffness_n_per_m = k;
+    }
+    if let Some(q) = s.contact_face_points {
+        base.blade.contact_face_points = q;
+        base.validate()?;
     }
     if let Some(tol) = s.fig19_converged_cm {
         if s.objective != Objective::Minimax || !(tol > 0.0 && tol <= 1.0) {
@@ -1461,7 +1469,7 @@ fn report(
     );
     let _ = writeln!(
         m,
-        "Command: `larynx calibrate --starts {} --refine {} --pivot {}{}{}{}{}{} --out DIR` ({:.0} s on {} threads).\n",
+        "Command: `larynx calibrate --starts {} --refine {} --pivot {}{}{}{}{}{}{} --out DIR` ({:.0} s on {} threads).\n",
         s.starts,
         s.refinement,
         format!("{:?}", s.pivot).to_lowercase(),
@@ -1479,6 +1487,9 @@ fn report(
         },
         s.attachment_stiffness_n_per_m
             .map(|k| format!(" --attachment-stiffness {k:e}"))
+            .unwrap_or_default(),
+        s.contact_face_points
+            .map(|q| format!(" --contact-face-points {q}"))
             .unwrap_or_default(),
         s.fig19_converged_cm
             .map(|t| format!(" --fig19-converged {t}"))
@@ -1952,6 +1963,7 @@ mod tests {
             pivot_toward_top: chord,
             pivot_along_blade: blade,
             attachment_stiffness_n_per_m: None,
+            contact_face_points: None,
             fig19_converged_cm: None,
         };
         let plain = Patient::builtin("plausible-v1").expect("built-in");
@@ -2038,6 +2050,7 @@ mod tests {
             pivot_toward_top: 0.0,
             pivot_along_blade: 0.0,
             attachment_stiffness_n_per_m: k,
+            contact_face_points: None,
             fig19_converged_cm: tol,
         };
         let plain = Patient::builtin("plausible-v1").expect("built-in");

@@ -325,6 +325,11 @@ pub struct CalibrateArgs {
     /// patient's 1e5 N/m).
     #[arg(long)]
     pub attachment_stiffness: Option<f64>,
+    /// Hold `blade.contact_face_points` at this value during the fit: 0
+    /// contact at the dorsum's nodes, 1 to 4 at q × q Gauss points on each
+    /// dorsum face (default: the base patient's 0).
+    #[arg(long, value_parser = clap::value_parser!(u8).range(0..=4))]
+    pub contact_face_points: Option<u8>,
     /// Minimax only: also keep Fig. 19's view converged, |view(refine + 1) −
     /// view(refine)| ≤ this, cm, as a fourth residual scaled so that this
     /// change weighs as 0.2 cm (default: off).
@@ -764,6 +769,7 @@ pub fn run(cli: Cli) -> CliResult<()> {
                     pivot_toward_top: a.pivot_toward_top,
                     pivot_along_blade: a.pivot_along_blade,
                     attachment_stiffness_n_per_m: a.attachment_stiffness,
+                    contact_face_points: a.contact_face_points.map(usize::from),
                     fig19_converged_cm: a.fig19_converged,
                 },
             )?;
