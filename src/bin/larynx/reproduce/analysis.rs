@@ -39,6 +39,10 @@ pub const DIFFICULT_FORCE_N: f64 = 52.0;
 pub const VIEW_TOL_CM: f64 = 0.2;
 /// The cords' length, cm.
 pub const CORDS_CM: f64 = 1.8;
+/// The paper's Mooney-Rivlin point beyond Fig. 19, (stiffness dyn/cm², peak
+/// force N): 2.0 cm easy, about 0.5 cm difficult, at 4e6 and 52 N (a
+/// calibration input; the causes compare the two cases' blade angles there).
+pub const MR_52N_POINT: (f64, f64) = (4e6, 52.0);
 
 /// A closed stiffness (or force) interval.
 pub type Interval = (f64, f64);
@@ -816,8 +820,8 @@ pub fn findings(t: &Table, r: &Reading) -> Vec<Finding> {
         "Mooney-Rivlin at 52 N, 4e6, easy (beyond the cords: rejected)",
         mr,
         Case::Easy,
-        52.0,
-        4e6,
+        MR_52N_POINT.1,
+        MR_52N_POINT.0,
         2.0,
         true,
     ));
@@ -827,8 +831,8 @@ pub fn findings(t: &Table, r: &Reading) -> Vec<Finding> {
         "Mooney-Rivlin at 52 N, 4e6, difficult (a view: rejected)",
         mr,
         Case::Difficult,
-        52.0,
-        4e6,
+        MR_52N_POINT.1,
+        MR_52N_POINT.0,
         0.5,
         false,
     ));

@@ -33,7 +33,9 @@
 //!   (view ≈ −2.12 + 0.317 F/E) a 1.6-cm view needs F/E ≈ 11.7 N per 1e6
 //!   dyn/cm², so 59 N at 5e6, above the paper's largest curve (52 N).
 
-use super::analysis::{Finding, Reading, Table, Verdict, EASY_VIEW_CM, ORDER_STIFFNESS_DYN};
+use super::analysis::{
+    Finding, Reading, Table, Verdict, EASY_VIEW_CM, MR_52N_POINT, ORDER_STIFFNESS_DYN,
+};
 use super::grid::{Case, PaperModel, CONFIGURATIONS};
 use laryngoscopy::model::ModelParameters;
 
@@ -220,10 +222,11 @@ fn no_mechanics(t: &Table) -> String {
     }
     let median = d[d.len() / 2];
     let largest = d[d.len() - 1];
+    let (e, f) = MR_52N_POINT;
     let mr = match (
-        t.get("mooney-rivlin", Case::Easy, 52.0, 4e6)
+        t.get("mooney-rivlin", Case::Easy, f, e)
             .and_then(|r| r.blade_angle_deg),
-        t.get("mooney-rivlin", Case::Difficult, 52.0, 4e6)
+        t.get("mooney-rivlin", Case::Difficult, f, e)
             .and_then(|r| r.blade_angle_deg),
     ) {
         (Some(a), Some(b)) => format!(
