@@ -253,6 +253,7 @@ fn placed(
         side,
         penalty: 1e4,
         edge_band: BAND,
+        smoothing: 0.0,
     }
 }
 

@@ -295,3 +295,55 @@ fn contact_face_points_are_validated_and_friction_needs_node_contact() {
     };
     assert!(e.to_string().contains("blade_friction_coefficient"), "{e}");
 }
+
+/// The penalty's kink rounded over 1 µm (`blade.contact_smoothing_m`,
+/// `engine::contact`, "The penalty's kink"): on `calibrated-v3`, whose
+/// 31 mm blade stalls at 2.83 s with the plain law (Newton cycling on a
+/// point at zero gap), the 31 mm run converges and its view stays within
+/// 0.05 cm of the 30 mm run's; the 2 cm blade's view moves by less than
+/// 1e-5 m. The field is 0 to 0.1 mm and missing in old files (0).
+#[test]
+fn a_rounded_penalty_kink_carries_calibrated_v3_with_a_31_mm_blade() {
+    let v3 = |width_m: f64, smoothing_m: f64| {
+        let mut p = Patient::builtin("calibrated-v3").unwrap();
+        p.blade.width_m = width_m;
+        p.blade.contact_smoothing_m = smoothing_m;
+        p
+    };
+    let (_, plain) = to_peak(v3(0.020, 0.0), 1);
+    let (_, rounded) = to_peak(v3(0.020, 1e-6), 1);
+    assert!(
+        (plain.view_m - rounded.view_m).abs() < 1e-5,
+        "{plain:?} vs {rounded:?}"
+    );
+    let (_, w30) = to_peak(v3(0.030, 1e-6), 1);
+    let (_, w31) = to_peak(v3(0.031, 1e-6), 1);
+    eprintln!(
+        "calibrated-v3, kink rounded over 1 µm: view {:.4} / {:.4} / {:.4} cm at 20 / 30 / 31 mm",
+        rounded.view_m * 100.0,
+        w30.view_m * 100.0,
+        w31.view_m * 100.0
+    );
+    assert!(
+        (w31.view_m - w30.view_m).abs() < VIEW_TOL,
+        "{w30:?} vs {w31:?}"
+    );
+    let mut p = Patient::default();
+    assert!(!Patient::default_json().contains("contact_smoothing_m"));
+    for (d0, ok) in [
+        (0.0, true),
+        (1e-4, true),
+        (1.01e-4, false),
+        (-1e-9, false),
+        (f64::NAN, false),
+    ] {
+        p.blade.contact_smoothing_m = d0;
+        match p.validate() {
+            Ok(()) => assert!(ok, "{d0} accepted"),
+            Err(e) => {
+                assert!(!ok, "{d0} refused: {e}");
+                assert!(e.to_string().contains("blade.contact_smoothing_m"), "{e}");
+            }
+        }
+    }
+}

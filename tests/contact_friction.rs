@@ -163,6 +163,7 @@ fn placed(
         side,
         penalty: 1e4,
         edge_band: BAND,
+        smoothing: 0.0,
     };
     let (dist, y, phi) = body_frame_polar(mesh, bodies, &c, u);
     c.radius = match side {
@@ -264,8 +265,13 @@ fn friction_tangent_matches_finite_differences() {
                 Place::End(0.4),
             ),
         ];
-        for (point, side, place) in cases {
-            let c = frictional(placed(&mesh, &bodies, point, side, &u, place), MU);
+        // each case with the plain penalty and with its kink rounded over
+        // 5 mm (the point 2 mm in: the cubic part, f_n = w k p²/(2δ₀))
+        for ((point, side, place), d0) in cases.iter().flat_map(|&c| [(c, 0.0), (c, 0.005)]) {
+            let mut c = frictional(placed(&mesh, &bodies, point, side, &u, place), MU);
+            c.contact.smoothing = d0;
+            let label = format!("{label}, smoothing {d0}");
+            let label = label.as_str();
             let cf = config(&mesh, &bodies, &u, &u_old, DT);
             assert!(c.contact.gap(&cf).gap < 0.0);
             assert!(!c.symmetric());

@@ -324,6 +324,7 @@ fn placed(
         side,
         penalty: 1e4,
         edge_band: band,
+        smoothing: 0.0,
     };
     let (dist, y, phi) = body_frame_polar(mesh, bodies, &c, u);
     c.radius = match side {
@@ -547,6 +548,76 @@ fn face_point_arc_contact_matches_finite_differences_in_every_band() {
         }
         assert_arc_fd(&mesh, &bodies, &c, &u, &format!("face point, {place:?}"));
     }
+}
+
+/// The rounded kink ([`ArcContact::smoothing`] δ₀): for a node 2 mm into
+/// the surface, δ₀ = 1 mm (the quadratic part beyond δ₀) and 5 mm (the
+/// cubic part), clear of the bands and in each band, the force is
+/// w P′(2 mm) (k w (p − δ₀/2), or k w p²/(2δ₀)) and the energy's
+/// derivatives match central differences with a symmetric tangent; at the
+/// kink itself (a point exactly at zero gap) force and stiffness vanish.
+#[test]
+fn smoothed_arc_contact_matches_finite_differences_on_both_sides_of_the_rounding() {
+    let mesh = mesh();
+    let bodies = blade();
+    let u = arc_state(&mesh, 0.0004);
+    for d0 in [0.001, 0.005] {
+        let p: f64 = 0.002;
+        let dp = if p >= d0 {
+            1e4 * (p - 0.5 * d0)
+        } else {
+            1e4 * p * p / (2.0 * d0)
+        };
+        let mut places = vec![Place::Clear];
+        for t in [0.2, 0.5, 0.85] {
+            places.extend([Place::Lateral(t), Place::End(t)]);
+        }
+        for place in places {
+            let c = ArcContact {
+                smoothing: d0,
+                ..placed(
+                    &mesh,
+                    &bodies,
+                    ContactPoint::Node(NODE),
+                    Side::Inside,
+                    &u,
+                    place,
+                    BAND,
+                )
+            };
+            let info = c.gap(&arc_config(&mesh, &bodies, &u));
+            assert!(
+                (info.force - info.weight * dp).abs() < 1e-9,
+                "δ₀ {d0}, {place:?}: force {} != w P′ = {}",
+                info.force,
+                info.weight * dp
+            );
+            assert_arc_fd(
+                &mesh,
+                &bodies,
+                &c,
+                &u,
+                &format!("smoothed δ₀ {d0}, {place:?}"),
+            );
+        }
+    }
+    // at zero gap: no force, no stiffness (the plain law has stiffness k there)
+    let mut c = placed(
+        &mesh,
+        &bodies,
+        ContactPoint::Node(NODE),
+        Side::Inside,
+        &u,
+        Place::Clear,
+        BAND,
+    );
+    c.radius += 0.002;
+    c.smoothing = 0.001;
+    let (e, f, k) = arc_evaluate(&mesh, &bodies, &c, &u);
+    assert!(
+        e.abs() < 1e-18 && f.iter().chain(&k).all(|v| v.abs() < 1e-9),
+        "{e} {f:?} {k:?}"
+    );
 }
 
 #[test]

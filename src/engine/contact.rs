@@ -103,6 +103,20 @@
 //!   (depending on the band), and its exact tangent is non-symmetric (LU
 //!   instead of Cholesky, about 1.5× the run time).
 //!
+//! # The penalty's kink
+//!
+//! ψ = ½ k ⟨−g⟩² is C¹: its stiffness jumps from 0 to k at g = 0, and a
+//! point whose equilibrium lies at zero gap (the edge of the contact zone)
+//! can make Newton cycle between the two sides without converging, at any
+//! increment size. [`ArcContact::smoothing`] δ₀ > 0 rounds the kink: with
+//! p = ⟨−g⟩, P = k p³/(6δ₀) for p < δ₀ and k(½p² − ½δ₀p + δ₀²/6) beyond,
+//! C² at δ₀, so the force is k(p − δ₀/2) in deep contact (the surface acts
+//! δ₀/2 further in). Measured on `calibrated-v3` (session 11): a 31 mm
+//! blade stalls at 2.83 s with the plain law and converges with δ₀ = 1 µm
+//! (view 1.356 cm against 1.364 at 30 mm) and 10 µm; 31.5 and 32 mm still
+//! fail with δ₀ up to 0.1 mm (the faded band's squeezing above). Off (0) in
+//! every built-in patient.
+//!
 //! # Contact over faces
 //!
 //! A contact point may also be a point of a mesh face,
@@ -258,6 +272,31 @@ pub struct ArcContact {
     /// length b/R in angle, at its angular ends over which the penalty fades
     /// smoothly to zero (see the module documentation); 0 gives hard edges.
     pub edge_band: f64,
+    /// Width δ₀ (m) over which the penalty's kink at g = 0 is rounded
+    /// (module documentation, "The penalty's kink"); 0 gives the plain
+    /// law ½ k ⟨−g⟩².
+    pub smoothing: f64,
+}
+
+/// The penalty energy P(p) of a penetration p = −g ≥ 0 with its first two
+/// derivatives: ½ k p² (δ₀ = 0), or with the kink rounded over δ₀ > 0,
+/// k p³/(6δ₀) for p < δ₀ and k (½ p² − ½ δ₀ p + δ₀²/6) beyond (C² at δ₀).
+fn penalty_energy(k: f64, p: f64, d0: f64) -> (f64, f64, f64) {
+    if d0 > 0.0 && p < d0 {
+        (
+            k * p * p * p / (6.0 * d0),
+            k * p * p / (2.0 * d0),
+            k * p / d0,
+        )
+    } else if d0 > 0.0 {
+        (
+            k * (0.5 * p * p - 0.5 * d0 * p + d0 * d0 / 6.0),
+            k * (p - 0.5 * d0),
+            k,
+        )
+    } else {
+        (0.5 * k * p * p, k * p, k)
+    }
 }
 
 /// Gap, edge weight and contact force of a contact point.
@@ -608,13 +647,22 @@ impl ArcContact {
         }
     }
 
+    /// The contact force w P′(⟨−g⟩) (k w ⟨−g⟩ when not smoothed).
+    fn normal_force(&self, w: f64, g: f64) -> f64 {
+        if self.smoothing > 0.0 {
+            w * penalty_energy(self.penalty, (-g).max(0.0), self.smoothing).1
+        } else {
+            self.penalty * w * (-g).max(0.0)
+        }
+    }
+
     /// Gap, edge weight and contact force at a configuration.
     pub fn gap(&self, c: &Configuration) -> GapInfo {
         match self.geometry(c) {
             Some(g) => GapInfo {
                 gap: g.gap.v,
                 weight: g.weight.v,
-                force: self.penalty * g.weight.v * (-g.gap.v).max(0.0),
+                force: self.normal_force(g.weight.v, g.gap.v),
             },
             None => GapInfo {
                 gap: f64::INFINITY,
@@ -643,14 +691,30 @@ impl Interaction for ArcContact {
         }
         let k = self.penalty;
         let m = geo.m;
-        // P = ½ k g²: ∇P = k g ∇g, ∇²P = k (∇g ∇gᵀ + g ∇²g); ψ = w P
-        let mut pen = Jet::constant(0.5 * k * g.v * g.v);
-        for i in 0..m {
-            pen.g[i] = k * g.v * g.g[i];
-            for j in 0..m {
-                pen.h[i * m + j] = k * (g.g[i] * g.g[j] + g.v * g.h[i * m + j]);
+        let pen = if self.smoothing > 0.0 {
+            // P(p), p = −g ([`penalty_energy`]):
+            // ∇P = −P′ ∇g, ∇²P = P″ ∇g ∇gᵀ − P′ ∇²g
+            let (e0, e1, e2) = penalty_energy(k, -g.v, self.smoothing);
+            let mut pen = Jet::constant(e0);
+            for i in 0..m {
+                pen.g[i] = -e1 * g.g[i];
+                for j in 0..m {
+                    pen.h[i * m + j] = e2 * g.g[i] * g.g[j] - e1 * g.h[i * m + j];
+                }
             }
-        }
+            pen
+        } else {
+            // P = ½ k g²: ∇P = k g ∇g, ∇²P = k (∇g ∇gᵀ + g ∇²g)
+            let mut pen = Jet::constant(0.5 * k * g.v * g.v);
+            for i in 0..m {
+                pen.g[i] = k * g.v * g.g[i];
+                for j in 0..m {
+                    pen.h[i * m + j] = k * (g.g[i] * g.g[j] + g.v * g.h[i * m + j]);
+                }
+            }
+            pen
+        };
+        // ψ = w P
         let psi = pen.mul(&geo.weight, m);
         *out.energy += psi.v;
         let ContactPoint::Face { shape, .. } = self.point else {
@@ -753,7 +817,7 @@ impl FrictionalArcContact {
         let Some(geo) = self.contact.geometry(c) else {
             return zero;
         };
-        let f_n = self.contact.penalty * geo.weight.v * (-geo.gap.v).max(0.0);
+        let f_n = self.contact.normal_force(geo.weight.v, geo.gap.v);
         let Some(fr) = self.slip(c, &geo) else {
             return FrictionInfo {
                 normal_force: f_n,
@@ -820,7 +884,8 @@ impl Interaction for FrictionalArcContact {
     /// ∂r_i/∂q_j = J_iᵀ ∂T/∂q_j + (∂J_i/∂q_j)ᵀ T,
     /// ∂T/∂q = μ (v_t/s) ∇f_n ᵀ + μ f_n (I/s − v_t v_tᵀ/s³) (∂v_t/∂ξ) J,
     /// ∂v_t/∂ξ = (P_t − (n·Δξ) N − n (N Δξ)ᵀ)/Δt, N = ∂n/∂ξ = (P_xz − n nᵀ)/|d_xz|,
-    /// ∇f_n = −k (w ∇g + g ∇w). No energy is added.
+    /// ∇f_n = −k (w ∇g + g ∇w) (with the kink rounded, f_n = w P′ and
+    /// ∇f_n = P′ ∇w − w P″ ∇g). No energy is added.
     fn evaluate(&self, c: &Configuration, out: LocalContribution) {
         let LocalContribution {
             energy,
@@ -855,11 +920,20 @@ impl Interaction for FrictionalArcContact {
         let np = geo.frame.np;
         let k = self.contact.penalty;
         let mu = self.coefficient;
-        let f_n = -k * w.v * g.v;
         let mut dfn = [0.0; MAX_LOCAL];
-        for (i, d) in dfn.iter_mut().enumerate().take(m) {
-            *d = -k * (w.v * g.g[i] + g.v * w.g[i]);
-        }
+        let f_n = if self.contact.smoothing > 0.0 {
+            // f_n = w P′(p), ∇f_n = P′ ∇w − w P″ ∇g
+            let (_, e1, e2) = penalty_energy(k, -g.v, self.contact.smoothing);
+            for (i, d) in dfn.iter_mut().enumerate().take(m) {
+                *d = e1 * w.g[i] - w.v * e2 * g.g[i];
+            }
+            w.v * e1
+        } else {
+            for (i, d) in dfn.iter_mut().enumerate().take(m) {
+                *d = -k * (w.v * g.g[i] + g.v * w.g[i]);
+            }
+            -k * w.v * g.v
+        };
         let t = sl.v * (mu * f_n / sl.s);
         // columns of J = ∂ξ/∂q
         let frame = &geo.frame;
@@ -985,6 +1059,7 @@ mod tests {
                 side: Side::Inside,
                 penalty: 1e4,
                 edge_band: 0.0,
+                smoothing: 0.0,
             },
             ArcContact {
                 point: ContactPoint::Ground(Point::new(-0.01, 0.0, -0.001)),
@@ -996,6 +1071,7 @@ mod tests {
                 side: Side::Outside,
                 penalty: 1e4,
                 edge_band: 0.0,
+                smoothing: 0.0,
             },
         ];
         for mut contact in cases {

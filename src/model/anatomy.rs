@@ -235,6 +235,15 @@ pub struct Blade {
     /// contact (0). Missing in a patient file: 0.
     #[serde(default, skip_serializing_if = "is_zero_usize")]
     pub contact_face_points: usize,
+    /// Width over which the blade contacts' penalty kink at zero gap is
+    /// rounded, m (`engine::contact`, "The penalty's kink"): 0 (the default,
+    /// and every built-in patient) is the plain ½ k ⟨−g⟩²; δ₀ > 0 gives a
+    /// C² law whose stiffness rises from 0 to k over the first δ₀ of
+    /// penetration, so that Newton does not cycle on a point that rests at
+    /// zero gap (1 µm converges `calibrated-v3` with a 31 mm blade, which
+    /// stalls unsmoothed). At most 0.1 mm. Missing in a patient file: 0.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub contact_smoothing_m: f64,
     /// The blade's lateral freedom at the pivot (the lateral path, issue
     /// 10): `false` (default) is today's hinge about y; `true` adds a yaw ψ
     /// about the vertical through the pivot, the z axis (perpendicular to the
@@ -576,6 +585,7 @@ impl Patient {
                 incisor_penalty_n_per_m: 1.0e6,
                 contact_edge_band_m: 0.0,
                 contact_face_points: 0,
+                contact_smoothing_m: 0.0,
                 lateral_freedom: false,
                 lateral_restraint_n_m_per_rad: 0.0,
                 load_lateral_deg: 0.0,
@@ -825,6 +835,13 @@ impl Patient {
             b.contact_edge_band_m,
             0.0,
             (0.5 * b.width_m).min(half_arc),
+            (false, false),
+        )?;
+        check_range(
+            "blade.contact_smoothing_m",
+            b.contact_smoothing_m,
+            0.0,
+            1e-4,
             (false, false),
         )?;
         check_range(

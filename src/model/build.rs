@@ -149,6 +149,7 @@ impl Model {
             side: Side::Inside,
             penalty,
             edge_band: bl.contact_edge_band_m,
+            smoothing: bl.contact_smoothing_m,
         };
         let mut contacts = vec![];
         let q = bl.contact_face_points;
@@ -227,6 +228,7 @@ impl Model {
             side: Side::Outside,
             penalty: bl.incisor_penalty_n_per_m,
             edge_band: bl.contact_edge_band_m,
+            smoothing: bl.contact_smoothing_m,
         };
         let incisor_id = problem.interactions.len();
         problem.add(incisor_contact(incisor));
@@ -405,6 +407,7 @@ impl Model {
             side: Side::Outside,
             penalty: bl.incisor_penalty_n_per_m,
             edge_band: bl.contact_edge_band_m,
+            smoothing: bl.contact_smoothing_m,
         };
         let tongue = self.with_solver(|s| {
             let offsets = s.body_offsets().to_vec();
