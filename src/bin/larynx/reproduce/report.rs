@@ -88,8 +88,12 @@ pub fn markdown(
         o,
         "* Every run is the paper's load curve (peak at 11 s) up to the peak, in 1-s steps \
          (the `paper increments` configuration: 2.75, 5.5, 8.25, 11 s); view and blade angle \
-         at 11 s. A run whose view exceeds the cords (1.8 cm) is `collapsed`; one that does \
-         not reach the peak is `failed` with its reason, and breaks the curves (no \
+         at 11 s. A run whose view exceeds the cords (1.8 cm) is `collapsed`, and so is one \
+         whose tongue gives way before the peak (a named collapse: no equilibrium after one \
+         whose view, from the eye point or from the bare incisors, is past the cords; its \
+         view and blade angle are that last equilibrium's, and in the difficult case the \
+         view from the prosthesis tip may be below the cords); one that does not reach the \
+         peak otherwise is `failed` with its reason, and breaks the curves (no \
          interpolation across it).\n\
          * Easy case: the view {EASY_VIEW_CM} ± {EASY_TOL_CM} cm. The paper measured 1.4 cm, \
          corrected to 1.6 cm (1.65 cm from the blade measurements) and states no tolerance: \
