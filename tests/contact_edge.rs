@@ -61,6 +61,27 @@ fn with_width(width_m: f64) -> Patient {
     p
 }
 
+/// Sets each value of `cases` on a copy of `p` with `set` and checks that
+/// `Patient::validate` accepts it (`true`) or refuses it naming `field`.
+fn assert_validated<T: Copy + std::fmt::Debug>(
+    p: &Patient,
+    field: &str,
+    cases: &[(T, bool)],
+    set: impl Fn(&mut Patient, T),
+) {
+    for &(v, ok) in cases {
+        let mut q = p.clone();
+        set(&mut q, v);
+        match q.validate() {
+            Ok(()) => assert!(ok, "{field} = {v:?} accepted"),
+            Err(e) => {
+                assert!(!ok, "{field} = {v:?} refused: {e}");
+                assert!(e.to_string().contains(field), "{e}");
+            }
+        }
+    }
+}
+
 #[test]
 fn view_at_the_peak_is_continuous_in_the_blade_width() {
     for widths in [[0.019, 0.020, 0.021], [0.029, 0.030, 0.031]] {
@@ -210,25 +231,21 @@ fn refinement_3_default_run_converges() {
 
 #[test]
 fn the_edge_band_is_validated_and_defaults_when_missing_from_a_patient_file() {
-    let mut p = Patient::default();
+    let p = Patient::default();
     assert_eq!(p.blade.contact_edge_band_m, 0.0025);
     // at most half the width (10 mm for the 2 cm blade), not negative; 0 = hard edges
-    for (band, ok) in [
-        (0.0, true),
-        (0.01, true),
-        (0.0101, false),
-        (-1e-4, false),
-        (f64::NAN, false),
-    ] {
-        p.blade.contact_edge_band_m = band;
-        match p.validate() {
-            Ok(()) => assert!(ok, "band {band} accepted"),
-            Err(e) => {
-                assert!(!ok, "band {band} refused: {e}");
-                assert!(e.to_string().contains("blade.contact_edge_band_m"), "{e}");
-            }
-        }
-    }
+    assert_validated(
+        &p,
+        "blade.contact_edge_band_m",
+        &[
+            (0.0, true),
+            (0.01, true),
+            (0.0101, false),
+            (-1e-4, false),
+            (f64::NAN, false),
+        ],
+        |p, band| p.blade.contact_edge_band_m = band,
+    );
     // a patient file written before the field existed
     let mut json: serde_json::Value = serde_json::from_str(&Patient::default_json()).unwrap();
     json["blade"]
@@ -287,16 +304,12 @@ fn contact_face_points_are_validated_and_friction_needs_node_contact() {
     let mut p = Patient::default();
     assert_eq!(p.blade.contact_face_points, 0);
     assert!(!Patient::default_json().contains("contact_face_points"));
-    for (q, ok) in [(0, true), (1, true), (4, true), (5, false)] {
-        p.blade.contact_face_points = q;
-        match p.validate() {
-            Ok(()) => assert!(ok, "{q} accepted"),
-            Err(e) => {
-                assert!(!ok, "{q} refused: {e}");
-                assert!(e.to_string().contains("blade.contact_face_points"), "{e}");
-            }
-        }
-    }
+    assert_validated(
+        &p,
+        "blade.contact_face_points",
+        &[(0, true), (1, true), (4, true), (5, false)],
+        |p, q| p.blade.contact_face_points = q,
+    );
     p.blade.contact_face_points = 2;
     let friction = ModelParameters {
         blade_friction_coefficient: 0.2,
@@ -340,22 +353,17 @@ fn a_rounded_penalty_kink_carries_calibrated_v3_with_a_31_mm_blade() {
         (w31.view_m - w30.view_m).abs() < VIEW_TOL,
         "{w30:?} vs {w31:?}"
     );
-    let mut p = Patient::default();
     assert!(!Patient::default_json().contains("contact_smoothing_m"));
-    for (d0, ok) in [
-        (0.0, true),
-        (1e-4, true),
-        (1.01e-4, false),
-        (-1e-9, false),
-        (f64::NAN, false),
-    ] {
-        p.blade.contact_smoothing_m = d0;
-        match p.validate() {
-            Ok(()) => assert!(ok, "{d0} accepted"),
-            Err(e) => {
-                assert!(!ok, "{d0} refused: {e}");
-                assert!(e.to_string().contains("blade.contact_smoothing_m"), "{e}");
-            }
-        }
-    }
+    assert_validated(
+        &Patient::default(),
+        "blade.contact_smoothing_m",
+        &[
+            (0.0, true),
+            (1e-4, true),
+            (1.01e-4, false),
+            (-1e-9, false),
+            (f64::NAN, false),
+        ],
+        |p, d0| p.blade.contact_smoothing_m = d0,
+    );
 }

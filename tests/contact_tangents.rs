@@ -45,6 +45,7 @@
 use laryngoscopy::engine::contact::{ArcContact, ContactPoint, PlaneContact, Side};
 use laryngoscopy::engine::mesh::{Mesh, Point, StructuredBlock};
 use laryngoscopy::engine::problem::{Configuration, Interaction, LocalContribution};
+use laryngoscopy::engine::reference_cell::quad_shape;
 use laryngoscopy::engine::rigid::RigidBody;
 use nalgebra::Vector3;
 
@@ -499,12 +500,7 @@ fn face_point_arc_contact_matches_finite_differences_in_every_band() {
     let bodies = blade();
     let nodes = [4, 5, 6, 7];
     let (xi, eta) = (0.3, -0.6);
-    let shape = [
-        0.25 * (1.0 - xi) * (1.0 - eta),
-        0.25 * (1.0 + xi) * (1.0 - eta),
-        0.25 * (1.0 + xi) * (1.0 + eta),
-        0.25 * (1.0 - xi) * (1.0 + eta),
-    ];
+    let shape = quad_shape(xi, eta);
     let point = ContactPoint::Face { nodes, shape };
     let mut u = arc_state(&mesh, 0.0004);
     for (k, &n) in nodes.iter().enumerate() {

@@ -278,24 +278,25 @@ pub struct ArcContact {
     pub smoothing: f64,
 }
 
-/// The penalty energy P(p) of a penetration p = −g ≥ 0 with its first two
-/// derivatives: ½ k p² (δ₀ = 0), or with the kink rounded over δ₀ > 0,
-/// k p³/(6δ₀) for p < δ₀ and k (½ p² − ½ δ₀ p + δ₀²/6) beyond (C² at δ₀).
+/// The penalty energy P(p) of a penetration p = −g ≥ 0 with its kink
+/// rounded over δ₀ > 0, and its first two derivatives: k p³/(6δ₀) for
+/// p < δ₀ and k (½ p² − ½ δ₀ p + δ₀²/6) beyond (C² at δ₀). Called only with
+/// δ₀ > 0: the plain law ½ k p² keeps its own arithmetic at each caller, so
+/// that unsmoothed results stay bit for bit those before the option.
 fn penalty_energy(k: f64, p: f64, d0: f64) -> (f64, f64, f64) {
-    if d0 > 0.0 && p < d0 {
+    debug_assert!(d0 > 0.0);
+    if p < d0 {
         (
             k * p * p * p / (6.0 * d0),
             k * p * p / (2.0 * d0),
             k * p / d0,
         )
-    } else if d0 > 0.0 {
+    } else {
         (
             k * (0.5 * p * p - 0.5 * d0 * p + d0 * d0 / 6.0),
             k * (p - 0.5 * d0),
             k,
         )
-    } else {
-        (0.5 * k * p * p, k * p, k)
     }
 }
 
@@ -591,7 +592,7 @@ impl ArcContact {
     fn geometry(&self, c: &Configuration) -> Option<ArcGeometry> {
         let body = &c.bodies[self.body];
         // a face point's jet is over its position x (3), carried to the
-        // face's nodes by `expand`
+        // face's nodes in `evaluate`
         let x = self.point.position(c.mesh, c.u);
         let np = if matches!(self.point, ContactPoint::Ground(_)) {
             0
@@ -728,45 +729,37 @@ impl Interaction for ArcContact {
             }
             return;
         };
-        // a face point x = Σ N_a x_a: ∂/∂x_a = N_a ∂/∂x, so the jet over
-        // [x, body] expands to [x_1..x_4, body] (local dof 3a + i, then 12 + k)
-        let nb = m - 3;
-        let local = |i: usize, a: usize| if i < 3 { 3 * a + i } else { 9 + i };
-        let big = 12 + nb;
-        for a in 0..4 {
-            for i in 0..3 {
-                out.force[3 * a + i] += shape[a] * psi.g[i];
+        // a face point x = Σ N_a x_a: ∂/∂x_a = N_a ∂/∂x, so jet entry i over
+        // [x, body] spreads to the local dofs [x_1..x_4, body] as
+        // (local dof, factor) pairs: x_i to (3a + i, N_a), body dof i − 3
+        // to (9 + i, 1)
+        let big = 12 + (m - 3);
+        let spread = |i: usize| -> ([(usize, f64); 4], usize) {
+            if i < 3 {
+                (std::array::from_fn(|a| (3 * a + i, shape[a])), 4)
+            } else {
+                ([(9 + i, 1.0); 4], 1)
             }
-        }
-        for k in 0..nb {
-            out.force[12 + k] += psi.g[3 + k];
+        };
+        for i in 0..m {
+            let (si, ni) = spread(i);
+            for &(d, f) in &si[..ni] {
+                out.force[d] += f * psi.g[i];
+            }
         }
         if let Some(t) = out.tangent {
             for i in 0..m {
+                let (si, ni) = spread(i);
                 for j in 0..m {
                     let h = psi.h[i * m + j];
                     if h == 0.0 {
                         continue;
                     }
-                    match (i < 3, j < 3) {
-                        (true, true) => {
-                            for a in 0..4 {
-                                for b in 0..4 {
-                                    t[local(i, a) * big + local(j, b)] += shape[a] * shape[b] * h;
-                                }
-                            }
+                    let (sj, nj) = spread(j);
+                    for &(di, fi) in &si[..ni] {
+                        for &(dj, fj) in &sj[..nj] {
+                            t[di * big + dj] += fi * fj * h;
                         }
-                        (true, false) => {
-                            for a in 0..4 {
-                                t[local(i, a) * big + local(j, 0)] += shape[a] * h;
-                            }
-                        }
-                        (false, true) => {
-                            for b in 0..4 {
-                                t[local(i, 0) * big + local(j, b)] += shape[b] * h;
-                            }
-                        }
-                        (false, false) => t[local(i, 0) * big + local(j, 0)] += h,
                     }
                 }
             }

@@ -62,6 +62,17 @@ pub fn gauss_legendre(q: usize) -> Option<(Vec<f64>, Vec<f64>)> {
     })
 }
 
+/// Bilinear shape functions of a quadrilateral face with corners
+/// (−1, −1), (1, −1), (1, 1), (−1, 1): N_a(ξ, η) = ¼(1 + ξ_a ξ)(1 + η_a η).
+pub fn quad_shape(xi: f64, eta: f64) -> [f64; 4] {
+    [
+        0.25 * (1.0 - xi) * (1.0 - eta),
+        0.25 * (1.0 + xi) * (1.0 - eta),
+        0.25 * (1.0 + xi) * (1.0 + eta),
+        0.25 * (1.0 - xi) * (1.0 + eta),
+    ]
+}
+
 /// Trilinear shape functions N_a(ξ) = ⅛(1 + ξ_a ξ)(1 + η_a η)(1 + ζ_a ζ).
 pub fn shape(xi: [f64; 3]) -> [f64; 8] {
     HEX_NODE_COORDS

@@ -8,6 +8,7 @@ use crate::engine::mesh::{Mesh, Point, StructuredBlock};
 use crate::engine::problem::{
     Anchor, BodyForce, Curve, Dirichlet, Interaction, Problem, Spring, SpringKind,
 };
+use crate::engine::reference_cell::{gauss_legendre, quad_shape};
 use crate::engine::rigid::{BodyDiagnostics, RigidBody, TorsionalDamper, TorsionalSpring};
 use crate::engine::solver::{Solver, SolverSettings};
 use crate::error::{Error, Result};
@@ -164,25 +165,15 @@ impl Model {
             // q × q Gauss points on each dorsum face, each with the penalty
             // of its share w_a w_b / 4 of the face (a face is one node's
             // tributary area), so that the total stiffness is the nodes'
-            let (gp, gw) = crate::engine::reference_cell::gauss_legendre(q).ok_or_else(|| {
+            let (gp, gw) = gauss_legendre(q).ok_or_else(|| {
                 Error::invalid("blade.contact_face_points", q as f64, "0 (nodes) or 1 to 4")
             })?;
             for i in 0..n[0] {
                 for j in 0..n[1] {
-                    let nodes = [
-                        grid.id(i, j, 0),
-                        grid.id(i + 1, j, 0),
-                        grid.id(i + 1, j + 1, 0),
-                        grid.id(i, j + 1, 0),
-                    ];
+                    let nodes = grid.face(i, j, 0);
                     for (a, &xi) in gp.iter().enumerate() {
                         for (b, &eta) in gp.iter().enumerate() {
-                            let shape = [
-                                0.25 * (1.0 - xi) * (1.0 - eta),
-                                0.25 * (1.0 + xi) * (1.0 - eta),
-                                0.25 * (1.0 + xi) * (1.0 + eta),
-                                0.25 * (1.0 - xi) * (1.0 + eta),
-                            ];
+                            let shape = quad_shape(xi, eta);
                             contacts.push(dorsum(
                                 ContactPoint::Face { nodes, shape },
                                 node_penalty * gw[a] * gw[b] / 4.0,
@@ -218,18 +209,7 @@ impl Model {
         // incisor offset (both along the prosthesis direction).
         let thickness = params.incisor_thickness_m();
         let incisor = patient.incisor_with_prosthesis(thickness);
-        let incisor_contact = |point: [f64; 2]| ArcContact {
-            point: ContactPoint::Ground(p3(point)),
-            body: 0,
-            centre,
-            radius: bl.radius_m + bl.thickness_m,
-            range,
-            half_width: f64::INFINITY,
-            side: Side::Outside,
-            penalty: bl.incisor_penalty_n_per_m,
-            edge_band: bl.contact_edge_band_m,
-            smoothing: bl.contact_smoothing_m,
-        };
+        let incisor_contact = |point: [f64; 2]| incisor_arc_contact(&patient, point);
         let incisor_id = problem.interactions.len();
         problem.add(incisor_contact(incisor));
         // Seven low-stiffness axial springs from the blade edges to the
@@ -397,18 +377,7 @@ impl Model {
             sum += f;
             load_moment += moment(body.point(&angles, &self.load_points[k]).x, f);
         }
-        let incisor = ArcContact {
-            point: ContactPoint::Ground(p3(self.incisor)),
-            body: 0,
-            centre: p3(self.patient.tongue.dorsum_centre_m),
-            radius: bl.radius_m + bl.thickness_m,
-            range: (bl.start_deg.to_radians(), bl.end_deg.to_radians()),
-            half_width: f64::INFINITY,
-            side: Side::Outside,
-            penalty: bl.incisor_penalty_n_per_m,
-            edge_band: bl.contact_edge_band_m,
-            smoothing: bl.contact_smoothing_m,
-        };
+        let incisor = incisor_arc_contact(&self.patient, self.incisor);
         let tongue = self.with_solver(|s| {
             let offsets = s.body_offsets().to_vec();
             let cfg = converged_configuration(s, &offsets);
@@ -682,6 +651,26 @@ pub struct BladeReactions {
 /// The tongue block at mesh refinement `r`: `tongue.elements` × r bricks,
 /// mapped from the unit cube onto the dorsum arc (p.z = 0), the straight
 /// base (p.z = 1) and the width (y).
+/// The contact of the blade's sight-side surface (radius + thickness about
+/// the dorsum centre, over the blade's angular range) with the fixed point
+/// `point` (the incisor point or the prosthesis tip): the model's
+/// interaction, and the one [`Model::blade_reactions`] evaluates.
+fn incisor_arc_contact(patient: &Patient, point: [f64; 2]) -> ArcContact {
+    let bl = &patient.blade;
+    ArcContact {
+        point: ContactPoint::Ground(p3(point)),
+        body: 0,
+        centre: p3(patient.tongue.dorsum_centre_m),
+        radius: bl.radius_m + bl.thickness_m,
+        range: (bl.start_deg.to_radians(), bl.end_deg.to_radians()),
+        half_width: f64::INFINITY,
+        side: Side::Outside,
+        penalty: bl.incisor_penalty_n_per_m,
+        edge_band: bl.contact_edge_band_m,
+        smoothing: bl.contact_smoothing_m,
+    }
+}
+
 fn tongue_mesh(patient: &Patient, r: usize) -> Result<Mesh> {
     let t = &patient.tongue;
     let n = t.elements.map(|c| c * r);
@@ -787,12 +776,7 @@ fn floor_penalties(patient: &Patient, nodes: &[Point], r: usize) -> Vec<(usize, 
             let mut k = vec![0.0; nodes.len()];
             for i in 0..n[0] {
                 for j in 0..n[1] {
-                    let ids = [
-                        grid.id(i, j, n[2]),
-                        grid.id(i + 1, j, n[2]),
-                        grid.id(i + 1, j + 1, n[2]),
-                        grid.id(i, j + 1, n[2]),
-                    ];
+                    let ids = grid.face(i, j, n[2]);
                     integrate_face_quad(nodes, ids, ka, &|_| 1.0, &mut k);
                 }
             }

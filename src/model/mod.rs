@@ -92,6 +92,17 @@ impl Grid {
     fn id(&self, i: usize, j: usize, k: usize) -> usize {
         i + (self.n[0] + 1) * (j + (self.n[1] + 1) * k)
     }
+
+    /// The nodes of the face [i, i + 1] × [j, j + 1] of layer k, in cyclic
+    /// order (i, j), (i + 1, j), (i + 1, j + 1), (i, j + 1).
+    fn face(&self, i: usize, j: usize, k: usize) -> [usize; 4] {
+        [
+            self.id(i, j, k),
+            self.id(i + 1, j, k),
+            self.id(i + 1, j + 1, k),
+            self.id(i, j + 1, k),
+        ]
+    }
 }
 
 /// The laryngoscopy model.

@@ -221,7 +221,6 @@ impl Model {
                 .filter(|v| v.beyond_cords)
         };
         let past_cords = self.outputs.view_beyond_cords || bare.is_some();
-        let cords = self.cords();
         let (t0, f0) = (self.state.time, self.state.force);
         let (ids, dirs, pts) = (self.load_ids, self.load_dirs, self.load_points);
         let s = &mut self.solver;
@@ -256,7 +255,7 @@ impl Model {
                                 + (force_end - f0) * ((time - t0) / (t_end - t0)).clamp(0.0, 1.0),
                             last_time: t0,
                             view_cm: match &bare {
-                                Some(v) => v.reported(&cords) * 100.0,
+                                Some(v) => v.reported(&self.cords()) * 100.0,
                                 None => self.outputs.view_m * 100.0,
                             },
                             from_bare_incisors: bare.is_some(),
