@@ -110,7 +110,7 @@
     <ScalarVariable name="peak_force" valueReference="208" description="Peak of the built-in load curve, N, in [0, 1e4] (paper, Fig. 19: 35 N, the start value: the easy case; its range: 20 to 52 N; 0: no load; 1e4 N, the largest blade_force accepted); used only when use_builtin_load_curve is true" causality="parameter" variability="fixed" initial="exact">
       <Real unit="N" min="0" max="10000" start="35"/>
     </ScalarVariable>
-    <ScalarVariable name="patient_file" valueReference="209" description="Patient file (JSON, SI units, as printed by `larynx patient`; a relative path is read from the FMU's resources), or the name of a built-in patient when no such file exists (default, calibrated, calibrated-v3, calibrated-v1, plausible-v1-faded, plausible-v1: `larynx patient --name NAME`); empty: the embedded default, the calibrated subject of the paper" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="patient_file" valueReference="209" description="Patient file (JSON, SI units, as printed by `larynx patient`; a relative path is read from the FMU's resources), or the name of a built-in patient when no such file exists (default, calibrated, calibrated-v3, calibrated-v2, calibrated-v1, plausible-v1-faded, plausible-v1: `larynx patient --name NAME`); empty: the embedded default, the calibrated subject of the paper" causality="parameter" variability="fixed" initial="exact">
       <String start=""/>
     </ScalarVariable>
     <ScalarVariable name="mesh_refinement" valueReference="210" description="Mesh refinement factor of the tongue (1: 7 x 8 x 5 = 280 bricks; each factor multiplies the divisions in every direction)" causality="parameter" variability="fixed" initial="exact">

@@ -1,14 +1,15 @@
 """Time to fmi2Discard of a step the solver cannot carry (issue 13), through
-a packaged FMU with fmpy: the tongue at equilibrium under 100 N (input
-driven, ten 1-s steps of 10 N; below the incisor contact near 150 N, where
-a step takes more than the default budget and smaller steps find the
-tongue giving way near 163 N), then one 1-s step to 10 kN. Prints the wall
+a packaged FMU with fmpy: the tongue at equilibrium under --loaded N
+(75 N; input driven, ten 1-s steps; the calibrated default gives way near
+84 N, a named collapse; the figures of docs/failure_time.md were measured
+at 100 N on the default of sessions 9 to 11, `calibrated-v2`, which gives
+way near 122 N), then one 1-s step to 10 kN. Prints the wall
 time and the process CPU time of that fmi2DoStep (the CPU time does not
 depend on the machine's load), its status and the logged reason, per run and the
 median.
 
     /work/main/.venv/bin/python scripts/failure_time.py [--fmu fmu/Laryngoscopy.fmu]
-        [--runs 5] [--budget N]
+        [--runs 5] [--budget N] [--loaded 75] [--patient NAME]
 
 --budget sets max_step_iterations (omit: its start value; 1000000: no
 practical budget, the behaviour before it existed). An FMU without the
@@ -27,7 +28,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "fmu"))
 from fmu_common import recording_callbacks  # noqa: E402
 
 
-def one_run(d, md, budget, f_loaded=100.0, f_absurd=1.0e4):
+def one_run(d, md, budget, f_loaded=75.0, f_absurd=1.0e4, patient=None):
     vr = {v.name: v.valueReference for v in md.modelVariables}
     messages = []
     cb, _log = recording_callbacks(messages)
@@ -37,6 +38,8 @@ def one_run(d, md, budget, f_loaded=100.0, f_absurd=1.0e4):
     s.setupExperiment(startTime=0.0)
     s.enterInitializationMode()
     s.setBoolean([vr["use_builtin_load_curve"]], [False])
+    if patient:
+        s.setString([vr["patient_file"]], [patient])
     if budget is not None and "max_step_iterations" in vr:
         s.setInteger([vr["max_step_iterations"]], [budget])
     s.exitInitializationMode()
@@ -61,12 +64,14 @@ def main():
     ap.add_argument("--fmu", default=str(Path(__file__).resolve().parents[1] / "fmu" / "Laryngoscopy.fmu"))
     ap.add_argument("--runs", type=int, default=5)
     ap.add_argument("--budget", type=int, default=None)
+    ap.add_argument("--loaded", type=float, default=75.0, help="force before the jump, N")
+    ap.add_argument("--patient", default=None, help="patient_file (a built-in name or a file)")
     a = ap.parse_args()
     d = extract(a.fmu)
     md = read_model_description(d)
     walls, cpus = [], []
     for i in range(a.runs):
-        wall, cpu, status, reason = one_run(d, md, a.budget)
+        wall, cpu, status, reason = one_run(d, md, a.budget, f_loaded=a.loaded, patient=a.patient)
         walls.append(wall)
         cpus.append(cpu)
         print(f"run {i + 1}: {wall:.3f} s wall, {cpu:.3f} s CPU, status {status}: {reason}", flush=True)

@@ -5,7 +5,7 @@
 //! the eye is the prosthesis tip, whose view can stay below the cords while
 //! the tongue already gives way; before this test the collapse rule read
 //! that view, and the study's softest difficult runs ended after 22–24
-//! increment cuts as failures (docs/reproduction/calibrated-full: 2 runs;
+//! increment cuts as failures (docs/reproduction/calibrated-v2-full: 2 runs;
 //! calibrated-v3-full: 17).
 
 use laryngoscopy::error::Error;
@@ -17,8 +17,11 @@ use laryngoscopy::model::{MaterialKind, Model, ModelParameters};
 const INCREMENTS: [f64; 4] = [2.75, 5.5, 8.25, 11.0];
 
 /// Viscoelastic τ = 1 s, g∞ = 0.7, at 1e6 dyn/cm² (1e5 Pa) with the paper's
-/// coarse increments and a 44 N curve: one of the default's two failed
-/// study runs (`visco-1-increments`, difficult, 1e6, 44 N).
+/// coarse increments and a 44 N curve: one of the two failed study runs of
+/// `calibrated-v2`, the default of sessions 9 to 11 (`visco-1-increments`,
+/// difficult, 1e6, 44 N). With today's default the prosthesis tip's view
+/// runs past the cords too in this run, so the case that the bare
+/// incisors' sight line alone tells is `calibrated-v2`'s.
 fn soft(prosthesis_thickness_m: f64) -> (Model, Vec<(f64, f64)>) {
     let params = ModelParameters {
         material: MaterialKind::Viscoelastic,
@@ -30,7 +33,8 @@ fn soft(prosthesis_thickness_m: f64) -> (Model, Vec<(f64, f64)>) {
     };
     let curve = paper_curve(44.0, 20).unwrap();
     let steps = INCREMENTS.iter().map(|&t| (t, curve.eval(t))).collect();
-    (Model::new(Patient::default(), params).unwrap(), steps)
+    let patient = Patient::builtin("calibrated-v2").unwrap();
+    (Model::new(patient, params).unwrap(), steps)
 }
 
 /// Runs the steps until the first error; the last outputs and the error.

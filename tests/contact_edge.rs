@@ -353,7 +353,10 @@ fn a_rounded_penalty_kink_carries_calibrated_v3_with_a_31_mm_blade() {
         (w31.view_m - w30.view_m).abs() < VIEW_TOL,
         "{w30:?} vs {w31:?}"
     );
-    assert!(!Patient::default_json().contains("contact_smoothing_m"));
+    // written only when set (the default's 1 µm), so old files stay as they were
+    assert!(Patient::default_json().contains("\"contact_smoothing_m\": 1e-6"));
+    let plain = serde_json::to_string(&Patient::calibrated_v3()).unwrap();
+    assert!(!plain.contains("contact_smoothing_m"));
     assert_validated(
         &Patient::default(),
         "blade.contact_smoothing_m",

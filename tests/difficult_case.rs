@@ -239,12 +239,14 @@ fn fulcrum_table() {
 /// Issue 10's criterion with the prototype on: with the pivot under the
 /// teeth, the 1.5 cm prosthesis moves the fulcrum 1.4 cm along the blade,
 /// and at the paper's 52 N point (Mooney-Rivlin, 4e6 dyn/cm², calibrated
-/// patient) the difficult blade angle differs from the easy one by more
-/// than 1 % (measured 2.9 %). The reactions balance: the moment of the
+/// patient of sessions 9 to 11, `calibrated-v2`) the difficult blade angle
+/// differs from the easy one by more than 1 % (measured 2.9 %). (On today's
+/// default the difficult run's first step fails with a singular tangent:
+/// the prototype has not been carried over to the rounded penalty kink.) The reactions balance: the moment of the
 /// loads and contacts about the pivot is below 1 % of the loads' own.
 #[test]
 fn with_the_pivot_under_the_teeth_the_difficult_blade_angle_differs_at_52_n() {
-    let p = fulcrum(Patient::calibrated());
+    let p = fulcrum(Patient::calibrated_v2());
     let (easy, re) = peak(&p, params(MaterialKind::MooneyRivlin, 4e5, 0.0), 52.0);
     let (hard, rh) = peak(&p, params(MaterialKind::MooneyRivlin, 4e5, 0.015), 52.0);
     let rel = (hard.blade_angle_rad - easy.blade_angle_rad).abs() / easy.blade_angle_rad.abs();
@@ -418,7 +420,8 @@ fn pivot_between_table() {
     }
 }
 
-/// The calibrated default's pivot, fitted between the paper's two readings
+/// Session 9's calibrated patient (`calibrated-v2`, the default of sessions
+/// 9 to 11): its pivot, fitted between the paper's two readings
 /// (`blade.pivot_toward_teeth` = 0.113), moves with the 1.5 cm prosthesis,
 /// so the difficult case's blade mechanics differ from the easy case's:
 /// at 52 N (Mooney-Rivlin) the blade angles differ by 0.39 % at 3e6 dyn/cm²
@@ -426,9 +429,10 @@ fn pivot_between_table() {
 /// more than 1 % at the paper's 52 N point, is **not** met by this patient
 /// (docs/calibration/pivot16/README.md); the 8 mm fits of
 /// docs/calibration/pivot meet it (4.05 %) but are not mesh-converged.
+/// Today's default (pivot 0.205) meets it: tests/calibrated_default.rs.
 #[test]
-fn calibrated_difficult_blade_mechanics_differ_at_52_n() {
-    let p = Patient::calibrated();
+fn calibrated_v2_difficult_blade_mechanics_differ_at_52_n() {
+    let p = Patient::calibrated_v2();
     assert!(p.blade.pivot_toward_teeth > 0.0);
     assert_ne!(p.pivot_in_use(0.0).unwrap(), p.pivot_in_use(0.015).unwrap());
     for (e, bound) in [(3e5, Some(1e-3)), (4e5, None)] {

@@ -13,7 +13,8 @@ use std::time::Instant;
 
 /// The model at equilibrium under `force` N at t = 10 s, reached in ten
 /// 1-s steps without a budget, then given the FMU's budget. (The
-/// calibrated default gives way near 122 N, a named collapse; the old
+/// calibrated default gives way near 84 N in 10-N steps, a named collapse;
+/// `calibrated-v2`, the default of sessions 9 to 11, near 122 N; the old
 /// default, `plausible-v1-faded`, near 163 N.)
 fn loaded(params: ModelParameters, force: f64) -> Model {
     let mut m = Model::new(Patient::default(), params).unwrap();
@@ -71,13 +72,14 @@ fn fails_within_the_budget(mut m: Model, force_end: f64, what: &str) {
     );
 }
 
-/// 100 N (twice the paper's largest peak) -> 10 kN in one step.
+/// 75 N (1.44 times the paper's largest peak; the view held at the
+/// anterior larynx wall) -> 10 kN in one step.
 #[test]
 fn absurd_load_fails_within_the_budget() {
     fails_within_the_budget(
-        loaded(ModelParameters::default(), 100.0),
+        loaded(ModelParameters::default(), 75.0),
         1.0e4,
-        "100 N -> 10 kN",
+        "75 N -> 10 kN",
     );
 }
 

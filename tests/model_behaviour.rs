@@ -38,13 +38,31 @@ fn more_force_gives_more_view_for_elastic_tongues() {
     }
 }
 
-/// A stiffer tongue gives less view (1e5, 3e5, 6e5 Pa at 35 N).
+/// A stiffer tongue gives less view (1e5, 3e5, 6e5 Pa at 35 N). A tongue
+/// that gives way before the peak (a named collapse: the view ran past the
+/// cords and no equilibrium carries more load) counts as more view than any
+/// that carries the load: the calibrated default's 1e5 Pa tongue gives way
+/// at 28 N in the paper's 2.75-s increments.
 #[test]
 fn stiffer_tongue_gives_less_view() {
     let v: Vec<f64> = [1e5, 3e5, 6e5]
         .iter()
-        .map(|&e| at_peak(params(MaterialKind::MooneyRivlin, e), 35.0, 4).view_m)
+        .map(|&stiffness| {
+            let c = paper_curve(35.0, 20).unwrap();
+            let p = params(MaterialKind::MooneyRivlin, stiffness);
+            let mut m = Model::new(Patient::default(), p).unwrap();
+            for k in 1..=4 {
+                let t = 11.0 * k as f64 / 4.0;
+                match m.step(t, c.eval(t)) {
+                    Ok(_) => {}
+                    Err(laryngoscopy::error::Error::Collapse { .. }) => return f64::INFINITY,
+                    Err(e) => panic!("E = {stiffness} Pa: {e}"),
+                }
+            }
+            m.outputs().view_m
+        })
         .collect();
+    assert!(v[1].is_finite() && v[2].is_finite(), "views {v:?}");
     assert!(v[0] > v[1] && v[1] > v[2], "views {v:?}");
 }
 
@@ -256,12 +274,13 @@ fn patient_view_at_peak(name: &str, r: usize) -> f64 {
 
 /// The calibrated patient is mesh-converged from refinement 2 on: its Fig.
 /// 19 view changes by less than 0.1 cm from refinement 2 (2240 bricks) to 3
-/// (7560), measured 1.981 → 2.018 cm. It is not converged at refinement 1
-/// (1.487 cm, the paper's 280 bricks, at which it was fitted): its lateral
-/// attachment regions (x ≤ 1.3 cm, z ≥ 4.1 cm) are one to two 1-cm
-/// elements, and moving their edge by half an element moves the
-/// refinement-1 view by 0.5 cm (docs/calibration/mesh-convergence.md), so
-/// refinement 1 → 2 is not asserted here.
+/// (7560). Today's calibrated default, fitted with Fig. 19's
+/// refinement-1-to-2 change as a residual: 1.393, 1.345, 1.397 cm at
+/// refinements 1, 2, 3 (`calibrated-v3`'s fields, docs/calibration/session10);
+/// session 9's (`calibrated-v2`) was 1.384, 1.316, 1.455 (+0.139 from 2 to
+/// 3: it fails here), session 8's (`calibrated-v1`) 1.487, 1.981, 2.018
+/// (docs/calibration/mesh-convergence.md). Refinement 1 → 2 is asserted for
+/// the default by `view_converges_under_mesh_refinement`.
 #[test]
 #[ignore = "long: refinement 3 (7560 bricks), minutes; cargo test --release --test model_behaviour -- --ignored"]
 fn calibrated_view_converges_from_refinement_two_to_three() {

@@ -17,7 +17,10 @@
 //!   every output at every communication point, for the default patient
 //!   (the calibrated one, since issue 10) and, by name, for the default
 //!   before it (`patient_file = "plausible-v1-faded"`: the file pinned as
-//!   the default experiment in issue 9, renamed, its numbers unchanged).
+//!   the default experiment in issue 9, renamed, its numbers unchanged),
+//!   and for the earlier calibrated fits (`"calibrated-v2"`, the default of
+//!   sessions 9 to 11, its file renamed from `fmu_default_experiment.csv`;
+//!   `"calibrated-v3"`).
 //!
 //! The references are regenerated only on purpose, with
 //! `LARYNX_BLESS=1 cargo test --release --test reference_outputs`, in a
@@ -383,14 +386,25 @@ fn fmu_experiment_of_the_old_default_is_unchanged() {
     );
 }
 
-/// The default experiment of session 10's candidate patient
+/// The default experiment of session 10's fit with the plain penalty kink
 /// (`patient_file = "calibrated-v3"`), pinned so that its figures
 /// (docs/calibration/session10) stay reproducible.
 #[test]
-fn fmu_experiment_of_the_session_10_candidate_is_unchanged() {
+fn fmu_experiment_of_the_session_10_fit_is_unchanged() {
     check(
         "fmu_experiment_calibrated_v3.csv",
         &fmu::default_experiment_csv(Some("calibrated-v3")),
+    );
+}
+
+/// The default experiment of the calibrated patient of session 9
+/// (`patient_file = "calibrated-v2"`, the default of sessions 9 to 11; the
+/// file pinned as `fmu_default_experiment.csv` then, its numbers unchanged).
+#[test]
+fn fmu_experiment_of_the_session_9_calibrated_patient_is_unchanged() {
+    check(
+        "fmu_experiment_calibrated_v2.csv",
+        &fmu::default_experiment_csv(Some("calibrated-v2")),
     );
 }
 

@@ -424,10 +424,11 @@ pub struct Mandible {
 }
 
 /// Names of the built-in patients ([`Patient::builtin`]).
-pub const BUILTIN_PATIENTS: [&str; 6] = [
+pub const BUILTIN_PATIENTS: [&str; 7] = [
     "default",
     "calibrated",
     "calibrated-v3",
+    "calibrated-v2",
     "calibrated-v1",
     "plausible-v1-faded",
     "plausible-v1",
@@ -441,22 +442,29 @@ const CALIBRATED_JSON: &str = include_str!("patients/calibrated.json");
 /// stay reproducible (docs/reproduction/calibrated-v1-full, docs/lateral-path.md).
 const CALIBRATED_V1_JSON: &str = include_str!("patients/calibrated-v1.json");
 
-/// Session 10's candidate for the default (docs/calibration/session10):
-/// meets issue 10's 0.2 cm (0.197), mesh-converged Fig. 19, a difficult
-/// blade angle that differs by 2 % at 52 N; not yet the default (with it, a
-/// 3.1 cm blade stalls at t = 2.83 s and a 3 cm blade turns 0.2005 rad:
-/// tests/contact_edge.rs).
+/// Session 10's fit (docs/calibration/session10): meets issue 10's 0.2 cm
+/// (0.197), mesh-converged Fig. 19, a difficult blade angle that differs by
+/// 2 % at 52 N. The default's fitted fields; without the rounded penalty
+/// kink, a 3.1 cm blade stalls at t = 2.83 s (tests/contact_edge.rs).
 const CALIBRATED_V3_JSON: &str = include_str!("patients/calibrated-v3.json");
+
+/// The calibrated patient of session 9 (16 mm edges, pivot 11 % towards the
+/// teeth; largest residual 0.215 cm), the default from session 9 to 11,
+/// kept so that its reports stay reproducible
+/// (docs/reproduction/calibrated-v2-full, docs/calibration/pivot16).
+const CALIBRATED_V2_JSON: &str = include_str!("patients/calibrated-v2.json");
 
 impl Default for Patient {
     /// The embedded default: the calibrated patient ([`Patient::calibrated`]),
     /// fitted to the paper's Mooney-Rivlin easy-case points at the paper's
-    /// mesh of 280 bricks (refinement 1), the FMU's default mesh (issue 10).
-    /// The default before issue 10 stays available by name:
-    /// [`Patient::plausible_v1_faded`] (`"plausible-v1-faded"`). The
-    /// calibrated fields were fitted at refinement 1 with 16 mm attachment
-    /// edges, so that Fig. 19's view is mesh-converged (1.384 cm at
-    /// refinement 1, 1.316 at 2; docs/calibration/pivot16/README.md).
+    /// mesh of 280 bricks (refinement 1), the FMU's default mesh (issue 10),
+    /// with Fig. 19's change from refinement 1 to 2 as a fourth residual, so
+    /// that its view is mesh-converged (1.393, 1.345, 1.397 cm at
+    /// refinements 1, 2, 3; docs/calibration/session10/README.md). The
+    /// default before issue 10 stays available by name:
+    /// [`Patient::plausible_v1_faded`] (`"plausible-v1-faded"`), and so do
+    /// the earlier fits (`"calibrated-v3"`, `"calibrated-v2"`,
+    /// `"calibrated-v1"`).
     fn default() -> Self {
         Self::calibrated()
     }
@@ -474,6 +482,7 @@ impl Patient {
             "calibrated" => Some(Self::calibrated()),
             "plausible-v1-faded" => Some(Self::plausible_v1_faded()),
             "calibrated-v3" => Some(Self::calibrated_v3()),
+            "calibrated-v2" => Some(Self::calibrated_v2()),
             "calibrated-v1" => Some(Self::calibrated_v1()),
             "plausible-v1" => Some(Self::plausible_v1()),
             _ => None,
@@ -503,24 +512,40 @@ impl Patient {
     /// attachment regions, the ligament stiffness and the mandible clearance
     /// fitted by `larynx calibrate` to the paper's Mooney-Rivlin easy-case
     /// points (Fig. 19; Fig. 16's Mooney-Rivlin bar; 52 N at 4e6 dyn/cm²),
-    /// and the blade contact faded over a 2.5 mm edge band. The fit, its
-    /// bounds, priors, residuals and correlations: docs/calibration/.
+    /// and the blade contact faded over a 2.5 mm edge band, its penalty
+    /// kink rounded over 1 µm (`blade.contact_smoothing_m`); the blade's
+    /// pivot 20.5 % of the way from the hyoid point to the teeth
+    /// (`blade.pivot_toward_teeth`). Its fitted fields are
+    /// [`Patient::calibrated_v3`]'s (session 10's fit, with Fig. 19's
+    /// refinement-1-to-2 change as a fourth residual); the rounded kink
+    /// moves the fitted views by less than 1e-5 m and carries a 3.1 cm
+    /// blade, on which v3 stalls. The fit, its bounds, residuals and mesh
+    /// convergence: docs/calibration/session10 (earlier fits:
+    /// docs/calibration/).
     pub fn calibrated() -> Self {
         Self::from_json(CALIBRATED_JSON).expect("the embedded calibrated patient is valid")
     }
 
-    /// Session 10's candidate (`"calibrated-v3"`): the fields of
-    /// [`Patient::calibrated`] refitted with Fig. 19's change from
+    /// Session 10's fit (`"calibrated-v3"`): the fields of
+    /// [`Patient::calibrated_v2`] refitted with Fig. 19's change from
     /// refinement 1 to 2 as a fourth minimax residual (`larynx calibrate
     /// --objective minimax --fig19-converged 0.05`): largest residual
     /// 0.197 cm, Fig. 19 1.393 / 1.345 / 1.397 cm at refinements 1 / 2 / 3,
     /// the pivot 20.5 % of the way to the teeth (the difficult blade angle
     /// at 52 N differs by +2.10 % at 3e6 and −2.19 % at 4e6 dyn/cm²).
-    /// Not yet the default: with it, two tests of tests/contact_edge.rs
-    /// fail (a 3.1 cm blade stalls at t = 2.83 s in 1-s steps; converges in
-    /// 0.5-s steps).
+    /// The default's fitted fields with the plain penalty kink: with it, a
+    /// 3.1 cm blade stalls at t = 2.83 s in 1-s steps (converges in 0.5-s
+    /// steps), and two of its study runs fail (docs/reproduction/calibrated-v3-full).
     pub fn calibrated_v3() -> Self {
         Self::from_json(CALIBRATED_V3_JSON).expect("the embedded calibrated-v3 patient is valid")
+    }
+
+    /// The calibrated patient of session 9 (`"calibrated-v2"`, the default
+    /// from session 9 to 11: 16 mm edges, pivot 11 % of the way to the
+    /// teeth, largest residual 0.215 cm; Fig. 19 1.384 / 1.316 / 1.455 cm at
+    /// refinements 1 / 2 / 3), kept for the reports made with it.
+    pub fn calibrated_v2() -> Self {
+        Self::from_json(CALIBRATED_V2_JSON).expect("the embedded calibrated-v2 patient is valid")
     }
 
     /// The calibrated candidate of sessions 7 and 8 (`"calibrated-v1"`:

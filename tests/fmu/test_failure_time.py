@@ -41,9 +41,9 @@ def outputs(s):
 @pytest.mark.parametrize(
     "case,reals,f_loaded,f_absurd",
     [
-        # from 100 N: below the incisor contact (near 150 N a step takes
-        # more than the budget; tests/failure_time.rs starts from 200 N)
-        ("100 N -> 10 kN", {}, 100.0, 1.0e4),
+        # from 75 N: the calibrated default gives way near 84 N
+        # (tests/failure_time.rs starts from 75 N too)
+        ("75 N -> 10 kN", {}, 75.0, 1.0e4),
         ("stiffness 1 kPa, 0 -> 35 N", {"stiffness": 1.0e3}, 0.0, 35.0),
     ],
 )

@@ -465,7 +465,7 @@ def test_discard_then_smaller_step_succeeds(unzipdir, md):
     communication point kept and the reason logged; a master that rolls
     back (fmi2SetFMUstate) and retries with a halved step along the same
     input ramp succeeds, and goes on (halving on each discard) to above
-    75 N. (The calibrated default's tongue gives way near 122 N, a named
+    75 N. (The calibrated default's tongue gives way near 84 N, a named
     collapse; the master is not required to reach 100 N.)"""
     s = Slave(unzipdir, md)
     s.instantiate()

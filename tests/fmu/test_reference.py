@@ -48,4 +48,4 @@ def test_default_experiment_equals_the_pinned_reference():
                 )
     # the paper's easy case at the peak: the view README and scripts/run quote
     peak = list(result["time"]).index(11.0)
-    assert np.isclose(result["view"][peak], 0.0138356, atol=5e-8)
+    assert np.isclose(result["view"][peak], 0.0139317, atol=5e-8)

@@ -140,9 +140,9 @@ def test_resume_runs_only_the_missing_rows(tmp_path):
     assert {(x["material"], x["peak_force"]) for x in rows} == {
         ("1", "20.0"), ("1", "35.0"), ("2", "20.0"), ("2", "35.0")}
     assert all(x["error"] == "" and x["view"] != "" for x in rows)
-    # the Mooney-Rivlin easy case at 35 N, stiffness 3e5 Pa: the README's 1.384 cm
+    # the Mooney-Rivlin easy case at 35 N, stiffness 3e5 Pa: the README's 1.393 cm
     mr35 = next(x for x in rows if x["material"] == "2" and x["peak_force"] == "35.0")
-    assert float(mr35["view"]) == pytest.approx(0.013836, abs=5e-6)
+    assert float(mr35["view"]) == pytest.approx(0.013932, abs=5e-6)
 
     # complete: a third run computes nothing and leaves the file as it is
     r = sweep(*spec)

@@ -66,7 +66,7 @@ declare_settings! {
             Value::String(""),
             "Patient file (JSON, SI units, as printed by `larynx patient`; a relative path is \
              read from the FMU's resources), or the name of a built-in patient when no such \
-             file exists (default, calibrated, calibrated-v3, calibrated-v1, plausible-v1-faded, plausible-v1: \
+             file exists (default, calibrated, calibrated-v3, calibrated-v2, calibrated-v1, plausible-v1-faded, plausible-v1: \
              `larynx patient --name NAME`); empty: the embedded default, the calibrated \
              subject of the paper",
         ),

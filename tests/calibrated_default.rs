@@ -1,6 +1,7 @@
-//! Session 10's candidate patient (`calibrated-v3`, docs/calibration/session10):
-//! the claims its documentation makes, checked against the paper's numbers
-//! with the issue's tolerances (issue 10):
+//! The calibrated default (`Patient::default()`, `calibrated`: session 10's
+//! fitted fields, `calibrated-v3`, with the penalty kink rounded over 1 µm;
+//! docs/calibration/session10): the claims its documentation makes, checked
+//! against the paper's numbers with the issue's tolerances (issue 10):
 //!
 //! * the three Mooney-Rivlin easy-case points (Fig. 19: 1.59 cm at 35 N /
 //!   3e6 dyn/cm²; Fig. 16: 0.10 cm at 28 N / 4e6; §5: 2.0 cm at 52 N / 4e6)
@@ -24,7 +25,7 @@ fn at_peak(stiffness_dyn_cm2: f64, peak_n: f64, prosthesis_m: f64) -> Outputs {
         ..ModelParameters::default()
     };
     let c = paper_curve(peak_n, 20).unwrap();
-    let mut m = Model::new(Patient::builtin("calibrated-v3").unwrap(), params).unwrap();
+    let mut m = Model::new(Patient::default(), params).unwrap();
     for k in 1..=11 {
         let t = k as f64;
         m.step(t, c.eval(t)).unwrap();
@@ -33,7 +34,7 @@ fn at_peak(stiffness_dyn_cm2: f64, peak_n: f64, prosthesis_m: f64) -> Outputs {
 }
 
 #[test]
-fn calibrated_v3_meets_the_three_mooney_rivlin_points_within_0_2_cm() {
+fn the_calibrated_default_meets_the_three_mooney_rivlin_points_within_0_2_cm() {
     for (e, f, paper_cm) in [(3e6, 35.0, 1.59), (4e6, 28.0, 0.10), (4e6, 52.0, 2.0)] {
         let v = at_peak(e, f, 0.0).view_m * 100.0;
         eprintln!("{f} N, {e:e} dyn/cm²: view {v:.3} cm, paper {paper_cm} cm");
@@ -42,7 +43,7 @@ fn calibrated_v3_meets_the_three_mooney_rivlin_points_within_0_2_cm() {
 }
 
 #[test]
-fn calibrated_v3_difficult_blade_angle_differs_by_more_than_1_percent_at_52_n() {
+fn the_calibrated_default_difficult_blade_angle_differs_by_more_than_1_percent_at_52_n() {
     for e in [3e6, 4e6] {
         let easy = at_peak(e, 52.0, 0.0).blade_angle_rad;
         let hard = at_peak(e, 52.0, 0.015).blade_angle_rad;
