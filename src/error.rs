@@ -45,23 +45,29 @@ pub enum Error {
         reason: Divergence,
     },
     /// The tongue gave way: a step from an equilibrium whose view already ran
-    /// past the cords found no equilibrium (the paper's "collapsed" tongue,
-    /// no longer carrying the load).
+    /// past the cords, or had done so earlier in the run, found no
+    /// equilibrium (the paper's "collapsed" tongue, no longer carrying the
+    /// load).
     #[error(
-        "the tongue gives way at t = {time:.3} s ({force_n:.1} N): the last equilibrium's view \
-         ({view_cm:.2} cm{eye}, at {last_time:.3} s) is past the cords and no equilibrium carries \
-         more load (a collapse, not a numerical failure)",
+        "the tongue gives way at t = {time:.3} s ({force_n:.1} N): the view ran past the cords \
+         at {past_cords_since:.3} s and no equilibrium carries more load (the last equilibrium, \
+         at {last_time:.3} s: view {view_cm:.2} cm{eye}; a collapse, not a numerical failure)",
         eye = if *.from_bare_incisors { " from the bare incisors" } else { "" }
     )]
     Collapse {
+        /// Time of the first equilibrium whose view (the eye point's or the
+        /// bare incisors') ran past the cords.
+        past_cords_since: f64,
         /// Time of the step that found no equilibrium.
         time: f64,
         /// Blade force it asked for, N.
         force_n: f64,
         /// Time of the last equilibrium.
         last_time: f64,
-        /// View of the last equilibrium past the cords, cm: the eye point's,
-        /// or, where only that is past them, the bare incisors'.
+        /// View of the last equilibrium, cm: the eye point's, or, where only
+        /// that one is past the cords, the bare incisors'. Over a folded
+        /// tongue (the view past the cords earlier in the run) it may be
+        /// below the cords.
         view_cm: f64,
         /// The view past the cords is the one from the bare incisors (the
         /// eye point in use, a prosthesis tip, still sees less).

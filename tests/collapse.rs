@@ -107,3 +107,99 @@ fn an_easy_case_collapse_is_named_from_its_own_view() {
         other => panic!("expected a named collapse, got {other}"),
     }
 }
+
+/// Viscoelastic τ = 1 s, g∞ = 0.3, 2.25e6 dyn/cm² (2.25e5 Pa), the 52 N
+/// curve in 1-s steps, easy case: one of `calibrated-v3`'s two failed
+/// study runs, and the same run of today's default. The view runs past the
+/// cords from 5 s; the step to 10 s still converges, with the blade turned
+/// beyond 100° and the sight line over the folded tongue back below the
+/// cords; the step after it finds no equilibrium. Before the collapse was
+/// remembered, that step took the full budget of cuts (19, a minute) and
+/// ended as a numerical failure.
+fn folding() -> (Model, Vec<(f64, f64)>) {
+    let params = ModelParameters {
+        material: MaterialKind::Viscoelastic,
+        relaxation_time_s: 1.0,
+        long_term_ratio: 0.3,
+        stiffness_pa: 2.25e5,
+        ..ModelParameters::default()
+    };
+    let curve = paper_curve(52.0, 20).unwrap();
+    let steps = (1..=11).map(|k| (k as f64, curve.eval(k as f64))).collect();
+    (Model::new(Patient::default(), params).unwrap(), steps)
+}
+
+#[test]
+fn a_collapse_stays_named_when_the_view_over_the_folded_tongue_comes_back_below_the_cords() {
+    let (mut m, steps) = folding();
+    let mut first_past = None;
+    let mut before_last = None;
+    let mut failure = None;
+    for &(t, f) in &steps {
+        let snap = m.snapshot_bytes();
+        match m.step(t, f) {
+            Ok(o) => {
+                if o.view_beyond_cords && first_past.is_none() {
+                    first_past = Some(o.time_s);
+                }
+                before_last = Some(snap);
+            }
+            Err(e) => {
+                failure = Some(e);
+                break;
+            }
+        }
+    }
+    let e = failure.expect("the tongue gives way before the peak");
+    let last = *m.outputs();
+    eprintln!(
+        "{e}\nlast equilibrium: t = {} s, view {:.3} cm, blade {:.1}°",
+        last.time_s,
+        last.view_m * 100.0,
+        last.blade_angle_rad.to_degrees()
+    );
+    let first_past = first_past.expect("the view runs past the cords");
+    assert!(
+        !last.view_beyond_cords && m.bare_incisor_view().unwrap().is_none(),
+        "the last equilibrium's view is back below the cords: {last:?}"
+    );
+    assert!(
+        last.blade_angle_rad.to_degrees() > 90.0,
+        "over a folded tongue: {last:?}"
+    );
+    let Error::Collapse {
+        past_cords_since,
+        last_time,
+        view_cm,
+        from_bare_incisors,
+        ..
+    } = e
+    else {
+        panic!("expected a named collapse, got {e}");
+    };
+    assert_eq!(
+        past_cords_since, first_past,
+        "the first equilibrium past them"
+    );
+    assert_eq!(last_time, last.time_s);
+    assert_eq!(view_cm, last.view_m * 100.0);
+    assert!(!from_bare_incisors);
+
+    // the memory is part of the state: a model restored to the equilibrium
+    // before the last one takes the same two steps to the same collapse
+    let (mut r, _) = folding();
+    r.restore_bytes(&before_last.expect("two equilibria"))
+        .unwrap();
+    let resumed: Vec<_> = steps
+        .iter()
+        .filter(|(t, _)| *t > r.outputs().time_s)
+        .copied()
+        .collect();
+    match until_failure(&mut r, &resumed) {
+        Some(Error::Collapse {
+            past_cords_since: again,
+            ..
+        }) => assert_eq!(again, past_cords_since),
+        other => panic!("expected the same collapse, got {other:?}"),
+    }
+}

@@ -330,6 +330,7 @@ impl Model {
             u: solver.u.clone(),
             history: solver.history().to_vec(),
             linearisation: None,
+            past_cords_since: None,
         };
         let mut m = Self {
             patient,

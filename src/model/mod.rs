@@ -147,6 +147,12 @@ pub(crate) struct State {
     /// The equilibrium of the last full solve, when linearised stepping is on.
     #[serde(default)]
     pub(crate) linearisation: Option<Linearisation>,
+    /// Time of the first equilibrium whose view (the eye point's or the
+    /// bare incisors') ran past the cords, if any: the tongue has given way
+    /// (see [`crate::error::Error::Collapse`]). It stays set when a later
+    /// view over the folded tongue comes back below the cords.
+    #[serde(default)]
+    pub(crate) past_cords_since: Option<f64>,
 }
 
 impl std::fmt::Debug for Model {

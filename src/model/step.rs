@@ -220,7 +220,16 @@ impl Model {
                 .flatten()
                 .filter(|v| v.beyond_cords)
         };
-        let past_cords = self.outputs.view_beyond_cords || bare.is_some();
+        let past_now = self.outputs.view_beyond_cords || bare.is_some();
+        // once past the cords, a collapse stays a collapse: over the folded
+        // tongue the sight line can come back below the cords (a blade
+        // turned beyond 100°), which does not mean the tongue carries the
+        // load again
+        let past_cords_since = self
+            .state
+            .past_cords_since
+            .or(past_now.then_some(self.state.time));
+        let past_cords = past_cords_since.is_some();
         let (t0, f0) = (self.state.time, self.state.force);
         let (ids, dirs, pts) = (self.load_ids, self.load_dirs, self.load_points);
         let s = &mut self.solver;
@@ -250,6 +259,7 @@ impl Model {
                         if past_cords && !matches!(reason, Divergence::IterationBudget { .. }) =>
                     {
                         Error::Collapse {
+                            past_cords_since: past_cords_since.unwrap_or(t0),
                             time,
                             force_n: f0
                                 + (force_end - f0) * ((time - t0) / (t_end - t0)).clamp(0.0, 1.0),
@@ -275,6 +285,7 @@ impl Model {
                 u,
                 history: h,
                 linearisation: None,
+                past_cords_since,
             },
         );
         match self.compute_outputs(iters, true) {

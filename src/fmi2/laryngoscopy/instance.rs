@@ -33,8 +33,9 @@ use std::path::PathBuf;
 
 /// Version of this unit's FMU-state payload inside the envelope
 /// ([`crate::fmi2::generic::envelope`]; 4: postcard of [`FmuState`], the
-/// solver memory holding a kept LU factorisation as its matrix).
-pub const STATE_FORMAT_VERSION: u32 = 4;
+/// solver memory holding a kept LU factorisation as its matrix; 5: the
+/// model state holds the time its view first ran past the cords).
+pub const STATE_FORMAT_VERSION: u32 = 5;
 
 /// A copy of an instance's mutable state (`fmi2GetFMUstate`), serialised
 /// (postcard) as the payload of the FMU-state envelope.

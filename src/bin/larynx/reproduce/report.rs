@@ -90,9 +90,10 @@ pub fn markdown(
          (the `paper increments` configuration: 2.75, 5.5, 8.25, 11 s); view and blade angle \
          at 11 s. A run whose view exceeds the cords (1.8 cm) is `collapsed`, and so is one \
          whose tongue gives way before the peak (a named collapse: no equilibrium after one \
-         whose view, from the eye point or from the bare incisors, is past the cords; its \
-         view and blade angle are that last equilibrium's, and in the difficult case the \
-         view from the prosthesis tip may be below the cords); one that does not reach the \
+         whose view, from the eye point or from the bare incisors, is or was earlier in the \
+         run past the cords; its view and blade angle are that last equilibrium's, and in \
+         the difficult case the view from the prosthesis tip, or over a tongue folded by a \
+         blade turned beyond 100°, may be below the cords); one that does not reach the \
          peak otherwise is `failed` with its reason, and breaks the curves (no \
          interpolation across it).\n\
          * Easy case: the view {EASY_VIEW_CM} ± {EASY_TOL_CM} cm. The paper measured 1.4 cm, \
