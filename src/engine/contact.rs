@@ -101,7 +101,15 @@
 //!   converges at every width, the 2 cm blade's views unchanged, but the
 //!   row's entry jumps by 0.1 to 0.14 cm per mm near 23 or 28 to 30 mm
 //!   (depending on the band), and its exact tangent is non-symmetric (LU
-//!   instead of Cholesky, about 1.5× the run time).
+//!   instead of Cholesky, about 1.5× the run time);
+//! * the lateral fade read at the point's reference y (a constant weight
+//!   per node, so no squeezing term: each point's energy is convex in its
+//!   gap), on today's default (session 12, branch `fade13`, 0.5-mm steps):
+//!   converges at every width from 18 to 36 mm, the views within 0.001 cm
+//!   of the current-y fade's up to 29 mm (1.393 cm at 20 mm; 0.006 cm at
+//!   30 mm), but
+//!   the row at |Y| = 15 mm enters between 30 and 30.5 mm with a weight of
+//!   0.9 % (1.370 → 1.206 cm; 1.093 at 33 mm).
 //!
 //! # The penalty's kink
 //!
@@ -114,8 +122,13 @@
 //! δ₀/2 further in). Measured on `calibrated-v3` (session 11): a 31 mm
 //! blade stalls at 2.83 s with the plain law and converges with δ₀ = 1 µm
 //! (view 1.356 cm against 1.364 at 30 mm) and 10 µm; 31.5 and 32 mm still
-//! fail with δ₀ up to 0.1 mm (the faded band's squeezing above). Off (0) in
-//! every built-in patient.
+//! fail with δ₀ up to 0.1 mm (the faded band's squeezing above). The
+//! calibrated default has δ₀ = 1 µm (session 12; the same scan on it: every
+//! width from 18 to 31 mm converges, 0.004 cm or less per 0.5 mm; 31.5 to
+//! 32.5 mm fail; 33 mm gives 1.093 cm against 1.356 at 31). The rounding
+//! costs stiffness at zero gap: a point resting at g = 0 carries none, so
+//! an unloaded blade's rest angle is fixed only to the solver's tolerance
+//! (about 1e-5 rad) and its contact force to about 1e-9 N.
 //!
 //! # Contact over faces
 //!

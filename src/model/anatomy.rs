@@ -236,8 +236,9 @@ pub struct Blade {
     #[serde(default, skip_serializing_if = "is_zero_usize")]
     pub contact_face_points: usize,
     /// Width over which the blade contacts' penalty kink at zero gap is
-    /// rounded, m (`engine::contact`, "The penalty's kink"): 0 (the default,
-    /// and every built-in patient) is the plain ½ k ⟨−g⟩²; δ₀ > 0 gives a
+    /// rounded, m (`engine::contact`, "The penalty's kink"): 0 (the default
+    /// of a patient file, and every built-in patient but the calibrated
+    /// default, which has 1 µm) is the plain ½ k ⟨−g⟩²; δ₀ > 0 gives a
     /// C² law whose stiffness rises from 0 to k over the first δ₀ of
     /// penetration, so that Newton does not cycle on a point that rests at
     /// zero gap (1 µm converges `calibrated-v3` with a 31 mm blade, which

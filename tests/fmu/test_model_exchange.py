@@ -258,8 +258,13 @@ def test_fmpy_simulate_command_line_model_exchange(tmp_path):
     cs, _ = run("CoSimulation", {"use_builtin_load_curve": True})
     assert len(cli) == len(cs) == 18
     np.testing.assert_allclose(cli["time"], cs["time"], atol=1e-9)
+    # rtol per value, and an absolute floor of 1e-9 or 1e-8 of the run's
+    # largest value, whichever is larger: at the unloaded end (17 s) the default's rounded penalty kink
+    # leaves the contact force determined only to the solver's tolerance
+    # (1.5e-9 N from Co-Simulation, 2.7e-10 N from CVode, of a 25.7 N peak)
     for name in ("view", "blade_angle", "contact_force"):
-        np.testing.assert_allclose(cli[name], cs[name], rtol=1e-6, atol=1e-9, err_msg=name)
+        floor = max(1e-9, 1e-8 * np.max(np.abs(cs[name])))
+        np.testing.assert_allclose(cli[name], cs[name], rtol=1e-6, atol=floor, err_msg=name)
     assert cli["blade_tip_displacement"].max() > 0
 
 
