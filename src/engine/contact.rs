@@ -109,7 +109,15 @@
 //!   of the current-y fade's up to 29 mm (1.393 cm at 20 mm; 0.006 cm at
 //!   30 mm), but
 //!   the row at |Y| = 15 mm enters between 30 and 30.5 mm with a weight of
-//!   0.9 % (1.370 → 1.206 cm; 1.093 at 33 mm).
+//!   0.9 % (1.370 → 1.206 cm; 1.093 at 33 mm); with 2 × 2 face points too,
+//!   every width converges and the largest change is 0.073 cm per mm
+//!   (1.280 → 1.207 cm from 27 to 28 mm; 1.350 cm at 20 mm). A row
+//!   engages once w k is comparable with the tongue's local stiffness
+//!   (w of about 1 % at k = 2e5 N/m), so a smoothstep band engages it over
+//!   about a fifth of its width; spreading the entry over the node spacing
+//!   needs a band as wide as the spacing with a weight profile that rises
+//!   through 0.1–10 % over most of it, which also moves the 2 cm blade's
+//!   rows at |y| = 7.5 mm (a refit).
 //!
 //! # The penalty's kink
 //!
