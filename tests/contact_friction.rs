@@ -458,11 +458,12 @@ fn cycle(mu: f64, ramp: usize) -> (Vec<(f64, f64)>, Vec<usize>) {
 /// [`cycle`] with a regularisation velocity, optionally with full Newton.
 ///
 /// On `calibrated-v3`, the default's fitted fields with the plain penalty
-/// law: with the default's kink rounded over 1 µm, a point at zero gap has
-/// no contact stiffness, so the unloaded blade's rest angle is fixed only to
-/// the solver's tolerance (the μ = 0 cycle ends 1.0e-5 rad from where it
-/// started, against 1e-13 with the plain law), which would hide the closure
-/// of the μ = 0 loop that this test asserts.
+/// law: with the default's kink rounded over 1 µm, the contact has almost
+/// no stiffness within the first 1 µm of penetration, so the unloaded
+/// blade's rest angle is fixed only to about 1 µm over its 6-cm lever (the
+/// μ = 0 cycle ends 1.0e-5 rad from where it started, against 1e-13 with the
+/// plain law), which would hide the closure of the μ = 0 loop that this test
+/// asserts.
 fn cycle_with(mu: f64, eps_v: f64, ramp: usize, newton: bool) -> (Vec<(f64, f64)>, Vec<usize>) {
     let params = ModelParameters {
         blade_friction_coefficient: mu,

@@ -242,7 +242,9 @@ fn fulcrum_table() {
 /// patient of sessions 9 to 11, `calibrated-v2`) the difficult blade angle
 /// differs from the easy one by more than 1 % (measured 2.9 %). (On today's
 /// default the difficult run's first step fails with a singular tangent:
-/// the prototype has not been carried over to the rounded penalty kink.) The reactions balance: the moment of the
+/// with the rounded penalty kink the points at zero gap that hold the
+/// blade at t = 0 carry no stiffness; `engine::contact`, "The penalty's
+/// kink".) The reactions balance: the moment of the
 /// loads and contacts about the pivot is below 1 % of the loads' own.
 #[test]
 fn with_the_pivot_under_the_teeth_the_difficult_blade_angle_differs_at_52_n() {

@@ -134,9 +134,19 @@
 //! calibrated default has δ₀ = 1 µm (session 12; the same scan on it: every
 //! width from 18 to 31 mm converges, 0.004 cm or less per 0.5 mm; 31.5 to
 //! 32.5 mm fail; 33 mm gives 1.093 cm against 1.356 at 31). The rounding
-//! costs stiffness at zero gap: a point resting at g = 0 carries none, so
-//! an unloaded blade's rest angle is fixed only to the solver's tolerance
-//! (about 1e-5 rad) and its contact force to about 1e-9 N.
+//! costs stiffness at zero gap: a point resting at g = 0 carries none, and
+//! within the first δ₀ of penetration almost none, so an unloaded blade
+//! may rest anywhere within about δ₀ of penetration (its rest angle fixed
+//! to about δ₀ over the 6-cm lever, 1.7e-5 rad; its contact force to about
+//! 1e-9 N), and a model whose blade is held at t = 0 only by points at
+//! zero gap has a singular first tangent (the tooth-pivot prototype's
+//! difficult case on the default, tests/difficult_case.rs). A rounding
+//! centred on g = 0 (force k(p + δ₀/2)²/(2δ₀) for |p| ≤ δ₀/2, kp beyond:
+//! stiffness k/2 at zero gap, no offset in deep contact) removes the
+//! singular tangent (the prototype's difficult blade angle −14.184°, as
+//! with the plain law) and moves Fig. 19's view by 9e-7 m (session 12,
+//! branch `fade13`, `LARYNX_CENTRED=1`); not adopted yet (it changes the
+//! default's pinned numbers).
 //!
 //! # Contact over faces
 //!
