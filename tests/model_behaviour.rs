@@ -8,13 +8,22 @@ use laryngoscopy::model::{MaterialKind, Model, ModelParameters, Outputs};
 
 /// Outputs at the peak (11 s) of the paper's curve, reached in `steps` equal steps.
 fn at_peak(p: ModelParameters, peak: f64, steps: usize) -> Outputs {
+    try_at_peak(p, peak, steps).unwrap()
+}
+
+/// [`at_peak`], or the first step's error.
+fn try_at_peak(
+    p: ModelParameters,
+    peak: f64,
+    steps: usize,
+) -> Result<Outputs, laryngoscopy::error::Error> {
     let c = paper_curve(peak, 20).unwrap();
     let mut m = Model::new(Patient::default(), p).unwrap();
     for k in 1..=steps {
         let t = 11.0 * k as f64 / steps as f64;
-        m.step(t, c.eval(t)).unwrap();
+        m.step(t, c.eval(t))?;
     }
-    *m.outputs()
+    Ok(*m.outputs())
 }
 
 fn params(material: MaterialKind, e: f64) -> ModelParameters {
@@ -48,18 +57,11 @@ fn stiffer_tongue_gives_less_view() {
     let v: Vec<f64> = [1e5, 3e5, 6e5]
         .iter()
         .map(|&stiffness| {
-            let c = paper_curve(35.0, 20).unwrap();
-            let p = params(MaterialKind::MooneyRivlin, stiffness);
-            let mut m = Model::new(Patient::default(), p).unwrap();
-            for k in 1..=4 {
-                let t = 11.0 * k as f64 / 4.0;
-                match m.step(t, c.eval(t)) {
-                    Ok(_) => {}
-                    Err(laryngoscopy::error::Error::Collapse { .. }) => return f64::INFINITY,
-                    Err(e) => panic!("E = {stiffness} Pa: {e}"),
-                }
+            match try_at_peak(params(MaterialKind::MooneyRivlin, stiffness), 35.0, 4) {
+                Ok(o) => o.view_m,
+                Err(laryngoscopy::error::Error::Collapse { .. }) => f64::INFINITY,
+                Err(e) => panic!("E = {stiffness} Pa: {e}"),
             }
-            m.outputs().view_m
         })
         .collect();
     assert!(v[1].is_finite() && v[2].is_finite(), "views {v:?}");

@@ -649,9 +649,6 @@ pub struct BladeReactions {
     pub incisor_gap_m: f64,
 }
 
-/// The tongue block at mesh refinement `r`: `tongue.elements` × r bricks,
-/// mapped from the unit cube onto the dorsum arc (p.z = 0), the straight
-/// base (p.z = 1) and the width (y).
 /// The contact of the blade's sight-side surface (radius + thickness about
 /// the dorsum centre, over the blade's angular range) with the fixed point
 /// `point` (the incisor point or the prosthesis tip): the model's
@@ -672,6 +669,9 @@ fn incisor_arc_contact(patient: &Patient, point: [f64; 2]) -> ArcContact {
     }
 }
 
+/// The tongue block at mesh refinement `r`: `tongue.elements` × r bricks,
+/// mapped from the unit cube onto the dorsum arc (p.z = 0), the straight
+/// base (p.z = 1) and the width (y).
 fn tongue_mesh(patient: &Patient, r: usize) -> Result<Mesh> {
     let t = &patient.tongue;
     let n = t.elements.map(|c| c * r);

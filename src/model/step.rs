@@ -253,13 +253,13 @@ impl Model {
                 s.set_state(t0, &self.state.u, &self.state.history)?;
                 s.set_convergence_scales(self.state.scales);
                 s.rollback()?;
-                return Err(match e {
+                return Err(match (e, past_cords_since) {
                     // a spent work budget says nothing about a collapse
-                    Error::NoConvergence { time, reason, .. }
-                        if past_cords && !matches!(reason, Divergence::IterationBudget { .. }) =>
+                    (Error::NoConvergence { time, reason, .. }, Some(since))
+                        if !matches!(reason, Divergence::IterationBudget { .. }) =>
                     {
                         Error::Collapse {
-                            past_cords_since: past_cords_since.unwrap_or(t0),
+                            past_cords_since: since,
                             time,
                             force_n: f0
                                 + (force_end - f0) * ((time - t0) / (t_end - t0)).clamp(0.0, 1.0),
@@ -271,7 +271,7 @@ impl Model {
                             from_bare_incisors: bare.is_some(),
                         }
                     }
-                    e => e,
+                    (e, _) => e,
                 });
             }
         };
