@@ -37,6 +37,53 @@ fn block_prints_the_documented_csv_header_and_one_row_per_step() {
     assert!(last[3] < -5e-4 && last[3] > -5e-3, "uz = {} m", last[3]);
 }
 
+/// `larynx block` runs the quasi-Newton solver by default (issue 14: the
+/// command a user runs takes the engine's fast path) and reaches full
+/// Newton's equilibria (`--solver newton`) to the stopping tolerances:
+/// 1e-9 relative on u_z, as `tests/block_reference.rs` holds both solvers
+/// against FElupe (measured: about 5e-11). Elastic and viscoelastic.
+#[test]
+fn block_default_quasi_newton_agrees_with_full_newton() {
+    let uz = |extra: &[&str]| -> Vec<f64> {
+        let out = larynx().arg("block").args(extra).output().unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        String::from_utf8(out.stdout)
+            .unwrap()
+            .lines()
+            .skip(1)
+            .map(|l| l.rsplit(',').next().unwrap().parse().unwrap())
+            .collect()
+    };
+    let visco = [
+        "--visco",
+        "--pressure",
+        "5000",
+        "--end-time",
+        "13",
+        "--dt",
+        "1",
+    ];
+    for case in [&[][..], &visco[..]] {
+        let qn = uz(case);
+        let explicit = uz(&[case, &["--solver", "quasi-newton"][..]].concat());
+        let newton = uz(&[case, &["--solver", "newton"][..]].concat());
+        assert_eq!(qn, explicit, "the default is --solver quasi-newton");
+        assert_eq!(qn.len(), newton.len());
+        let scale = newton.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        assert!(scale > 1e-4, "the block moves: {scale} m");
+        for (k, (a, b)) in qn.iter().zip(&newton).enumerate() {
+            assert!(
+                (a - b).abs() <= 1e-9 * scale,
+                "{case:?} row {k}: quasi-Newton {a:e} m, full Newton {b:e} m"
+            );
+        }
+    }
+}
+
 #[test]
 fn block_visco_follows_the_ramp_and_creeps_under_the_held_pressure() {
     let out = larynx()
@@ -446,6 +493,34 @@ fn the_binary_runs_from_a_directory_outside_the_repository() {
         "{err}"
     );
     assert!(!cwd.join(".venv").exists() && !cwd.join("bench.md").exists());
+}
+
+/// `larynx bench --patients` takes built-in names or patient files; an
+/// unknown one is refused before anything is measured, naming the field
+/// and the built-in patients, and the output file is not written.
+#[test]
+fn bench_refuses_an_unknown_patient_before_measuring() {
+    let dir = tempdir();
+    let out = larynx()
+        .current_dir(dir.path())
+        .args([
+            "bench",
+            "--only",
+            "runs",
+            "--patients",
+            "calibrated,nobody",
+            "--out",
+            "bench.md",
+        ])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("patient") && err.contains("nobody") && err.contains("plausible-v1-faded"),
+        "{err}"
+    );
+    assert!(!dir.path().join("bench.md").exists());
 }
 
 #[test]

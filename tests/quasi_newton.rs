@@ -112,6 +112,40 @@ fn laryngoscopy_quasi_newton_gives_the_views_of_full_newton() {
     assert!(f_qn * 2 < f_newton, "BFGS {f_qn} vs Newton {f_newton}");
 }
 
+/// `SolverSettings::element_force_reference`: the calibrated default holds
+/// the tongue by elastic attachments, so no dof is prescribed and the
+/// assembled internal and external forces vanish at an equilibrium; with
+/// the elements' forces as the reference, the residual test asks 1e-8 (the model's tolerance) of
+/// the force through the tongue instead of 1e-11 of the run's largest
+/// force. The views stay those of the tighter test to 1e-9 m (measured:
+/// 6e-11 m), and fewer iterations are needed (measured: 177 → 159).
+#[test]
+fn element_force_reference_keeps_the_views_with_fewer_iterations() {
+    let (tight, _) = laryngoscopy(None);
+    let mut on = Model::new(Patient::default(), ModelParameters::default())
+        .unwrap()
+        .solver_settings();
+    on.element_force_reference = true;
+    let (scaled, _) = laryngoscopy(Some(on));
+    let mut worst: f64 = 0.0;
+    for (a, b) in tight.iter().zip(&scaled) {
+        worst = worst.max((a.view_m - b.view_m).abs());
+    }
+    let it = |o: &[Outputs]| o.iter().map(|x| x.newton_iterations).sum::<usize>();
+    eprintln!(
+        "max |Δview| = {worst:.2e} m; iterations {} → {}",
+        it(&tight),
+        it(&scaled)
+    );
+    assert!(worst < 1e-9, "views differ by {worst:e} m");
+    assert!(
+        it(&scaled) < it(&tight),
+        "{} vs {}",
+        it(&scaled),
+        it(&tight)
+    );
+}
+
 fn run_from(m: &mut Model, from: usize, to: usize) -> Vec<Outputs> {
     let curve = paper_curve(35.0, 20).unwrap();
     (from + 1..=to)

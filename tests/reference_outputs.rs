@@ -223,8 +223,12 @@ fn simulate_difficult_linear_is_unchanged() {
     );
 }
 
+/// A pinned `larynx block` run, with full Newton (`--solver newton`): the
+/// files were pinned when full Newton was the command's default, and issue
+/// 14 made the quasi-Newton solver the default (`tests/cli.rs`,
+/// `block_default_quasi_newton_agrees_with_full_newton`).
 fn block(name: &str, args: &[&str]) {
-    let mut all = vec!["block"];
+    let mut all = vec!["block", "--solver", "newton"];
     all.extend_from_slice(args);
     let out = larynx(&all);
     check(

@@ -49,6 +49,12 @@ pub struct Norms {
     pub residual: f64,
     /// Reference force F_ref = max(‖**f**_int‖, ‖**f**_ext‖) over all dofs.
     pub reference: f64,
+    /// ‖Σ_e **A**_eᵀ **f**_e‖ over all dofs: the elements' internal forces
+    /// alone. At an equilibrium they balance the interactions (contact,
+    /// springs, the blade's load), which ‖**f**_int‖ does not show when no
+    /// dof is prescribed (no reactions): the scale of
+    /// [`crate::engine::solver::SolverSettings::element_force_reference`].
+    pub element_force: f64,
 }
 
 /// What one assembly is evaluated at.
@@ -601,6 +607,7 @@ impl Assembler {
                 }
             }
         }
+        let element_force = self.fint.iter().map(|v| v * v).sum::<f64>().sqrt();
         let p = problem;
         // Nodal loads
         for l in &p.nodal_loads {
@@ -712,6 +719,7 @@ impl Assembler {
         Ok(Norms {
             residual,
             reference: nf.max(ne),
+            element_force,
         })
     }
 }

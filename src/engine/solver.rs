@@ -31,6 +31,10 @@
 //!   potential energy (the assembled energies are not used), so
 //!   non-conservative interactions (follower loads, friction) need no other
 //!   merit function; the "energy" of the convergence test is ηΔu · R too.
+//!   Only the full step η = 1 of full Newton is evaluated with the tangent
+//!   (it is accepted as a rule); shorter trials assemble the residual
+//!   alone, and the tangent at an accepted shorter step is assembled when
+//!   the next iteration needs it (the same iterates, fewer assemblies).
 //! * Rate-dependent interactions (friction) see the start of the increment,
 //!   the last converged state, as [`crate::engine::problem::Configuration::u_old`]
 //!   with the increment's Δt; [`Solver::linear_response`] and
@@ -134,6 +138,19 @@ pub struct SolverSettings {
     /// snapshot: [`Solver::set_state`] forgets it (the next increment starts
     /// from **u**ₙ).
     pub secant_predictor: bool,
+    /// Take the elements' internal forces ([`Norms::element_force`]) into
+    /// the residual test's reference force too (default false). Without
+    /// prescribed dofs (a tongue held by elastic attachments, as the
+    /// calibrated patients are) the assembled ‖**f**_int‖ and ‖**f**_ext‖
+    /// both vanish at an equilibrium, the blade's load being an interaction,
+    /// so the relative test falls to its floor, 1e-3 of the largest
+    /// reference seen: the tolerance times a thousandth of the run's
+    /// largest force, instead of times the force through the tongue. Off by
+    /// default, so that every pinned output stays as it is; measured on the
+    /// calibrated default's 17-s run (`tests/quasi_newton.rs`, `larynx
+    /// bench --only solver`): 177 → 159 iterations, the views within
+    /// 6.2e-11 m.
+    pub element_force_reference: bool,
 }
 
 impl Default for SolverSettings {
@@ -155,6 +172,7 @@ impl Default for SolverSettings {
             max_step_iterations: usize::MAX,
             stall_window: 0,
             secant_predictor: false,
+            element_force_reference: false,
         }
     }
 }
@@ -751,7 +769,7 @@ impl Solver {
             .map_err(|e| fail(Divergence::Kernel(e)))?;
         // whether `values` holds the tangent at the current iterate
         let mut have_tangent = first == Want::Tangent;
-        // line-search evaluations: full Newton needs the tangent at the
+        // the full-step evaluation: full Newton needs the tangent at the
         // accepted point for its next iteration, quasi-Newton only residuals
         let ls_want = if qn { Want::Residual } else { Want::Tangent };
         // capacity for every iteration: the only allocation of an increment
@@ -764,8 +782,13 @@ impl Solver {
             // Reference force: this configuration's, but not less than 1e-3 of
             // the largest seen in the run, so that an unloaded state after a
             // loaded one is not held to a tolerance below round-off.
-            self.scales.force = self.scales.force.max(norms.reference);
-            let tol = s.residual_tolerance * norms.reference.max(1e-3 * self.scales.force);
+            let reference = if s.element_force_reference {
+                norms.reference.max(norms.element_force)
+            } else {
+                norms.reference
+            };
+            self.scales.force = self.scales.force.max(reference);
+            let tol = s.residual_tolerance * reference.max(1e-3 * self.scales.force);
             // Converged when the residual test holds and either no correction
             // was needed (k = 0), or the energy of the last correction is
             // small against the largest first-iteration energy seen so far
@@ -851,9 +874,18 @@ impl Solver {
             }
             let mut best: Option<(Norms, f64, f64)> = None;
             let mut last_ok = false;
+            // whether the last evaluation assembled the tangent: full Newton
+            // assembles it with its first trial (the full step, accepted as
+            // a rule), a shorter trial only the residual (issue 14: a
+            // tangent per trial cost a failing Newton increment four
+            // tangent assemblies an iteration); the tangent at an accepted
+            // shorter step is assembled when the next iteration needs it
+            let mut last_tangent = false;
             for ls in 0..=s.line_search_max {
                 self.set_trial(eta);
-                match self.assemble(t, dt, ls_want) {
+                let want = if ls == 0 { ls_want } else { Want::Residual };
+                last_tangent = want == Want::Tangent;
+                match self.assemble(t, dt, want) {
                     Ok(n) => {
                         let s_eta = self.dot_du_r();
                         best = Some((n, s_eta, eta));
@@ -884,11 +916,12 @@ impl Solver {
                 // re-evaluate at the last admissible step length
                 self.set_trial(best_eta);
                 n = self
-                    .assemble(t, dt, ls_want)
+                    .assemble(t, dt, Want::Residual)
                     .map_err(|e| fail(Divergence::Kernel(e)))?;
+                last_tangent = false;
                 s_eta = self.dot_du_r();
             }
-            have_tangent = ls_want == Want::Tangent;
+            have_tangent = last_tangent;
             let eta = best_eta;
             let previous = norms.residual;
             norms = n;
@@ -980,7 +1013,7 @@ impl Solver {
                     self.newton_fallback = true;
                     self.stats.fallbacks += 1;
                 }
-                Err(e) => {
+                Err(e) => loop {
                     cuts += 1;
                     report.cuts += 1;
                     self.stats.cuts += 1;
@@ -999,7 +1032,18 @@ impl Solver {
                         });
                     }
                     dt *= 0.5;
-                }
+                    // After a success dt doubles, and the increment is then
+                    // clipped at the target: halving dt can give the very
+                    // increment that just failed, which would fail again
+                    // the same way (the same state, the same full-Newton
+                    // retry). It counts as a cut, as before, but is not
+                    // solved again (issue 14: 12 % of the factorisations of
+                    // the collapsed runs of a 100-run study subset were
+                    // such repeats, 3,390 → 2,979).
+                    if self.time + dt < t_target - eps || t_new != t_target {
+                        break;
+                    }
+                },
             }
         }
         Ok(report)

@@ -1,4 +1,4 @@
-//! `larynx bench`: the six benchmark tables of issue 5, written into
+//! `larynx bench`: the six benchmark tables of issue 5 and issue 14's solver variants (table 7), written into
 //! BENCHMARKS.md between `<!-- begin NAME -->` / `<!-- end NAME -->` markers.
 //!
 //! 1. `laryngoscopy-runs` — one whole 17-s laryngoscopy, 280 bricks, the
@@ -19,8 +19,9 @@
 
 use crate::error::{io_err, CliError, CliResult};
 use laryngoscopy::engine::block::{Block, BlockSpec};
-use laryngoscopy::engine::solver::Solver;
+use laryngoscopy::engine::solver::{Solver, SolverSettings};
 use laryngoscopy::error::{Error, Result};
+use laryngoscopy::model::anatomy::Patient;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -85,19 +86,27 @@ pub enum Table {
     Reference,
     /// 6: floating-point work and the GEMM peak (measures the iterations too).
     Flops,
+    /// 7: solver variants on the 17-s run, side by side (issue 14's levers).
+    Solver,
 }
 
 impl Table {
     /// All tables.
-    pub const ALL: [Table; 6] = [
+    pub const ALL: [Table; 7] = [
         Table::Runs,
         Table::Fmu,
         Table::Study,
         Table::Scaling,
         Table::Reference,
         Table::Flops,
+        Table::Solver,
     ];
 }
+
+/// The patients of tables 1 and 3 unless `--patients` is given: today's
+/// default, and the default before issue 10, which issue 14's baseline
+/// figures were measured on.
+pub const DEFAULT_PATIENTS: [&str; 2] = ["calibrated", "plausible-v1-faded"];
 
 /// Options of `larynx bench` (see `larynx bench --help`).
 #[derive(Debug, Clone, PartialEq)]
@@ -121,6 +130,9 @@ pub struct BenchOptions {
     pub threads: usize,
     /// The tables to measure (the other sections are left as they are).
     pub tables: Vec<Table>,
+    /// Patients of tables 1 and 3 (built-in names or patient files): the
+    /// first carries the targets, the others are measured beside it.
+    pub patients: Vec<String>,
     /// The command line, quoted in BENCHMARKS.md.
     pub command: String,
     /// The repository checkout with scripts/reference_block.py,
@@ -140,6 +152,7 @@ impl Default for BenchOptions {
             study_runs: 800,
             threads: 0,
             tables: Table::ALL.to_vec(),
+            patients: DEFAULT_PATIENTS.iter().map(|s| s.to_string()).collect(),
             command: "cargo run --release -- bench".into(),
             repo: PathBuf::from("."),
         }
@@ -229,6 +242,8 @@ fn ratio(measured: f64, target: f64) -> String {
 /// One row of table 1.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RunRow {
+    /// The patient's name (`--patients`).
+    pub patient: String,
     /// Material configuration.
     pub label: &'static str,
     /// Whether the 20 ms target applies (Mooney-Rivlin).
@@ -251,51 +266,52 @@ pub struct RunRow {
 pub const RUN_TARGET_S: f64 = 0.020;
 
 /// One whole 17-s laryngoscopy (easy case, 3e5 Pa, 35 N, 17 one-second
-/// steps, 280 bricks) for each of the paper's five material configurations.
-pub fn laryngoscopy_runs(repeats: usize) -> Result<Vec<RunRow>> {
+/// steps, 280 bricks) for each patient and each of the paper's five material
+/// configurations.
+pub fn laryngoscopy_runs(repeats: usize, patients: &[(String, Patient)]) -> Result<Vec<RunRow>> {
     use laryngoscopy::model::{Model, ModelParameters};
     let curve = laryngoscopy::model::loading::paper_curve(35.0, 20)?;
     let times: Vec<f64> = (1..=17).map(f64::from).collect();
     let mut rows = vec![];
-    for m in crate::study::PAPER_MATERIALS {
-        let params = ModelParameters {
-            material: m.kind,
-            relaxation_time_s: m.relaxation_time_s,
-            ..ModelParameters::default()
-        };
-        let mut walls = vec![];
-        let (mut iters, mut facts, mut view) = (0, 0, 0.0);
-        let mut assemblies = (0, 0);
-        for _ in 0..repeats.max(1) {
-            let t = Instant::now();
-            let mut model = Model::new(
-                laryngoscopy::model::anatomy::Patient::default(),
-                params.clone(),
-            )?;
-            let out = model.run(&curve, &times)?;
-            walls.push(t.elapsed().as_secs_f64());
-            iters = out.iter().map(|o| o.newton_iterations).sum();
-            facts = model.factorizations();
-            let st = model.solver_stats();
-            assemblies = (st.assemblies, st.residual_assemblies);
-            view = out[11].view_m;
+    for (name, patient) in patients {
+        for m in crate::study::PAPER_MATERIALS {
+            let params = ModelParameters {
+                material: m.kind,
+                relaxation_time_s: m.relaxation_time_s,
+                ..ModelParameters::default()
+            };
+            let mut walls = vec![];
+            let (mut iters, mut facts, mut view) = (0, 0, 0.0);
+            let mut assemblies = (0, 0);
+            for _ in 0..repeats.max(1) {
+                let t = Instant::now();
+                let mut model = Model::new(patient.clone(), params.clone())?;
+                let out = model.run(&curve, &times)?;
+                walls.push(t.elapsed().as_secs_f64());
+                iters = out.iter().map(|o| o.newton_iterations).sum();
+                facts = model.factorizations();
+                let st = model.solver_stats();
+                assemblies = (st.assemblies, st.residual_assemblies);
+                view = out[11].view_m;
+            }
+            let row = RunRow {
+                patient: name.clone(),
+                label: m.label,
+                has_target: m.kind == laryngoscopy::model::MaterialKind::MooneyRivlin,
+                min_s: walls.iter().copied().fold(f64::INFINITY, f64::min),
+                wall_s: median(walls),
+                iterations: iters,
+                factorizations: facts,
+                assemblies,
+                view_m: view,
+            };
+            eprintln!(
+                "bench: laryngoscopy {name} {}: {} ms, {iters} iterations",
+                m.label,
+                ms(row.wall_s)
+            );
+            rows.push(row);
         }
-        let row = RunRow {
-            label: m.label,
-            has_target: m.kind == laryngoscopy::model::MaterialKind::MooneyRivlin,
-            min_s: walls.iter().copied().fold(f64::INFINITY, f64::min),
-            wall_s: median(walls),
-            iterations: iters,
-            factorizations: facts,
-            assemblies,
-            view_m: view,
-        };
-        eprintln!(
-            "bench: laryngoscopy {}: {} ms, {iters} iterations",
-            m.label,
-            ms(row.wall_s)
-        );
-        rows.push(row);
     }
     Ok(rows)
 }
@@ -307,14 +323,17 @@ fn runs_section(rows: &[RunRow], repeats: usize) -> String {
          (fastest in brackets). Solver: the model's default quasi-Newton (BFGS updates of a \
          factorisation kept across the steps, re-formed when convergence slows): an iteration \
          costs a residual-only assembly and a solve; a re-form adds a tangent assembly and a \
-         factorisation. Target: one Mooney-Rivlin run ≤ 20 ms.\n\n\
-         | material | wall time (ms) | per Newton iteration (ms) | Newton iterations | factorisations | tangent / residual assemblies | view at 11 s (cm) | ÷ 20 ms target |\n\
-         |---|---:|---:|---:|---:|---:|---:|---:|\n"
+         factorisation. Target: one Mooney-Rivlin run ≤ 20 ms, on the default patient \
+         (`calibrated`); the patient of the issue's baseline (`plausible-v1-faded`, the \
+         default before issue 10) beside it.\n\n\
+         | patient | material | wall time (ms) | per Newton iteration (ms) | Newton iterations | factorisations | tangent / residual assemblies | view at 11 s (cm) | ÷ 20 ms target |\n\
+         |---|---|---:|---:|---:|---:|---:|---:|---:|\n"
     );
     for r in rows {
         let _ = writeln!(
             b,
-            "| {}{} | {} ({}) | {} | {} | {} | {} / {} | {:.3} | {}{} |",
+            "| {} | {}{} | {} ({}) | {} | {} | {} | {} / {} | {:.3} | {}{} |",
+            r.patient,
             r.label,
             if r.has_target { " (target)" } else { "" },
             ms(r.wall_s),
@@ -328,6 +347,186 @@ fn runs_section(rows: &[RunRow], repeats: usize) -> String {
             ratio(r.wall_s, RUN_TARGET_S),
             if r.has_target { "" } else { " (no target)" }
         );
+    }
+    b.push('\n');
+    b
+}
+
+// ---------------------------------------------------------------------------
+// Table 7: solver variants (issue 14's levers), side by side.
+
+/// One solver variant of table 7: a label and the change to the model's
+/// default settings ([`SolverSettings::quasi_newton`]).
+pub struct SolverVariant {
+    /// What is changed.
+    pub label: &'static str,
+    /// The change.
+    pub apply: fn(&mut SolverSettings),
+}
+
+/// The variants of table 7, the model's default first.
+pub fn solver_variants() -> Vec<SolverVariant> {
+    vec![
+        SolverVariant {
+            label: "the model's default: quasi-Newton (BFGS, at most 12 updates, re-form when the residual falls by less than half)",
+            apply: |_| {},
+        },
+        SolverVariant {
+            label: "full Newton (a tangent and a factorisation every iteration)",
+            apply: |s| s.max_updates = 0,
+        },
+        SolverVariant {
+            label: "first-order predictor from a fresh tangent at the start of each step (quasi-Newton re-forming at every increment)",
+            apply: |s| s.reuse_across_increments = false,
+        },
+        SolverVariant {
+            label: "secant predictor (u₀ extrapolated from the last two equilibria)",
+            apply: |s| s.secant_predictor = true,
+        },
+        SolverVariant {
+            label: "at most 25 BFGS updates",
+            apply: |s| s.max_updates = 25,
+        },
+        SolverVariant {
+            label: "re-form when the residual falls by less than 0.7 (reform ratio 0.3)",
+            apply: |s| s.reform_ratio = 0.3,
+        },
+        SolverVariant {
+            label: "re-form when the residual falls by less than 0.2 (reform ratio 0.8)",
+            apply: |s| s.reform_ratio = 0.8,
+        },
+        SolverVariant {
+            label: "the elements' internal forces in the residual test's reference (`element_force_reference`)",
+            apply: |s| s.element_force_reference = true,
+        },
+    ]
+}
+
+/// One row of table 7.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SolverRow {
+    /// The patient's name.
+    pub patient: String,
+    /// The variant.
+    pub label: &'static str,
+    /// Median wall time, s.
+    pub wall_s: f64,
+    /// Newton iterations of the run.
+    pub iterations: usize,
+    /// Numeric factorisations.
+    pub factorizations: usize,
+    /// View at 11 s, m.
+    pub view_m: f64,
+    /// Largest |view − the default variant's view| over the 18 outputs, m.
+    pub max_view_change_m: f64,
+    /// Why the run failed, if it did.
+    pub error: Option<String>,
+}
+
+/// The Mooney-Rivlin 17-s run of table 1 under each [`solver_variants`]
+/// entry, for each patient; the repetitions interleave the variants, so that
+/// a change of the machine's load falls on all of them alike.
+pub fn solver_rows(repeats: usize, patients: &[(String, Patient)]) -> Result<Vec<SolverRow>> {
+    use laryngoscopy::model::{MaterialKind, Model, ModelParameters};
+    let curve = laryngoscopy::model::loading::paper_curve(35.0, 20)?;
+    let times: Vec<f64> = (1..=17).map(f64::from).collect();
+    let params = ModelParameters {
+        material: MaterialKind::MooneyRivlin,
+        ..ModelParameters::default()
+    };
+    let variants = solver_variants();
+    let mut rows = vec![];
+    for (name, patient) in patients {
+        let mut walls = vec![vec![]; variants.len()];
+        let mut last: Vec<Option<(usize, usize, Vec<f64>)>> = vec![None; variants.len()];
+        let mut errors: Vec<Option<String>> = vec![None; variants.len()];
+        for _ in 0..repeats.max(1) {
+            for (k, v) in variants.iter().enumerate() {
+                let t = Instant::now();
+                let mut model = Model::new(patient.clone(), params.clone())?;
+                let mut settings = model.solver_settings();
+                (v.apply)(&mut settings);
+                model.set_solver_settings(settings);
+                match model.run(&curve, &times) {
+                    Ok(out) => {
+                        walls[k].push(t.elapsed().as_secs_f64());
+                        last[k] = Some((
+                            out.iter().map(|o| o.newton_iterations).sum(),
+                            model.factorizations(),
+                            out.iter().map(|o| o.view_m).collect(),
+                        ));
+                    }
+                    Err(e) => errors[k] = Some(e.to_string()),
+                }
+            }
+        }
+        let base = last[0].as_ref().map(|l| l.2.clone());
+        for (k, v) in variants.iter().enumerate() {
+            let (iterations, factorizations, views) = last[k].clone().unwrap_or((0, 0, vec![]));
+            let change = match (&base, views.is_empty()) {
+                (Some(b), false) => b
+                    .iter()
+                    .zip(&views)
+                    .map(|(a, c)| (a - c).abs())
+                    .fold(0.0, f64::max),
+                _ => f64::NAN,
+            };
+            let row = SolverRow {
+                patient: name.clone(),
+                label: v.label,
+                wall_s: if walls[k].is_empty() {
+                    f64::NAN
+                } else {
+                    median(walls[k].clone())
+                },
+                iterations,
+                factorizations,
+                view_m: views.get(11).copied().unwrap_or(f64::NAN),
+                max_view_change_m: change,
+                error: errors[k].clone(),
+            };
+            eprintln!(
+                "bench: solver {name} {}: {} ms, {iterations} iterations, {factorizations} factorisations",
+                v.label,
+                ms(row.wall_s)
+            );
+            rows.push(row);
+        }
+    }
+    Ok(rows)
+}
+
+fn solver_section(rows: &[SolverRow], repeats: usize) -> String {
+    let mut b = format!(
+        "The Mooney-Rivlin run of table 1 (easy case, 3e5 Pa, 35 N, 17 steps of 1 s, 280 bricks) under \
+         variants of the model's solver settings (`SolverSettings`), the repetitions interleaved \
+         (median of {repeats}); the last column is the largest change of the view from the default \
+         variant's over the 18 outputs. The first-order predictor of issue 14 (u₀ = uₙ + (∂u/∂F) ΔF \
+         with the tangent at the last equilibrium) is the first iteration of an increment that \
+         starts from a fresh tangent: at a converged uₙ the residual under the new load is \
+         −ΔF ∂f_ext/∂F, so that iteration's correction is K⁻¹ ΔF ∂f_ext/∂F = (∂u/∂F) ΔF.\n\n\
+         | patient | variant | wall time (ms) | Newton iterations | factorisations | view at 11 s (cm) | largest view change (m) |\n\
+         |---|---|---:|---:|---:|---:|---:|\n"
+    );
+    for r in rows {
+        match &r.error {
+            Some(e) => {
+                let _ = writeln!(b, "| {} | {} | failed: {e} | | | | |", r.patient, r.label);
+            }
+            None => {
+                let _ = writeln!(
+                    b,
+                    "| {} | {} | {} | {} | {} | {:.4} | {:.1e} |",
+                    r.patient,
+                    r.label,
+                    ms(r.wall_s),
+                    r.iterations,
+                    r.factorizations,
+                    r.view_m * 100.0,
+                    r.max_view_change_m
+                );
+            }
+        }
     }
     b.push('\n');
     b
@@ -701,13 +900,18 @@ fn fmu_section(rows: &[HapticRow], direct: Option<(f64, f64, f64)>) -> String {
 /// The target wall time of the 800-run study on 2 cores, s.
 pub const STUDY_TARGET_S: f64 = 10.0;
 
-fn study_section(report: &crate::study::StudyReport, total: usize, command: &str) -> String {
+fn study_section(
+    patient: &str,
+    report: &crate::study::StudyReport,
+    total: usize,
+    command: &str,
+) -> String {
     use crate::study::PAPER_MATERIALS;
     let n = report.results.len();
     let scale = total as f64 / n.max(1) as f64;
     let full = report.wall_s * scale;
     let mut b = format!(
-        "The paper's study as a grid (`src/bin/larynx/study.rs`, `larynx study`): 5 material configurations × \
+        "### Patient `{patient}`\n\nThe paper's study as a grid (`src/bin/larynx/study.rs`, `larynx study`): 5 material configurations × \
          8 peak forces (20–52 N) × 2 cases (easy, 1.5 cm prosthesis) × 10 stiffnesses (1e6 … 1e7 \
          dyn/cm² = 1e5 … 1e6 Pa) = {total} runs, each the 17-s curve in 1-s steps, 280 bricks, the \
          view read at 11 s; {} worker threads (`std::thread::scope`, one shared work counter). \
@@ -725,9 +929,9 @@ fn study_section(report: &crate::study::StudyReport, total: usize, command: &str
     }
     let _ = writeln!(
         b,
-        "| runs | threads | wall time (s) | 800-run wall time (s) | median per run (ms) | Σ run times (s) | parallel speed-up | Newton iterations | failed runs | ÷ 10 s target |\n\
-         |---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n\
-         | {n} | {} | {:.2} | {:.1}{} | {} | {:.2} | {:.2} | {} | {} | {} |\n",
+        "| runs | threads | wall time (s) | 800-run wall time (s) | median per run (ms) | Σ run times (s) | parallel speed-up | Newton iterations | named collapses (share of Σ run times) | failed runs (numerical) | ÷ 10 s target |\n\
+         |---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n\
+         | {n} | {} | {:.2} | {:.1}{} | {} | {:.2} | {:.2} | {} | {} ({:.0} %) | {} | {} |\n",
         report.threads,
         report.wall_s,
         full,
@@ -736,11 +940,20 @@ fn study_section(report: &crate::study::StudyReport, total: usize, command: &str
         report.total_run_s(),
         report.total_run_s() / report.wall_s,
         report.newton_iterations(),
-        report.failures(),
+        report.collapses(),
+        100.0
+            * report
+                .results
+                .iter()
+                .filter(|r| r.collapsed)
+                .map(|r| r.wall_s)
+                .sum::<f64>()
+            / report.total_run_s().max(f64::MIN_POSITIVE),
+        report.failures() - report.collapses(),
         ratio(full, STUDY_TARGET_S)
     );
     b.push_str(
-        "| material | runs | median per run (ms) | Newton iterations per run (median) | failed |\n|---|---:|---:|---:|---:|\n",
+        "| material | runs | median per run (ms) | Newton iterations per run (median) | named collapses | failed |\n|---|---:|---:|---:|---:|---:|\n",
     );
     for m in PAPER_MATERIALS {
         let rs: Vec<_> = report
@@ -750,12 +963,15 @@ fn study_section(report: &crate::study::StudyReport, total: usize, command: &str
             .collect();
         let _ = writeln!(
             b,
-            "| {} | {} | {} | {:.0} | {} |",
+            "| {} | {} | {} | {:.0} | {} | {} |",
             m.label,
             rs.len(),
             ms(median(rs.iter().map(|r| r.wall_s).collect())),
             median(rs.iter().map(|r| r.newton_iterations as f64).collect()),
-            rs.iter().filter(|r| r.error.is_some()).count()
+            rs.iter().filter(|r| r.collapsed).count(),
+            rs.iter()
+                .filter(|r| r.error.is_some() && !r.collapsed)
+                .count()
         );
     }
     let failed: Vec<_> = report
@@ -766,7 +982,7 @@ fn study_section(report: &crate::study::StudyReport, total: usize, command: &str
     if !failed.is_empty() {
         let _ = writeln!(
             b,
-            "\nFailed runs (no convergence; not retried), first {}:\n",
+            "\nRuns that ended in an error (a named collapse, or no convergence; not retried), first {}:\n",
             failed.len().min(5)
         );
         for r in failed.iter().take(5) {
@@ -1697,7 +1913,12 @@ fn flops_section(rows: &[FlopRow], peak1: f64, peak_all: f64, threads: usize) ->
 struct StudySummary {
     /// Wall time of all 800 (measured or extrapolated), s.
     wall: f64,
+    /// Numerical failures (named collapses not counted).
     failures: usize,
+    /// Named collapses.
+    collapses: usize,
+    /// Share of Σ run times in the named collapses.
+    collapse_share: f64,
     runs: usize,
     threads: usize,
     /// Median run, s.
@@ -1718,7 +1939,15 @@ impl StudySummary {
         let sum: f64 = w.iter().sum();
         Self {
             wall: r.wall_s * total as f64 / r.results.len().max(1) as f64,
-            failures: r.failures(),
+            failures: r.failures() - r.collapses(),
+            collapses: r.collapses(),
+            collapse_share: r
+                .results
+                .iter()
+                .filter(|x| x.collapsed)
+                .map(|x| x.wall_s)
+                .sum::<f64>()
+                / sum.max(f64::MIN_POSITIVE),
             runs: r.results.len(),
             threads: r.threads,
             median_run: r.median_run_s(),
@@ -1739,7 +1968,8 @@ impl StudySummary {
 struct Measured {
     runs: Option<Vec<RunRow>>,
     haptic: Option<Vec<HapticRow>>,
-    study: Option<StudySummary>,
+    /// Per patient, the first carrying the target.
+    study: Vec<(String, StudySummary)>,
     iterations: Option<Vec<IterationRow>>,
     scaling: Option<Vec<ScalingRun>>,
     reference: Option<Vec<ReferenceRow>>,
@@ -1768,11 +1998,24 @@ fn summary_section(m: &Measured) -> String {
         )
     });
     if let Some(rows) = &m.runs {
-        if let Some(r) = rows.iter().find(|r| r.has_target) {
+        let targets: Vec<&RunRow> = rows.iter().filter(|r| r.has_target).collect();
+        if let Some(r) = targets.first() {
+            let beside: String = targets[1..]
+                .iter()
+                .map(|o| {
+                    format!(
+                        " (`{}`: {} ms, {} iterations)",
+                        o.patient,
+                        ms(o.wall_s),
+                        o.iterations
+                    )
+                })
+                .collect();
             let _ = writeln!(
                 b,
-                "| one 17-s Mooney-Rivlin run ≤ 20 ms | {} ms | {} | {} | {} Newton iterations × {} ms; {} |",
+                "| one 17-s Mooney-Rivlin run ≤ 20 ms | {} ms (`{}`){beside} | {} | {} | {} Newton iterations × {} ms; {} |",
                 ms(r.wall_s),
+                r.patient,
                 ratio(r.wall_s, RUN_TARGET_S),
                 met(r.wall_s <= RUN_TARGET_S),
                 r.iterations,
@@ -1802,13 +2045,23 @@ fn summary_section(m: &Measured) -> String {
             );
         }
     }
-    if let Some(st) = m.study {
+    if let Some((name, st)) = m.study.first() {
+        let beside: String = m.study[1..]
+            .iter()
+            .map(|(n, o)| {
+                format!(
+                    " (`{n}`: {:.1} s, {} named collapses, {} failed)",
+                    o.wall, o.collapses, o.failures
+                )
+            })
+            .collect();
         let _ = writeln!(
             b,
-            "| the 800-run study ≤ 10 s on 2 cores | {:.1} s ({} runs{}, {} failed) | {} | {} | {} threads; median run {} ms = {:.0} Newton iterations × {} ms; the slowest 10 % of the runs take {:.0} % of the work |",
+            "| the 800-run study ≤ 10 s on 2 cores | {:.1} s (`{name}`, {} runs{}, {} named collapses, {} failed){beside} | {} | {} | {} threads; median run {} ms = {:.0} Newton iterations × {} ms; the slowest 10 % of the runs take {:.0} % of the work, the named collapses {:.0} % |",
             st.wall,
             st.runs,
             if st.runs < 800 { ", extrapolated" } else { "" },
+            st.collapses,
             st.failures,
             ratio(st.wall, STUDY_TARGET_S),
             met(st.wall <= STUDY_TARGET_S),
@@ -1816,7 +2069,8 @@ fn summary_section(m: &Measured) -> String {
             ms(st.median_run),
             st.iterations,
             ms(st.per_iteration),
-            100.0 * st.slow_share
+            100.0 * st.slow_share,
+            100.0 * st.collapse_share
         );
     }
     if let Some(rows) = &m.iterations {
@@ -1886,10 +2140,27 @@ pub fn run_with(o: &BenchOptions) -> CliResult<()> {
         write_section(&o.out, name, &body)
     };
 
+    let patients = o
+        .patients
+        .iter()
+        .map(|name| {
+            Ok((
+                name.clone(),
+                Patient::from_file_or_builtin(Path::new(name))?,
+            ))
+        })
+        .collect::<Result<Vec<_>>>()?;
+    if patients.is_empty() {
+        return Err(Error::invalid("patients", "(none)", "at least one patient").into());
+    }
     if o.wants(Table::Runs) {
-        let rows = laryngoscopy_runs(o.repeats)?;
+        let rows = laryngoscopy_runs(o.repeats, &patients)?;
         emit("laryngoscopy-runs", &runs_section(&rows, o.repeats))?;
         m.runs = Some(rows);
+    }
+    if o.wants(Table::Solver) {
+        let rows = solver_rows(o.repeats, &patients)?;
+        emit("solver-variants", &solver_section(&rows, o.repeats))?;
     }
     if o.wants(Table::Fmu) {
         let mut rows = vec![];
@@ -1988,16 +2259,6 @@ pub fn run_with(o: &BenchOptions) -> CliResult<()> {
             runs.len(),
             o.threads()
         );
-        let settings = StudySettings {
-            threads: o.threads(),
-            ..StudySettings::default()
-        };
-        let report = run_study(&runs, &settings)?;
-        eprintln!(
-            "bench: study: {:.1} s, {} failed",
-            report.wall_s,
-            report.failures()
-        );
         let cmd = format!(
             "cargo run --release -- study{} --out study.csv",
             if o.study_runs < all.len() {
@@ -2006,13 +2267,31 @@ pub fn run_with(o: &BenchOptions) -> CliResult<()> {
                 String::new()
             }
         );
-        emit("study", &study_section(&report, all.len(), &cmd))?;
-        m.study = Some(StudySummary::new(&report, all.len()));
+        let mut body = String::new();
+        let mut summaries = vec![];
+        for (name, patient) in &patients {
+            let settings = StudySettings {
+                threads: o.threads(),
+                patient: patient.clone(),
+                ..StudySettings::default()
+            };
+            let report = run_study(&runs, &settings)?;
+            eprintln!(
+                "bench: study {name}: {:.1} s, {} named collapses, {} failed",
+                report.wall_s,
+                report.collapses(),
+                report.failures() - report.collapses()
+            );
+            body.push_str(&study_section(name, &report, all.len(), &cmd));
+            summaries.push((name.clone(), StudySummary::new(&report, all.len())));
+        }
+        emit("study", &body)?;
+        m.study = summaries;
     }
     let total = t_all.elapsed().as_secs_f64();
     if Table::ALL.iter().all(|t| o.wants(*t)) {
         let body = format!(
-            "{header}All six tables below were measured by this one command, in {:.0} s.\n\n{}",
+            "{header}All seven tables below were measured by this one command, in {:.0} s.\n\n{}",
             total,
             summary_section(&m)
         );

@@ -7,6 +7,7 @@ use crate::ranges::{int, real, End::Closed, End::Open};
 use clap::{Parser, Subcommand, ValueEnum};
 use laryngoscopy::engine::block::{Block, BlockRow, BlockSpec};
 use laryngoscopy::engine::element::Formulation;
+use laryngoscopy::engine::solver::SolverSettings;
 use laryngoscopy::error::{Error, Result};
 use std::path::{Path, PathBuf};
 
@@ -35,6 +36,21 @@ pub enum FormulationArg {
     MeanDilatation,
     /// Plain displacement Q1 (locks; for comparison).
     Displacement,
+}
+
+/// Nonlinear solver of `larynx block`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum BlockSolver {
+    /// BFGS updates of a factorisation kept across the load steps, re-formed
+    /// when convergence slows (`SolverSettings::quasi_newton`, the bench's
+    /// and the laryngoscopy model's solver; default): the same equilibria
+    /// to the stopping tolerances, u_z within about 5e-11 relative of full
+    /// Newton on the default block.
+    QuasiNewton,
+    /// Full Newton: a tangent and a factorisation every iteration
+    /// (`SolverSettings::default`, the default of `larynx block` before
+    /// issue 14).
+    Newton,
 }
 
 /// Subcommands.
@@ -205,6 +221,9 @@ pub struct BlockArgs {
     /// Element technology.
     #[arg(long, value_enum, default_value_t = FormulationArg::MeanDilatation)]
     pub formulation: FormulationArg,
+    /// Nonlinear solver.
+    #[arg(long, value_enum, default_value_t = BlockSolver::QuasiNewton)]
+    pub solver: BlockSolver,
     /// Final top pressure in Pa.
     #[arg(long, default_value_t = 1e4, value_parser = real(Closed(-1e9), Closed(1e9)))]
     pub pressure: f64,
@@ -462,6 +481,12 @@ pub struct BenchArgs {
     /// A quick check: --max-refine 2 --repeats 3 --haptic-steps 300 --study-runs 20.
     #[arg(long)]
     pub quick: bool,
+    /// Patients of tables 1 and 3, comma separated (built-in names or patient
+    /// files); the first carries the targets, the others are measured beside
+    /// it. Default: calibrated,plausible-v1-faded (today's default and the
+    /// one of issue 14's baseline).
+    #[arg(long, value_delimiter = ',')]
+    pub patients: Vec<String>,
     /// Markdown file to update (the sections between the bench markers are replaced).
     #[arg(long, default_value = "BENCHMARKS.md")]
     pub out: PathBuf,
@@ -484,6 +509,9 @@ impl BenchArgs {
             repo: self.repo.clone(),
             ..d.clone()
         };
+        if !self.patients.is_empty() {
+            o.patients = self.patients.clone();
+        }
         if self.quick {
             o.max_refine = o.max_refine.min(2);
             o.repeats = o.repeats.min(3);
@@ -517,6 +545,9 @@ impl BenchArgs {
         flag("haptic-steps", o.haptic_steps, d.haptic_steps);
         flag("study-runs", o.study_runs, d.study_runs);
         flag("threads", o.threads, d.threads);
+        if o.patients != d.patients {
+            cmd.push_str(&format!(" --patients {}", o.patients.join(",")));
+        }
         if o.tables.len() < Table::ALL.len() {
             let names: Vec<&str> = o
                 .tables
@@ -528,6 +559,7 @@ impl BenchArgs {
                     Table::Scaling => "scaling",
                     Table::Reference => "reference",
                     Table::Flops => "flops",
+                    Table::Solver => "solver",
                 })
                 .collect();
             cmd.push_str(&format!(" --only {}", names.join(",")));
@@ -552,6 +584,11 @@ pub struct StudyArgs {
     /// First case of the subset (0 ≤ offset < stride).
     #[arg(long, default_value_t = 0)]
     pub offset: usize,
+    /// Hand the runs to the threads in grid order instead of the default
+    /// longest first (the guess: peak force over stiffness); the same runs
+    /// and results, for measuring the scheduling.
+    #[arg(long)]
+    pub grid_order: bool,
     /// Worker threads (0 = all available cores).
     #[arg(long, default_value_t = 0)]
     pub threads: usize,
@@ -578,6 +615,10 @@ pub fn block_plan(a: &BlockArgs) -> Result<(BlockSpec, Vec<f64>)> {
         formulation: match a.formulation {
             FormulationArg::MeanDilatation => Formulation::MeanDilatation,
             FormulationArg::Displacement => Formulation::Displacement,
+        },
+        solver: match a.solver {
+            BlockSolver::QuasiNewton => SolverSettings::quasi_newton(),
+            BlockSolver::Newton => SolverSettings::default(),
         },
         ..BlockSpec::default()
     };
@@ -1105,7 +1146,10 @@ pub fn study(a: &StudyArgs) -> CliResult<()> {
         )
         .into());
     }
-    let mut settings = StudySettings::default();
+    let mut settings = StudySettings {
+        longest_first: !a.grid_order,
+        ..StudySettings::default()
+    };
     if a.threads > 0 {
         settings.threads = a.threads;
     }

@@ -137,6 +137,18 @@ pub struct StudyRun {
 }
 
 impl StudyRun {
+    /// A guess at the run's cost, larger for longer runs, used only to hand
+    /// the runs out longest first ([`StudySettings::longest_first`]): the
+    /// load over the stiffness, the tongue's compliance at the peak. The
+    /// soft, heavily loaded runs deform most, need the most Newton
+    /// iterations, and the ones whose view runs past the cords end in a
+    /// collapse, whose increment cutting makes them the longest by far
+    /// (measured, `larynx bench`: the slowest 10 % of the runs hold more
+    /// than half of the work).
+    pub fn cost_guess(&self) -> f64 {
+        self.peak_force_n / self.stiffness_pa
+    }
+
     /// The model parameters of this run (other fields: the model's defaults).
     pub fn parameters(&self, base: &ModelParameters) -> ModelParameters {
         ModelParameters {
@@ -260,6 +272,11 @@ pub struct StudySettings {
     pub curve_samples_per_second: usize,
     /// Worker threads (default: the available cores).
     pub threads: usize,
+    /// Hand the runs to the threads in decreasing [`StudyRun::cost_guess`]
+    /// (default true), so that the long runs do not come last and leave a
+    /// thread idle at the end; false: in the order given. The results are
+    /// in the order given either way, and each run is the same.
+    pub longest_first: bool,
 }
 
 impl Default for StudySettings {
@@ -271,6 +288,7 @@ impl Default for StudySettings {
             view_time_s: PEAK_TIME,
             curve_samples_per_second: 20,
             threads: std::thread::available_parallelism().map_or(1, |n| n.get()),
+            longest_first: true,
         }
     }
 }
@@ -290,6 +308,9 @@ pub struct StudyResult {
     pub wall_s: f64,
     /// Why the run failed, if it did (it is not retried).
     pub error: Option<String>,
+    /// Whether the error is the tongue giving way past the cords
+    /// ([`Error::Collapse`], a result of the model), not a numerical failure.
+    pub collapsed: bool,
 }
 
 /// Results of a study.
@@ -304,9 +325,14 @@ pub struct StudyReport {
 }
 
 impl StudyReport {
-    /// Runs that failed.
+    /// Runs that failed (named collapses included).
     pub fn failures(&self) -> usize {
         self.results.iter().filter(|r| r.error.is_some()).count()
+    }
+
+    /// Runs that ended in a named collapse ([`StudyResult::collapsed`]).
+    pub fn collapses(&self) -> usize {
+        self.results.iter().filter(|r| r.collapsed).count()
     }
 
     /// Median wall time of one run, s.
@@ -378,6 +404,7 @@ pub fn run_one(run: &StudyRun, settings: &StudySettings) -> Result<StudyResult> 
     let mut model = Model::new(settings.patient.clone(), params)?;
     let mut at = None;
     let mut error = None;
+    let mut collapsed = false;
     let mut iterations = 0;
     for &t in &settings.times {
         match model.step(t, curve.eval(t)) {
@@ -389,6 +416,7 @@ pub fn run_one(run: &StudyRun, settings: &StudySettings) -> Result<StudyResult> 
             }
             Err(e @ (Error::InvalidParameter { .. } | Error::Definition(_))) => return Err(e),
             Err(e) => {
+                collapsed = matches!(e, Error::Collapse { .. });
                 error = Some(format!("t = {t} s: {e}"));
                 break;
             }
@@ -401,6 +429,7 @@ pub fn run_one(run: &StudyRun, settings: &StudySettings) -> Result<StudyResult> 
         factorizations: model.factorizations(),
         wall_s: t0.elapsed().as_secs_f64(),
         error,
+        collapsed,
     })
 }
 
@@ -425,6 +454,11 @@ pub fn run_study(runs: &[StudyRun], settings: &StudySettings) -> Result<StudyRep
         ));
     }
     let threads = settings.threads.min(runs.len().max(1));
+    // the order in which the threads take the runs
+    let mut order: Vec<usize> = (0..runs.len()).collect();
+    if settings.longest_first {
+        order.sort_by(|&a, &b| runs[b].cost_guess().total_cmp(&runs[a].cost_guess()));
+    }
     let next = AtomicUsize::new(0);
     let slots: Mutex<Vec<Option<Result<StudyResult>>>> =
         Mutex::new((0..runs.len()).map(|_| None).collect());
@@ -432,10 +466,11 @@ pub fn run_study(runs: &[StudyRun], settings: &StudySettings) -> Result<StudyRep
     std::thread::scope(|scope| {
         for _ in 0..threads {
             scope.spawn(|| loop {
-                let k = next.fetch_add(1, Ordering::Relaxed);
-                if k >= runs.len() {
+                let i = next.fetch_add(1, Ordering::Relaxed);
+                if i >= runs.len() {
                     break;
                 }
+                let k = order[i];
                 let r = run_one(&runs[k], settings);
                 let stop = r.is_err();
                 slots.lock().expect("no panic while holding the lock")[k] = Some(r);
@@ -527,5 +562,37 @@ mod tests {
             ..StudySettings::default()
         };
         assert!(run_study(&runs, &bad).is_err());
+    }
+
+    /// Handing the runs out longest first changes only which thread takes
+    /// which run: the results come back in the order given, each the same
+    /// number for number as in grid order.
+    #[test]
+    fn longest_first_scheduling_keeps_the_order_and_the_results() {
+        let all = StudyGrid::paper().runs();
+        // stiff runs, then the softest: the guess puts the last first
+        let runs = [all[9], all[19], all[290], all[0]];
+        let costs: Vec<f64> = runs.iter().map(StudyRun::cost_guess).collect();
+        assert!(costs[3] > costs[0] && costs[2] > costs[0], "{costs:?}");
+        let go = |longest_first| {
+            run_study(
+                &runs,
+                &StudySettings {
+                    threads: 2,
+                    longest_first,
+                    ..StudySettings::default()
+                },
+            )
+            .unwrap()
+        };
+        let (a, b) = (go(true), go(false));
+        for (x, y) in a.results.iter().zip(&b.results) {
+            assert_eq!(x.run, y.run);
+            assert_eq!(x.at_view_time, y.at_view_time);
+            assert_eq!(x.newton_iterations, y.newton_iterations);
+            assert_eq!(x.error, y.error);
+        }
+        let order: Vec<usize> = a.results.iter().map(|r| r.run.index).collect();
+        assert_eq!(order, vec![9, 19, 290, 0]);
     }
 }
