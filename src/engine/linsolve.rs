@@ -19,6 +19,20 @@ use faer::sparse::linalg::lu::{factorize_symbolic_lu, LuRef, NumericLu, Symbolic
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
 use faer::{Conj, MatMut, Par, Side};
 
+/// The fill-reducing ordering of the Cholesky factorisation, chosen once
+/// for a pattern in the symbolic analysis.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Ordering {
+    /// Approximate minimum degree (faer's AMD; the default).
+    #[default]
+    Amd,
+    /// Nested dissection by METIS (`METIS_NodeND` on the graph of the
+    /// pattern), for refined meshes (issue 14). Needs the cargo feature
+    /// `metis` (METIS built from its vendored sources by the `metis-sys`
+    /// crate, no bindgen); without it, asking for it is an error.
+    NestedDissection,
+}
+
 /// Whether the assembled matrix is symmetric.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Symmetry {
@@ -103,6 +117,84 @@ fn faer_err(e: impl std::fmt::Debug) -> Error {
     Error::LinearSolver(format!("{e:?}"))
 }
 
+/// A nested-dissection ordering of the symmetric pattern: METIS_NodeND on
+/// its graph (the off-diagonal entries), as (forward, inverse)
+/// permutations: `forward[k]` is the original index of the k-th pivot,
+/// `inverse[forward[k]] = k` (METIS's `perm` and `iperm`, faer's
+/// forward and inverse arrays).
+#[cfg(feature = "metis")]
+fn nested_dissection(
+    n: usize,
+    col_ptr: &[usize],
+    row_idx: &[usize],
+) -> Result<(Vec<usize>, Vec<usize>)> {
+    use metis_sys::idx_t;
+    let too_big =
+        || Error::LinearSolver("the pattern is too large for METIS's 32-bit indices".into());
+    let mut xadj: Vec<idx_t> = Vec::with_capacity(n + 1);
+    let mut adjncy: Vec<idx_t> = Vec::with_capacity(row_idx.len());
+    xadj.push(0);
+    for j in 0..n {
+        for &i in &row_idx[col_ptr[j]..col_ptr[j + 1]] {
+            if i != j {
+                adjncy.push(idx_t::try_from(i).map_err(|_| too_big())?);
+            }
+        }
+        xadj.push(idx_t::try_from(adjncy.len()).map_err(|_| too_big())?);
+    }
+    let mut nv = idx_t::try_from(n).map_err(|_| too_big())?;
+    let mut perm: Vec<idx_t> = vec![0; n];
+    let mut iperm: Vec<idx_t> = vec![0; n];
+    if n > 0 {
+        // SAFETY: the arrays live for the call and have the lengths METIS
+        // reads (xadj n + 1, adjncy xadj[n], perm and iperm n); null vertex
+        // weights and options select METIS's defaults; METIS keeps no
+        // pointer after it returns.
+        let status = unsafe {
+            metis_sys::METIS_NodeND(
+                &mut nv,
+                xadj.as_mut_ptr(),
+                adjncy.as_mut_ptr(),
+                std::ptr::null_mut(),
+                std::ptr::null_mut(),
+                perm.as_mut_ptr(),
+                iperm.as_mut_ptr(),
+            )
+        };
+        if status != metis_sys::rstatus_et_METIS_OK {
+            return Err(Error::LinearSolver(format!(
+                "METIS_NodeND failed (status {status})"
+            )));
+        }
+    }
+    let fwd: Vec<usize> = perm.iter().map(|&v| v as usize).collect();
+    let inv: Vec<usize> = iperm.iter().map(|&v| v as usize).collect();
+    // a permutation, or the ordering is refused (faer would panic)
+    let mut seen = vec![false; n];
+    for (k, &f) in fwd.iter().enumerate() {
+        if f >= n || seen[f] || inv[f] != k {
+            return Err(Error::LinearSolver(
+                "METIS_NodeND returned no permutation".into(),
+            ));
+        }
+        seen[f] = true;
+    }
+    Ok((fwd, inv))
+}
+
+#[cfg(not(feature = "metis"))]
+fn nested_dissection(
+    _n: usize,
+    _col_ptr: &[usize],
+    _row_idx: &[usize],
+) -> Result<(Vec<usize>, Vec<usize>)> {
+    Err(Error::invalid(
+        "ordering",
+        "nested dissection",
+        "AMD (this build has no METIS: build with `--features metis`)",
+    ))
+}
+
 impl SparseSolver {
     /// Symbolic analysis of the pattern (`col_ptr`, `row_idx`: sorted rows per column).
     pub fn new(
@@ -110,6 +202,18 @@ impl SparseSolver {
         col_ptr: Vec<usize>,
         row_idx: Vec<usize>,
         symmetry: Symmetry,
+    ) -> Result<Self> {
+        Self::with_ordering(n, col_ptr, row_idx, symmetry, Ordering::Amd)
+    }
+
+    /// [`SparseSolver::new`] with the given fill-reducing ordering of the
+    /// Cholesky factor (the LU keeps faer's COLAMD).
+    pub fn with_ordering(
+        n: usize,
+        col_ptr: Vec<usize>,
+        row_idx: Vec<usize>,
+        symmetry: Symmetry,
+        ordering: Ordering,
     ) -> Result<Self> {
         let mut s = Self {
             n,
@@ -125,7 +229,7 @@ impl SparseSolver {
             n_solves: 0,
         };
         match symmetry {
-            Symmetry::Symmetric => s.init_llt()?,
+            Symmetry::Symmetric => s.init_llt(ordering)?,
             Symmetry::Unsymmetric => s.init_lu()?,
         }
         Ok(s)
@@ -142,13 +246,25 @@ impl SparseSolver {
         }
     }
 
-    fn init_llt(&mut self) -> Result<()> {
-        let sym = factorize_symbolic_cholesky(
-            self.pattern(),
-            Side::Lower,
-            SymmetricOrdering::Amd,
-            Default::default(),
-        )
+    fn init_llt(&mut self, ordering: Ordering) -> Result<()> {
+        let sym = match ordering {
+            Ordering::Amd => factorize_symbolic_cholesky(
+                self.pattern(),
+                Side::Lower,
+                SymmetricOrdering::Amd,
+                Default::default(),
+            ),
+            Ordering::NestedDissection => {
+                let (fwd, inv) = nested_dissection(self.n, &self.col_ptr, &self.row_idx)?;
+                let perm = faer::perm::PermRef::new_checked(&fwd, &inv, self.n);
+                factorize_symbolic_cholesky(
+                    self.pattern(),
+                    Side::Lower,
+                    SymmetricOrdering::Custom(perm),
+                    Default::default(),
+                )
+            }
+        }
         .map_err(faer_err)?;
         let req = StackReq::or(
             sym.factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default()),
@@ -384,6 +500,77 @@ mod tests {
                 assert!((x - exact).abs() < 1e-9 * exact, "{sym:?} {i}");
             }
         }
+    }
+
+    /// A 2-D grid Laplacian (5-point stencil, Dirichlet boundary): nested
+    /// dissection solves the same system as AMD to round-off. (Its fill is
+    /// not smaller on a grid this small, 11,678 factor entries against
+    /// AMD's 10,231; on the 3-D block it is, `larynx bench` table 4b.)
+    #[cfg(feature = "metis")]
+    #[test]
+    fn nested_dissection_solves_the_system_amd_solves() {
+        let m = 30;
+        let n = m * m;
+        let (mut cp, mut ri, mut v) = (vec![0], vec![], vec![]);
+        for j in 0..n {
+            let (x, y) = (j % m, j / m);
+            let mut col = vec![(j, 4.0)];
+            if x > 0 {
+                col.push((j - 1, -1.0));
+            }
+            if x + 1 < m {
+                col.push((j + 1, -1.0));
+            }
+            if y > 0 {
+                col.push((j - m, -1.0));
+            }
+            if y + 1 < m {
+                col.push((j + m, -1.0));
+            }
+            col.sort_by_key(|e| e.0);
+            for (i, a) in col {
+                ri.push(i);
+                v.push(a);
+            }
+            cp.push(ri.len());
+        }
+        let solve = |ordering| {
+            let mut s = SparseSolver::with_ordering(
+                n,
+                cp.clone(),
+                ri.clone(),
+                Symmetry::Symmetric,
+                ordering,
+            )
+            .unwrap();
+            assert_eq!(s.factorize(&v).unwrap(), Factorization::Cholesky);
+            let mut b: Vec<f64> = (0..n).map(|k| 1.0 + (k % 7) as f64).collect();
+            s.solve(&mut b).unwrap();
+            (b, s.factor_nnz().unwrap())
+        };
+        let (xa, nnz_amd) = solve(Ordering::Amd);
+        let (xn, nnz_nd) = solve(Ordering::NestedDissection);
+        assert_ne!(nnz_nd, nnz_amd, "a different ordering was used");
+        let scale = xa.iter().fold(0.0f64, |a, x| a.max(x.abs()));
+        for (a, b) in xa.iter().zip(&xn) {
+            assert!((a - b).abs() <= 1e-12 * scale, "{a} vs {b}");
+        }
+    }
+
+    /// Without the `metis` feature, nested dissection is refused with an
+    /// error naming the ordering and what this build offers.
+    #[cfg(not(feature = "metis"))]
+    #[test]
+    fn nested_dissection_needs_the_metis_feature() {
+        let (cp, ri, _) = laplacian(5);
+        let e =
+            SparseSolver::with_ordering(5, cp, ri, Symmetry::Symmetric, Ordering::NestedDissection)
+                .unwrap_err()
+                .to_string();
+        assert!(
+            e.contains("ordering") && e.contains("--features metis"),
+            "{e}"
+        );
     }
 
     #[test]

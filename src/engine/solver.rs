@@ -61,7 +61,7 @@
 
 use crate::engine::assembly::{Assembler, Evaluation, Norms};
 use crate::engine::element::{ElementGeometry, KernelError, Want};
-use crate::engine::linsolve::{FactorCopy, Factorization, SparseSolver};
+use crate::engine::linsolve::{FactorCopy, Factorization, Ordering, SparseSolver};
 use crate::engine::problem::Problem;
 use crate::error::{Divergence, Error, Result};
 use nalgebra::Vector3;
@@ -151,6 +151,11 @@ pub struct SolverSettings {
     /// bench --only solver`): 177 → 159 iterations, the views within
     /// 6.2e-11 m.
     pub element_force_reference: bool,
+    /// Fill-reducing ordering of the Cholesky factor, used when the solver
+    /// is built ([`Solver::new`]: the symbolic analysis is done once).
+    /// Default [`Ordering::Amd`]; [`Ordering::NestedDissection`] needs the
+    /// cargo feature `metis`.
+    pub ordering: Ordering,
 }
 
 impl Default for SolverSettings {
@@ -173,6 +178,7 @@ impl Default for SolverSettings {
             stall_window: 0,
             secant_predictor: false,
             element_force_reference: false,
+            ordering: Ordering::Amd,
         }
     }
 }
@@ -409,8 +415,13 @@ impl Solver {
         let ndof = problem.n_dofs();
         let neq = assembler.n_equations();
         let pattern = assembler.pattern().clone();
-        let linear =
-            SparseSolver::new(neq, pattern.col_ptr, pattern.row_idx, assembler.symmetry())?;
+        let linear = SparseSolver::with_ordering(
+            neq,
+            pattern.col_ptr,
+            pattern.row_idx,
+            assembler.symmetry(),
+            settings.ordering,
+        )?;
         let hist_offsets = assembler.history_offsets();
         let mut hist_old = vec![0.0; hist_offsets[hist_offsets.len() - 1]];
         for (e, &m) in problem.element_material.iter().enumerate() {

@@ -19,6 +19,7 @@
 
 use crate::error::{io_err, CliError, CliResult};
 use laryngoscopy::engine::block::{Block, BlockSpec};
+use laryngoscopy::engine::linsolve::Ordering;
 use laryngoscopy::engine::solver::{Solver, SolverSettings};
 use laryngoscopy::error::{Error, Result};
 use laryngoscopy::model::anatomy::Patient;
@@ -1078,9 +1079,17 @@ fn time_iteration(solver: &mut Solver, x: &mut [f64]) -> Result<IterationTiming>
 }
 
 fn half_loaded_block(refinement: usize) -> Result<Block> {
+    half_loaded_block_ordered(refinement, Ordering::Amd)
+}
+
+fn half_loaded_block_ordered(refinement: usize, ordering: Ordering) -> Result<Block> {
     let spec = BlockSpec {
         refinement,
         follower: false,
+        solver: SolverSettings {
+            ordering,
+            ..SolverSettings::default()
+        },
         ..BlockSpec::default()
     };
     let mut block = Block::new(spec)?;
@@ -1090,6 +1099,140 @@ fn half_loaded_block(refinement: usize) -> Result<Block> {
 
 /// Times one Newton iteration of the tongue block (half loaded, dead pressure
 /// so that the Cholesky path is timed) at the given refinement.
+/// One row of the ordering table: AMD against METIS's nested dissection on
+/// the same half-loaded block, factorisation and solve sampled alternately.
+#[derive(Debug, Clone, Copy)]
+pub struct OrderingRow {
+    /// Refinement factor.
+    pub refinement: usize,
+    /// Equations.
+    pub equations: usize,
+    /// Entries of the Cholesky factor, AMD and nested dissection.
+    pub factor_nnz: (usize, usize),
+    /// Median factorisation, s, AMD and nested dissection.
+    pub factorization: (f64, f64),
+    /// Median solve, s, AMD and nested dissection.
+    pub solve: (f64, f64),
+    /// Symbolic analysis (the solver's construction, with the slot maps),
+    /// s, AMD and nested dissection.
+    pub setup: (f64, f64),
+    /// Largest |x_ND − x_AMD| / max |x_AMD| of the two solutions of the same
+    /// system.
+    pub solution_difference: f64,
+    /// Samples.
+    pub repeats: usize,
+}
+
+/// AMD against nested dissection ([`Ordering::NestedDissection`], the
+/// `metis` feature) at one refinement.
+pub fn ordering_row(refinement: usize, repeats: usize) -> Result<OrderingRow> {
+    let t = Instant::now();
+    let mut amd = half_loaded_block_ordered(refinement, Ordering::Amd)?;
+    let setup_amd = t.elapsed().as_secs_f64();
+    let t = Instant::now();
+    let mut nd = half_loaded_block_ordered(refinement, Ordering::NestedDissection)?;
+    let setup_nd = t.elapsed().as_secs_f64();
+    // the same state, so that both factorise the same tangent, and a
+    // right-hand side of ones (the residual of an equilibrium is round-off)
+    let state = amd.solver.u.clone();
+    let history = amd.solver.history().to_vec();
+    nd.solver.set_state(amd.solver.time, &state, &history)?;
+    let n = amd.solver.n_equations();
+    let (mut xa, mut xn) = (vec![0.0; n], vec![0.0; n]);
+    amd.solver.assemble_tangent()?;
+    nd.solver.assemble_tangent()?;
+    let (mut fa, mut fnd, mut sa, mut snd) = (vec![], vec![], vec![], vec![]);
+    for _ in 0..repeats.max(1) {
+        for (solver, x, f, s) in [
+            (&mut amd.solver, &mut xa, &mut fa, &mut sa),
+            (&mut nd.solver, &mut xn, &mut fnd, &mut snd),
+        ] {
+            let t0 = Instant::now();
+            solver.factorize_tangent()?;
+            let t1 = Instant::now();
+            x.iter_mut().for_each(|v| *v = 1.0);
+            solver.solve_tangent(x)?;
+            f.push((t1 - t0).as_secs_f64());
+            s.push(t1.elapsed().as_secs_f64());
+        }
+    }
+    let scale = xa
+        .iter()
+        .fold(0.0f64, |m, v| m.max(v.abs()))
+        .max(f64::MIN_POSITIVE);
+    let diff = xa
+        .iter()
+        .zip(&xn)
+        .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()))
+        / scale;
+    Ok(OrderingRow {
+        refinement,
+        equations: n,
+        factor_nnz: (
+            amd.solver.linear_solver().factor_nnz().unwrap_or(0),
+            nd.solver.linear_solver().factor_nnz().unwrap_or(0),
+        ),
+        factorization: (median(fa), median(fnd)),
+        solve: (median(sa), median(snd)),
+        setup: (setup_amd, setup_nd),
+        solution_difference: diff,
+        repeats: repeats.max(1),
+    })
+}
+
+fn ordering_section(rows: &[OrderingRow]) -> String {
+    let mut b = String::from(
+        "The Cholesky factor's fill-reducing ordering (issue 14's lever for refined meshes): \
+         faer's AMD (the default) against METIS's nested dissection (`METIS_NodeND` on the \
+         tangent's graph; `linsolve::Ordering::NestedDissection`, cargo feature `metis`) on \
+         the half-loaded block of the table above, the same tangent factorised and solved \
+         alternately (median of the samples column). Set-up: building the block's solver \
+         (pattern, slot maps, symbolic analysis) and the first half-load step. Last column: \
+         the two solutions of the same system (the tangent at the same state, a right-hand \
+         side of ones).\n\n\
+         | refinement | equations | factor entries AMD / ND | factorisation AMD (ms) | factorisation ND (ms) | ND ÷ AMD | solve AMD / ND (ms) | set-up AMD / ND (ms) | samples | solutions differ by (relative) |\n\
+         |---:|---:|---|---:|---:|---:|---|---|---:|---:|\n",
+    );
+    for r in rows {
+        let _ = writeln!(
+            b,
+            "| {} | {} | {} / {} | {} | {} | {:.2} | {} / {} | {} / {} | {} | {:.1e} |",
+            r.refinement,
+            r.equations,
+            r.factor_nnz.0,
+            r.factor_nnz.1,
+            ms(r.factorization.0),
+            ms(r.factorization.1),
+            r.factorization.1 / r.factorization.0,
+            ms(r.solve.0),
+            ms(r.solve.1),
+            ms(r.setup.0),
+            ms(r.setup.1),
+            r.repeats,
+            r.solution_difference
+        );
+    }
+    if rows.len() >= 2 {
+        let fit = |f: &dyn Fn(&OrderingRow) -> f64| {
+            loglog_fit(
+                &rows
+                    .iter()
+                    .map(|r| (r.equations as f64, f(r)))
+                    .collect::<Vec<_>>(),
+            )
+            .map_or(f64::NAN, |x| x.0)
+        };
+        let _ = writeln!(
+            b,
+            "\nFitted growth of the factorisation: AMD n^{:.2}, nested dissection n^{:.2}.",
+            fit(&|r| r.factorization.0),
+            fit(&|r| r.factorization.1)
+        );
+    }
+    b.push('\n');
+    b
+}
+
 pub fn newton_iteration(refinement: usize, repeats: usize) -> Result<IterationRow> {
     let mut block = half_loaded_block(refinement)?;
     let mut x = vec![0.0; block.solver.n_equations()];
@@ -2211,6 +2354,22 @@ pub fn run_with(o: &BenchOptions) -> CliResult<()> {
                 runs.push(run);
             }
             emit("scaling-runs", &scaling_section(&runs, o))?;
+            if cfg!(feature = "metis") {
+                let mut rows = vec![];
+                for r in 1..=o.max_refine {
+                    let reps = if r >= 3 { o.large_repeats } else { o.repeats };
+                    let row = ordering_row(r, reps)?;
+                    eprintln!(
+                        "bench: ordering at refinement {r}: factorisation AMD {} ms, ND {} ms",
+                        ms(row.factorization.0),
+                        ms(row.factorization.1)
+                    );
+                    rows.push(row);
+                }
+                emit("ordering", &ordering_section(&rows))?;
+            } else {
+                eprintln!("bench: ordering table skipped (build with --features metis)");
+            }
             m.scaling = Some(runs);
         }
         if o.wants(Table::Flops) {
