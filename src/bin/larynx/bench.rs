@@ -1483,6 +1483,9 @@ fn scaling_section(rows: &[ScalingRun], o: &BenchOptions) -> String {
 /// The target speed-up over the Python reference.
 pub const REFERENCE_TARGET: f64 = 10.0;
 
+/// Issue 14's target for the tongue block (engine time), s.
+pub const BLOCK_TARGET_S: f64 = 0.008;
+
 /// A case of table 5.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ReferenceCase {
@@ -2117,6 +2120,7 @@ struct Measured {
     scaling: Option<Vec<ScalingRun>>,
     reference: Option<Vec<ReferenceRow>>,
     flops: Option<(Vec<FlopRow>, f64)>,
+    ordering: Option<Vec<OrderingRow>>,
 }
 
 fn met(ok: bool) -> &'static str {
@@ -2235,6 +2239,32 @@ fn summary_section(m: &Measured) -> String {
                 100.0 * last.timing.factorization / last.total(),
                 last.equations
             );
+            if let Some(nd) = m.ordering.as_ref().filter(|o| o.len() == rows.len()) {
+                // the iteration with nested dissection: the same assembly,
+                // the ordering table's factorisation and solve
+                let pts: Vec<(f64, f64)> = rows
+                    .iter()
+                    .zip(nd)
+                    .map(|(r, o)| {
+                        (
+                            r.equations as f64,
+                            r.timing.assembly + o.factorization.1 + o.solve.1,
+                        )
+                    })
+                    .collect();
+                let q = loglog_fit(&pts).map_or(f64::NAN, |x| x.0);
+                let (n_last, t_last) = pts[pts.len() - 1];
+                let o_last = nd[nd.len() - 1];
+                let _ = writeln!(
+                    b,
+                    "| per-iteration growth ≤ n^1.3, nested dissection (`--features metis`, table 4b) | n^{q:.2} (refinement 1–{}) | {:.2} | {} | factorisation: {:.0} % of the iteration at {} equations |",
+                    last.refinement,
+                    q / GROWTH_TARGET,
+                    met(q <= GROWTH_TARGET),
+                    100.0 * o_last.factorization.1 / t_last,
+                    n_last
+                );
+            }
         }
     }
     if let Some(rows) = &m.reference {
@@ -2249,6 +2279,15 @@ fn summary_section(m: &Measured) -> String {
                 ratio(speed, REFERENCE_TARGET),
                 met(speed >= REFERENCE_TARGET && r.rel_diff() <= 0.01),
                 split.clone().unwrap_or_default()
+            );
+            let _ = writeln!(
+                b,
+                "| tongue block ≤ 8 ms (issue 14: ≥ 20× FEBio's 0.17 s) | {} ms | {} | {} | {} quasi-Newton iterations for 10 load steps, {} ms each |",
+                ms(r.time_s),
+                ratio(r.time_s, BLOCK_TARGET_S),
+                met(r.time_s <= BLOCK_TARGET_S),
+                r.iterations,
+                ms(r.time_s / r.iterations.max(1) as f64)
             );
         }
     }
@@ -2367,6 +2406,7 @@ pub fn run_with(o: &BenchOptions) -> CliResult<()> {
                     rows.push(row);
                 }
                 emit("ordering", &ordering_section(&rows))?;
+                m.ordering = Some(rows);
             } else {
                 eprintln!("bench: ordering table skipped (build with --features metis)");
             }

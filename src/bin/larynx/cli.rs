@@ -532,7 +532,11 @@ impl BenchArgs {
         tables.sort_unstable();
         tables.dedup();
         o.tables = tables;
-        let mut cmd = String::from("cargo run --release -- bench");
+        let mut cmd = String::from(if cfg!(feature = "metis") {
+            "cargo run --release --features metis -- bench"
+        } else {
+            "cargo run --release -- bench"
+        });
         let mut flag = |name: &str, v: usize, dv: usize| {
             if v != dv {
                 cmd.push_str(&format!(" --{name} {v}"));
