@@ -266,13 +266,47 @@ pub struct RunRow {
 /// The 20-ms target of one 17-s Mooney-Rivlin run, s.
 pub const RUN_TARGET_S: f64 = 0.020;
 
+/// The outputs and counts of one timed 17-s run ([`timed_run`]).
+struct TimedRun {
+    /// `Model::new` + the run, s.
+    wall_s: f64,
+    /// Outputs at 0, 1, …, 17 s.
+    outputs: Vec<laryngoscopy::model::Outputs>,
+    /// Numeric factorisations.
+    factorizations: usize,
+    /// The solver's counts.
+    stats: laryngoscopy::engine::solver::SolverStats,
+}
+
+/// One 17-s laryngoscopy of tables 1 and 7: `Model::new`, the model's solver
+/// settings changed by `apply`, the paper's 35-N curve in 17 one-second
+/// steps, timed together.
+fn timed_run(
+    patient: &Patient,
+    params: &laryngoscopy::model::ModelParameters,
+    apply: fn(&mut SolverSettings),
+) -> Result<TimedRun> {
+    let curve = laryngoscopy::model::loading::paper_curve(35.0, 20)?;
+    let times: Vec<f64> = (1..=17).map(f64::from).collect();
+    let t = Instant::now();
+    let mut model = laryngoscopy::model::Model::new(patient.clone(), params.clone())?;
+    let mut settings = model.solver_settings();
+    apply(&mut settings);
+    model.set_solver_settings(settings);
+    let outputs = model.run(&curve, &times)?;
+    Ok(TimedRun {
+        wall_s: t.elapsed().as_secs_f64(),
+        outputs,
+        factorizations: model.factorizations(),
+        stats: model.solver_stats(),
+    })
+}
+
 /// One whole 17-s laryngoscopy (easy case, 3e5 Pa, 35 N, 17 one-second
 /// steps, 280 bricks) for each patient and each of the paper's five material
 /// configurations.
 pub fn laryngoscopy_runs(repeats: usize, patients: &[(String, Patient)]) -> Result<Vec<RunRow>> {
-    use laryngoscopy::model::{Model, ModelParameters};
-    let curve = laryngoscopy::model::loading::paper_curve(35.0, 20)?;
-    let times: Vec<f64> = (1..=17).map(f64::from).collect();
+    use laryngoscopy::model::ModelParameters;
     let mut rows = vec![];
     for (name, patient) in patients {
         for m in crate::study::PAPER_MATERIALS {
@@ -285,15 +319,12 @@ pub fn laryngoscopy_runs(repeats: usize, patients: &[(String, Patient)]) -> Resu
             let (mut iters, mut facts, mut view) = (0, 0, 0.0);
             let mut assemblies = (0, 0);
             for _ in 0..repeats.max(1) {
-                let t = Instant::now();
-                let mut model = Model::new(patient.clone(), params.clone())?;
-                let out = model.run(&curve, &times)?;
-                walls.push(t.elapsed().as_secs_f64());
-                iters = out.iter().map(|o| o.newton_iterations).sum();
-                facts = model.factorizations();
-                let st = model.solver_stats();
-                assemblies = (st.assemblies, st.residual_assemblies);
-                view = out[11].view_m;
+                let r = timed_run(patient, &params, |_| {})?;
+                walls.push(r.wall_s);
+                iters = r.outputs.iter().map(|o| o.newton_iterations).sum();
+                facts = r.factorizations;
+                assemblies = (r.stats.assemblies, r.stats.residual_assemblies);
+                view = r.outputs[11].view_m;
             }
             let row = RunRow {
                 patient: name.clone(),
@@ -428,9 +459,7 @@ pub struct SolverRow {
 /// entry, for each patient; the repetitions interleave the variants, so that
 /// a change of the machine's load falls on all of them alike.
 pub fn solver_rows(repeats: usize, patients: &[(String, Patient)]) -> Result<Vec<SolverRow>> {
-    use laryngoscopy::model::{MaterialKind, Model, ModelParameters};
-    let curve = laryngoscopy::model::loading::paper_curve(35.0, 20)?;
-    let times: Vec<f64> = (1..=17).map(f64::from).collect();
+    use laryngoscopy::model::{MaterialKind, ModelParameters};
     let params = ModelParameters {
         material: MaterialKind::MooneyRivlin,
         ..ModelParameters::default()
@@ -443,18 +472,13 @@ pub fn solver_rows(repeats: usize, patients: &[(String, Patient)]) -> Result<Vec
         let mut errors: Vec<Option<String>> = vec![None; variants.len()];
         for _ in 0..repeats.max(1) {
             for (k, v) in variants.iter().enumerate() {
-                let t = Instant::now();
-                let mut model = Model::new(patient.clone(), params.clone())?;
-                let mut settings = model.solver_settings();
-                (v.apply)(&mut settings);
-                model.set_solver_settings(settings);
-                match model.run(&curve, &times) {
-                    Ok(out) => {
-                        walls[k].push(t.elapsed().as_secs_f64());
+                match timed_run(patient, &params, v.apply) {
+                    Ok(r) => {
+                        walls[k].push(r.wall_s);
                         last[k] = Some((
-                            out.iter().map(|o| o.newton_iterations).sum(),
-                            model.factorizations(),
-                            out.iter().map(|o| o.view_m).collect(),
+                            r.outputs.iter().map(|o| o.newton_iterations).sum(),
+                            r.factorizations,
+                            r.outputs.iter().map(|o| o.view_m).collect(),
                         ));
                     }
                     Err(e) => errors[k] = Some(e.to_string()),
