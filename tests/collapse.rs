@@ -203,3 +203,47 @@ fn a_collapse_stays_named_when_the_view_over_the_folded_tongue_comes_back_below_
         other => panic!("expected the same collapse, got {other:?}"),
     }
 }
+
+/// After a success the increment doubles and is clipped at the step's end,
+/// so halving it after a failure can give the very increment that has just
+/// failed; solved again from the same state it fails the same way. Such a
+/// repeat is counted as a cut and not solved (`SolverStats::
+/// repeats_skipped`, issue 14). The collapse is the one the solver found
+/// when it solved the repeats: linear, 1e5 Pa, 44 N, the easy case on the
+/// default patient gives way at 8.875 s under 40.0 N, past the cords since
+/// 6 s (measured before the change, session 13; the study's run #100).
+#[test]
+fn an_increment_equal_to_the_one_that_just_failed_is_not_solved_again() {
+    let params = ModelParameters {
+        material: MaterialKind::Linear,
+        stiffness_pa: 1e5,
+        ..ModelParameters::default()
+    };
+    let mut m = Model::new(Patient::default(), params).unwrap();
+    let curve = paper_curve(44.0, 20).unwrap();
+    let mut failure = None;
+    for k in 1..=17 {
+        let t = k as f64;
+        if let Err(e) = m.step(t, curve.eval(t)) {
+            failure = Some(e);
+            break;
+        }
+    }
+    let e = failure.expect("the soft tongue gives way under 44 N");
+    let Error::Collapse {
+        past_cords_since,
+        time,
+        force_n,
+        last_time,
+        ..
+    } = e
+    else {
+        panic!("expected a named collapse, got {e}");
+    };
+    assert_eq!((past_cords_since, last_time), (6.0, 8.0), "{e}");
+    assert_eq!(time, 8.875, "{e}");
+    assert!((force_n - 40.0).abs() < 0.05, "{e}");
+    let skipped = m.solver_stats().repeats_skipped;
+    eprintln!("{e}; repeats skipped: {skipped}");
+    assert!(skipped >= 1, "the collapse's cutting met a repeat");
+}

@@ -312,6 +312,10 @@ pub struct SolverStats {
     /// Quasi-Newton increments that failed and were retried with full
     /// Newton ([`Solver::advance`]).
     pub fallbacks: usize,
+    /// Cuts that gave the very increment that had just failed (after a
+    /// success the increment doubles and is clipped at the target), counted
+    /// as cuts and not solved again ([`Solver::advance`]).
+    pub repeats_skipped: usize,
 }
 
 /// The two run-wide scales of the convergence tests; part of a model's state,
@@ -1054,6 +1058,7 @@ impl Solver {
                     if self.time + dt < t_target - eps || t_new != t_target {
                         break;
                     }
+                    self.stats.repeats_skipped += 1;
                 },
             }
         }
