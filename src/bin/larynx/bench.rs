@@ -966,15 +966,8 @@ fn study_section(
         report.total_run_s() / report.wall_s,
         report.newton_iterations(),
         report.collapses(),
-        100.0
-            * report
-                .results
-                .iter()
-                .filter(|r| r.collapsed)
-                .map(|r| r.wall_s)
-                .sum::<f64>()
-            / report.total_run_s().max(f64::MIN_POSITIVE),
-        report.failures() - report.collapses(),
+        100.0 * report.collapse_share(),
+        report.numerical_failures(),
         ratio(full, STUDY_TARGET_S)
     );
     b.push_str(
@@ -2109,15 +2102,9 @@ impl StudySummary {
         let sum: f64 = w.iter().sum();
         Self {
             wall: r.wall_s * total as f64 / r.results.len().max(1) as f64,
-            failures: r.failures() - r.collapses(),
+            failures: r.numerical_failures(),
             collapses: r.collapses(),
-            collapse_share: r
-                .results
-                .iter()
-                .filter(|x| x.collapsed)
-                .map(|x| x.wall_s)
-                .sum::<f64>()
-                / sum.max(f64::MIN_POSITIVE),
+            collapse_share: r.collapse_share(),
             runs: r.results.len(),
             threads: r.threads,
             median_run: r.median_run_s(),
@@ -2503,7 +2490,7 @@ pub fn run_with(o: &BenchOptions) -> CliResult<()> {
                 "bench: study {name}: {:.1} s, {} named collapses, {} failed",
                 report.wall_s,
                 report.collapses(),
-                report.failures() - report.collapses()
+                report.numerical_failures()
             );
             body.push_str(&study_section(name, &report, all.len(), &cmd));
             summaries.push((name.clone(), StudySummary::new(&report, all.len())));

@@ -335,6 +335,22 @@ impl StudyReport {
         self.results.iter().filter(|r| r.collapsed).count()
     }
 
+    /// Runs that failed numerically (errors other than a named collapse).
+    pub fn numerical_failures(&self) -> usize {
+        self.failures() - self.collapses()
+    }
+
+    /// Share of Σ run times spent in the runs that ended in a named collapse.
+    pub fn collapse_share(&self) -> f64 {
+        let collapsed: f64 = self
+            .results
+            .iter()
+            .filter(|r| r.collapsed)
+            .map(|r| r.wall_s)
+            .sum();
+        collapsed / self.total_run_s().max(f64::MIN_POSITIVE)
+    }
+
     /// Median wall time of one run, s.
     pub fn median_run_s(&self) -> f64 {
         let mut v: Vec<f64> = self.results.iter().map(|r| r.wall_s).collect();
